@@ -1,0 +1,17 @@
+"""saht: intrinsically motivated strategic learning of sequences of motor policies (SGIM-SAHT).
+
+Implements the SGIM-SAHT architecture, its two published implementations SGIM-PB and CHIME,
+their baselines (SAGG-RIAC, SGIM-ACTS, IM-PB, random exploration) and the unified SGIM-SAHT.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from saht.envs import Environment, check_environment, make
+from saht.spaces import Box
+
+try:
+    __version__ = version("saht")
+except PackageNotFoundError:  # running from a source tree without installation
+    __version__ = "0.0.0+unknown"
+
+__all__ = ["Box", "Environment", "check_environment", "make", "__version__"]

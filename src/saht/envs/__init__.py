@@ -1,0 +1,28 @@
+"""Environments: the contract, the registry, the checker and the built-in worlds."""
+
+from saht.envs.base import Environment, Outcomes
+from saht.envs.checker import check_environment, validate_outcomes
+from saht.envs.registry import EnvSpec, env_spec, make, register, registered
+from saht.envs.simple_arm import PRESETS as _ARM_PRESETS
+from saht.envs.simple_arm import SimpleArm
+
+__all__ = [
+    "Environment",
+    "Outcomes",
+    "EnvSpec",
+    "SimpleArm",
+    "check_environment",
+    "validate_outcomes",
+    "env_spec",
+    "make",
+    "register",
+    "registered",
+]
+
+register(
+    "simple-arm",
+    SimpleArm,
+    "planar n-joint arm, outcome = hand (x, y) (Explauto's benchmark)",
+    presets=_ARM_PRESETS,
+    default_preset="high_dimensional",
+)

@@ -1,0 +1,96 @@
+"""The environment contract of saht: what a robot's world accepts and what it produces.
+
+An environment exposes a primitive policy space Π (``policy_space``), named outcome subspaces Ω_i
+(``outcome_spaces``), ``reset(seed=...)`` and ``execute(primitive)``. A complex policy π ∈ Π^n runs
+primitive after primitive without reset, and after each primitive ``execute`` returns the outcomes
+reached by the prefix executed so far in this episode: a dict from subspace name to a point of that
+subspace. An outcome that did not happen is absent from the dict (SPEC §1-2).
+"""
+
+from __future__ import annotations
+
+import inspect
+from abc import ABC, abstractmethod
+from typing import Any
+
+import numpy as np
+
+from saht.spaces import Box
+
+__all__ = ["Environment", "Outcomes"]
+
+Outcomes = dict[str, np.ndarray]
+
+
+class Environment(ABC):
+    """Base class of every environment (STYLE 1): subclass it and implement four members.
+
+    Subclasses set ``policy_space`` (a :class:`~saht.spaces.Box`, the primitive space Π) and
+    ``outcome_spaces`` (an ordered dict name → Box, the subspaces Ω_i) in ``__init__``, and
+    implement :meth:`reset`, :meth:`execute` and :meth:`test_goals`. Constructor arguments are
+    hyper-parameters stored under the same attribute names, so :meth:`get_config` can dump them.
+
+    Attributes:
+        reset_every: the learner resets the world every this many episodes (1: every episode;
+            CHIME's playground: 10). Between resets, each episode starts where the last ended.
+    """
+
+    policy_space: Box
+    outcome_spaces: dict[str, Box]
+    reset_every: int = 1
+
+    @abstractmethod
+    def reset(self, seed: int | None = None) -> None:
+        """Put the world back in its start state; reseed its random generator when ``seed`` is given."""
+
+    @abstractmethod
+    def execute(self, primitive: np.ndarray) -> Outcomes:
+        """Run one primitive π_θ from the current state.
+
+        Returns:
+            The outcomes of the policy prefix executed since the episode began (see
+            :meth:`begin_episode`), by subspace name; absent outcomes are left out.
+        """
+
+    @abstractmethod
+    def test_goals(self) -> dict[str, np.ndarray]:
+        """The fixed evaluation test sets: test-set name → ``(n_goals, dim)`` goals (SPEC §8).
+
+        A test set's name is its subspace's name unless :meth:`test_set_subspace` says otherwise.
+
+        It must not depend on the run's seed: every learner and seed is judged on the same goals.
+        """
+
+    def test_set_subspace(self, test_set: str) -> str:
+        """The outcome subspace a test set's goals live in (default: the set's own name).
+
+        Lets an environment define several test sets in one subspace, e.g. playground's
+        ``robot-behind-obstacle`` goals in subspace ``robot``.
+        """
+        return test_set
+
+    def begin_episode(self) -> None:
+        """Mark the start of an episode (outcomes are measured from here). Default: nothing."""
+
+    def observe(self) -> Outcomes:
+        """Current value of every observable (used as the planning root by CHIME).
+
+        Environments that support model-based planning override this.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not expose its state")
+
+    def get_config(self) -> dict[str, Any]:
+        """The constructor's hyper-parameters, JSON-ready (STYLE 3)."""
+        params = inspect.signature(type(self).__init__).parameters
+        config: dict[str, Any] = {}
+        for name in params:
+            if name == "self" or not hasattr(self, name):
+                continue
+            value = getattr(self, name)
+            config[name] = value.tolist() if isinstance(value, np.ndarray) else value
+        return config
+
+    @property
+    def subspace_names(self) -> list[str]:
+        """Names of the outcome subspaces, in order."""
+        return list(self.outcome_spaces)

@@ -1,0 +1,99 @@
+"""Registry of environments by string name (STYLE 7): ``saht.make("simple-arm", "high_dimensional")``."""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from saht.envs.base import Environment
+from saht.errors import ConfigError
+
+__all__ = ["EnvSpec", "register", "make", "registered", "env_spec"]
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """A registered environment: its factory, named configurations and one-line description."""
+
+    name: str
+    factory: Callable[..., Environment]
+    description: str
+    presets: dict[str, dict[str, Any]] = field(default_factory=dict)
+    default_preset: str | None = None
+
+    def parameter_names(self) -> list[str]:
+        """Keyword arguments the factory accepts."""
+        return [p for p in inspect.signature(self.factory).parameters if p != "self"]
+
+
+_REGISTRY: dict[str, EnvSpec] = {}
+
+
+def register(
+    name: str,
+    factory: Callable[..., Environment],
+    description: str,
+    presets: dict[str, dict[str, Any]] | None = None,
+    default_preset: str | None = None,
+) -> None:
+    """Register an environment factory under ``name`` with optional named configurations."""
+    _REGISTRY[name] = EnvSpec(name, factory, description, dict(presets or {}), default_preset)
+
+
+def registered() -> dict[str, EnvSpec]:
+    """All registered environments, by name."""
+    return dict(_REGISTRY)
+
+
+def _unknown(kind: str, value: str, valid: list[str]) -> ConfigError:
+    hint = difflib.get_close_matches(value, valid, n=1)
+    extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+    return ConfigError(f"unknown {kind} {value!r}{extra}; valid: {', '.join(valid)}")
+
+
+def env_spec(name: str) -> EnvSpec:
+    """The spec of a registered environment, or a ConfigError listing valid names."""
+    if name not in _REGISTRY:
+        raise _unknown("environment", name, sorted(_REGISTRY))
+    return _REGISTRY[name]
+
+
+def resolve_config(name: str, preset: str | None = None, **overrides: Any) -> dict[str, Any]:
+    """The full keyword configuration of environment ``name``: preset values, then overrides."""
+    spec = env_spec(name)
+    preset = preset if preset is not None else spec.default_preset
+    kwargs: dict[str, Any] = {}
+    if preset is not None:
+        if preset not in spec.presets:
+            raise _unknown(f"configuration of {name!r}", preset, sorted(spec.presets))
+        kwargs.update(spec.presets[preset])
+    valid = spec.parameter_names()
+    for key in overrides:
+        if key not in valid:
+            raise _unknown(f"parameter of {name!r}", key, valid)
+    kwargs.update(overrides)
+    return kwargs
+
+
+def make(name: str, preset: str | None = None, **overrides: Any) -> Environment:
+    """Build a registered environment.
+
+    Args:
+        name: registered name, e.g. ``"simple-arm"``.
+        preset: a named configuration, e.g. ``"high_dimensional"``; the default one if omitted.
+        **overrides: constructor parameters replacing the preset's.
+
+    Raises:
+        ConfigError: unknown name, configuration or parameter (the message lists valid ones),
+            or a parameter value the environment rejects.
+    """
+    kwargs = resolve_config(name, preset, **overrides)
+    try:
+        return env_spec(name).factory(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"environment {name!r}: {err}") from err
