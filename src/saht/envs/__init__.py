@@ -19,6 +19,16 @@ __all__ = [
     "registered",
 ]
 
+def _register_optional_modules() -> None:
+    """Import the environment modules that register themselves (yumi-table, playground)."""
+    import importlib
+    import importlib.util
+
+    for module in ("saht.envs.yumi_table", "saht.envs.playground"):
+        if importlib.util.find_spec(module) is not None:
+            importlib.import_module(module)
+
+
 register(
     "simple-arm",
     SimpleArm,
@@ -26,3 +36,5 @@ register(
     presets=_ARM_PRESETS,
     default_preset="high_dimensional",
 )
+
+_register_optional_modules()
