@@ -1,0 +1,150 @@
+"""The ``saht`` command: ``run``, ``plot``, ``envs``, ``learners``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from saht.errors import ConfigError, SahtError
+
+__all__ = ["main", "DEFAULT_RUN"]
+
+#: What ``saht run`` with no options does: a short run of the flagship setup.
+DEFAULT_RUN: dict[str, Any] = dict(
+    env="simple-arm", env_config="high_dimensional", learner="sagg-riac", episodes=3000,
+    eval_every=500, seed=0,
+)
+
+
+def _key_value(text: str) -> tuple[str, Any]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    key, raw = text.split("=", 1)
+    try:
+        value = json.loads(raw)
+    except json.JSONDecodeError:
+        value = raw
+    return key.strip(), value
+
+
+def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="JSON file with run configuration keys")
+    parser.add_argument("--env", help=f"environment name (default {DEFAULT_RUN['env']})")
+    parser.add_argument("--env-config", help="named environment configuration (preset)")
+    parser.add_argument("--env-param", type=_key_value, action="append", default=[],
+                        metavar="KEY=VALUE", help="environment parameter (repeatable)")
+    parser.add_argument("--learner", help=f"learner name (default {DEFAULT_RUN['learner']})")
+    parser.add_argument("--learner-param", type=_key_value, action="append", default=[],
+                        metavar="KEY=VALUE", help="learner parameter (repeatable)")
+    parser.add_argument("--episodes", type=int, help="number of episodes")
+    parser.add_argument("--seed", type=int, help="the run's seed")
+    parser.add_argument("--eval-every", type=int, help="evaluation period in episodes")
+    parser.add_argument("--out", help="run directory (default runs/ENV__LEARNER__SEED)")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``saht`` command."""
+    parser = argparse.ArgumentParser(
+        prog="saht",
+        description="Intrinsically motivated strategic learning of sequences of motor policies.",
+    )
+    sub = parser.add_subparsers(dest="command")
+    run = sub.add_parser("run", help="run one learner on one environment")
+    _add_run_arguments(run)
+    plot = sub.add_parser("plot", help="plot mean error vs episodes for several runs")
+    plot.add_argument("run_dirs", nargs="+", type=Path, metavar="RUN_DIR")
+    plot.add_argument("--out", type=Path, required=True, help="figure file (e.g. fig.png)")
+    sub.add_parser("envs", help="list registered environments")
+    sub.add_parser("learners", help="list registered learners")
+    return parser
+
+
+def run_config_from_args(args: argparse.Namespace):  # noqa: ANN201
+    """A RunConfig from ``saht run``'s options: defaults, then --config, then options."""
+    from saht.experiment import RunConfig
+
+    values: dict[str, Any] = dict(DEFAULT_RUN)
+    if args.config is not None:
+        try:
+            loaded = json.loads(args.config.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise ConfigError(f"cannot read config file {args.config}: {err}") from err
+        if not isinstance(loaded, dict):
+            raise ConfigError(f"config file {args.config} must hold a JSON object")
+        if "env" in loaded and "env_config" not in loaded:
+            values["env_config"] = None
+        RunConfig.from_dict(loaded)  # rejects unknown keys, naming the valid ones
+        values.update(loaded)
+    if args.env is not None and args.env != values["env"]:
+        values["env"], values["env_config"] = args.env, None
+    for key in ("env_config", "learner", "episodes", "seed", "eval_every", "out"):
+        value = getattr(args, key)
+        if value is not None:
+            values[key] = value
+    values["env_params"] = {**values.get("env_params", {}), **dict(args.env_param)}
+    values["learner_params"] = {**values.get("learner_params", {}), **dict(args.learner_param)}
+    return RunConfig.from_dict(values)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from saht.experiment import run_experiment
+
+    config = run_config_from_args(args)
+    summary = run_experiment(config, progress=not args.no_progress)
+    errors = ", ".join(f"{k} {v:.4f}" for k, v in summary["final_error"].items())
+    print(f"{config.run_dir}: {summary['episodes']} episodes in {summary['wall_seconds']:.1f} s "
+          f"({summary['episodes_per_second']:.0f}/s); final error: {errors}")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from saht.plots import plot_runs
+
+    print(plot_runs(args.run_dirs, args.out))
+    return 0
+
+
+def _cmd_envs(_: argparse.Namespace) -> int:
+    from saht.envs import registered
+
+    for name, spec in sorted(registered().items()):
+        presets = f" [configs: {', '.join(spec.presets)}]" if len(spec.presets) > 1 else ""
+        print(f"{name:14s} {spec.description}{presets}")
+    return 0
+
+
+def _cmd_learners(_: argparse.Namespace) -> int:
+    from saht.learners import registered_learners
+
+    for name, spec in sorted(registered_learners().items()):
+        print(f"{name:14s} {spec.description}")
+    return 0
+
+
+COMMANDS = {"run": _cmd_run, "plot": _cmd_plot, "envs": _cmd_envs, "learners": _cmd_learners}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``saht`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return COMMANDS[args.command](args)
+    except (ConfigError, SahtError) as err:
+        print(f"saht: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("saht: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

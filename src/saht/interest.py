@@ -1,0 +1,321 @@
+"""Interest maps R of SAGG-RIAC / SGIM-ACTS (SPEC §3).
+
+Each outcome subspace Ω_i is partitioned by a region tree. Every region keeps, per strategy σ,
+the time-ordered competences of episodes whose goal fell in it; its interest for σ is the
+progress (absolute change of mean competence between the older and newer half of the last ζ
+values) divided by the strategy's cost, and, for the SGIM-PB family, by the mean policy length
+used. A region holding more than g_max goals is cut where the progress differs most between the
+two sides. Each episode a (subspace, region, strategy) and a goal are chosen in one of three modes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from saht.errors import ConfigError
+from saht.spaces import Box
+
+__all__ = ["InterestConfig", "Region", "InterestMap", "Selection", "progress"]
+
+
+@dataclass(frozen=True)
+class InterestConfig:
+    """Every number of the interest map, with SPEC §3's defaults.
+
+    Attributes:
+        window: ζ, the number of latest competences per (region, strategy) that progress uses.
+        max_points: g_max, a region holding more goals than this is split.
+        n_cuts: candidate cuts tried per dimension (at quantiles of the region's goals).
+        min_width: no region narrower than this fraction of the space in any dimension.
+        top_regions: mode 1 and 3 choose among this many most interesting (region, strategy).
+        mode_probabilities: probabilities of modes 1, 2 and 3.
+        mode3_noise: noise (fraction of the space) added to the lowest-competence goal in mode 3.
+        divide_by_length: divide interest by the mean policy length (SGIM-PB).
+    """
+
+    window: int = 20
+    max_points: int = 50
+    n_cuts: int = 20
+    min_width: float = 0.05
+    top_regions: int = 10
+    mode_probabilities: tuple[float, float, float] = (0.6, 0.2, 0.2)
+    mode3_noise: float = 0.05
+    divide_by_length: bool = False
+
+    def __post_init__(self) -> None:
+        if self.window < 2 or self.max_points < 2 or self.n_cuts < 1 or self.top_regions < 1:
+            raise ConfigError(
+                "interest map: window and max_points must be >= 2, n_cuts and top_regions >= 1"
+            )
+        if not 0.0 <= self.min_width < 0.5:
+            raise ConfigError(f"interest map: min_width must be in [0, 0.5), got {self.min_width}")
+        probs = tuple(float(p) for p in self.mode_probabilities)
+        if len(probs) != 3 or min(probs) < 0 or not math.isclose(sum(probs), 1.0):
+            raise ConfigError(
+                f"interest map: mode_probabilities must be 3 non-negative numbers summing to 1, "
+                f"got {self.mode_probabilities}"
+            )
+
+
+def progress(values: Sequence[float], window: int) -> float:
+    """Progress over the last ``window`` values: |mean(newer half) − mean(older half)|."""
+    n = min(len(values), window) // 2
+    if n == 0:
+        return 0.0
+    recent = values[-2 * n :]
+    return abs(sum(recent[n:]) - sum(recent[:n])) / n
+
+
+class Region:
+    """A region R of an outcome subspace's partition, in normalised coordinates.
+
+    Holds the time-ordered goals, competences, strategies and policy lengths of the episodes
+    whose goal fell in it (children inherit them when the region is split).
+    """
+
+    __slots__ = ("low", "high", "goals", "competences", "strategies", "lengths", "per_strategy",
+                 "split_dim", "split_value", "children", "leaf_id")
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, n_strategies: int) -> None:
+        self.low = low
+        self.high = high
+        self.goals: list[np.ndarray] = []
+        self.competences: list[float] = []
+        self.strategies: list[int] = []
+        self.lengths: list[int] = []
+        self.per_strategy: list[tuple[list[float], list[int]]] = [
+            ([], []) for _ in range(n_strategies)
+        ]
+        self.split_dim = -1
+        self.split_value = 0.0
+        self.children: tuple[Region, Region] | None = None
+        self.leaf_id = -1
+
+    def __len__(self) -> int:
+        return len(self.competences)
+
+    def add(self, goal: np.ndarray, competence: float, strategy: int, length: int) -> None:
+        """Record one episode whose goal fell in this region."""
+        self.goals.append(goal)
+        self.competences.append(competence)
+        self.strategies.append(strategy)
+        self.lengths.append(length)
+        comps, lengths = self.per_strategy[strategy]
+        comps.append(competence)
+        lengths.append(length)
+
+    def child_for(self, goal: np.ndarray) -> Region:
+        """The child region containing ``goal`` (the region must be split)."""
+        assert self.children is not None
+        return self.children[0] if goal[self.split_dim] < self.split_value else self.children[1]
+
+
+@dataclass(frozen=True)
+class Selection:
+    """What the interest map chose for one episode: subspace, strategy, goal and selection mode."""
+
+    subspace: str
+    strategy: str
+    goal: np.ndarray
+    goal_normalized: np.ndarray
+    mode: int
+
+
+class InterestMap:
+    """The interest map R over several outcome subspaces and strategies.
+
+    Args:
+        spaces: the outcome subspaces Ω_i, by name.
+        strategies: strategy names.
+        costs: cost of each strategy (interest is divided by it); default 1.
+        available: for each subspace, the strategies that may be used on it (default: all).
+        config: the numbers of SPEC §3.
+    """
+
+    def __init__(
+        self,
+        spaces: Mapping[str, Box],
+        strategies: Sequence[str],
+        costs: Mapping[str, float] | None = None,
+        available: Mapping[str, Sequence[str]] | None = None,
+        config: InterestConfig | None = None,
+    ) -> None:
+        self.spaces = dict(spaces)
+        self.strategy_names = list(strategies)
+        self.config = config or InterestConfig()
+        self._subspace_names = list(self.spaces)
+        self._strategy_index = {s: i for i, s in enumerate(self.strategy_names)}
+        costs = dict(costs or {})
+        self._costs = np.array([float(costs.get(s, 1.0)) for s in self.strategy_names])
+        avail = available or {name: self.strategy_names for name in self.spaces}
+        self._available = np.zeros((len(self.spaces), len(self.strategy_names)), dtype=bool)
+        for i, name in enumerate(self._subspace_names):
+            for s in avail.get(name, ()):
+                self._available[i, self._strategy_index[s]] = True
+        self._mode2_pairs = np.argwhere(self._available)
+        if len(self._mode2_pairs) == 0:
+            raise ConfigError("interest map: no strategy is available on any subspace")
+        self.roots: dict[str, Region] = {}
+        self._leaves: list[tuple[int, Region]] = []
+        self._interest = np.zeros((16, len(self.strategy_names)))
+        for i, name in enumerate(self._subspace_names):
+            dim = self.spaces[name].dim
+            root = Region(np.zeros(dim), np.ones(dim), len(self.strategy_names))
+            self.roots[name] = root
+            self._add_leaf(i, root)
+
+    # -- bookkeeping -------------------------------------------------------------------------
+    def _add_leaf(self, subspace_index: int, region: Region) -> None:
+        region.leaf_id = len(self._leaves)
+        self._leaves.append((subspace_index, region))
+        if region.leaf_id >= len(self._interest):
+            bigger = np.zeros((2 * len(self._interest), self._interest.shape[1]))
+            bigger[: len(self._interest)] = self._interest
+            self._interest = bigger
+        self._refresh(region)
+
+    def _refresh(self, region: Region) -> None:
+        row = self._interest[region.leaf_id]
+        subspace_index = self._leaves[region.leaf_id][0]
+        window = self.config.window
+        for s, (comps, lengths) in enumerate(region.per_strategy):
+            if not self._available[subspace_index, s] or len(comps) < 2:
+                row[s] = 0.0
+                continue
+            value = progress(comps, window) / self._costs[s]
+            if self.config.divide_by_length:
+                recent = lengths[-window:]
+                value /= sum(recent) / len(recent)
+            row[s] = value
+
+    def leaf(self, subspace: str, goal_normalized: np.ndarray) -> Region:
+        """The leaf region of ``subspace`` that contains a normalised goal."""
+        region = self.roots[subspace]
+        while region.children is not None:
+            region = region.child_for(goal_normalized)
+        return region
+
+    def leaves(self, subspace: str | None = None) -> list[Region]:
+        """Current leaf regions (of one subspace, or all)."""
+        if subspace is None:
+            return [r for _, r in self._leaves]
+        i = self._subspace_names.index(subspace)
+        return [r for s, r in self._leaves if s == i]
+
+    def interest(self, region: Region, strategy: str) -> float:
+        """Current interest of (region, strategy)."""
+        return float(self._interest[region.leaf_id, self._strategy_index[strategy]])
+
+    def mean_interest(self) -> float:
+        """Mean interest over all leaves and available strategies (CHIME's model selection)."""
+        n = len(self._leaves)
+        values = self._interest[:n][self._available[[s for s, _ in self._leaves]]]
+        return float(values.mean()) if len(values) else 0.0
+
+    # -- update ------------------------------------------------------------------------------
+    def update(self, selection: Selection, competence: float, policy_length: int = 1) -> None:
+        """Record an episode's competence for its goal and strategy; split the region if full."""
+        strategy = self._strategy_index[selection.strategy]
+        goal = np.clip(selection.goal_normalized, 0.0, 1.0)
+        region = self.leaf(selection.subspace, goal)
+        region.add(goal, competence, strategy, policy_length)
+        self._refresh(region)
+        if len(region) > self.config.max_points:
+            self._split(region)
+
+    def _split(self, region: Region) -> None:
+        cut = self._best_cut(region)
+        if cut is None:
+            return
+        dim, value = cut
+        n_strat = len(self.strategy_names)
+        left_high, right_low = region.high.copy(), region.low.copy()
+        left_high[dim] = value
+        right_low[dim] = value
+        left = Region(region.low, left_high, n_strat)
+        right = Region(right_low, region.high, n_strat)
+        for g, c, s, n in zip(region.goals, region.competences, region.strategies, region.lengths,
+                              strict=True):
+            (left if g[dim] < value else right).add(g, c, s, n)
+        region.split_dim, region.split_value, region.children = dim, value, (left, right)
+        subspace_index = self._leaves[region.leaf_id][0]
+        # the left child takes the parent's leaf slot, the right child a new one
+        left.leaf_id = region.leaf_id
+        self._leaves[left.leaf_id] = (subspace_index, left)
+        self._refresh(left)
+        self._add_leaf(subspace_index, right)
+        region.leaf_id = -1
+
+    def _best_cut(self, region: Region) -> tuple[int, float] | None:
+        """The cut maximising (progress_left − progress_right)²·|left|·|right| (ties: balance)."""
+        goals = np.array(region.goals)
+        comps = np.array(region.competences)
+        cfg = self.config
+        quantiles = np.linspace(0.0, 1.0, cfg.n_cuts + 2)[1:-1]
+        best: tuple[float, float, int, float] | None = None
+        for dim in range(goals.shape[1]):
+            for value in np.unique(np.quantile(goals[:, dim], quantiles)):
+                if value - region.low[dim] < cfg.min_width or region.high[dim] - value < cfg.min_width:
+                    continue
+                mask = goals[:, dim] < value
+                n_left = int(mask.sum())
+                if n_left == 0 or n_left == len(comps):
+                    continue
+                pl = progress(comps[mask].tolist(), cfg.window)
+                pr = progress(comps[~mask].tolist(), cfg.window)
+                balance = n_left * (len(comps) - n_left)
+                key = ((pl - pr) ** 2 * balance, balance, dim, float(value))
+                if best is None or key[:2] > best[:2]:
+                    best = key
+        return None if best is None else (best[2], best[3])
+
+    # -- selection ---------------------------------------------------------------------------
+    def select(self, rng: np.random.Generator) -> Selection:
+        """Choose (subspace, strategy, goal) with SPEC §3's three modes."""
+        p1, p2, _ = self.config.mode_probabilities
+        u = rng.random()
+        mode = 1 if u < p1 else (2 if u < p1 + p2 else 3)
+        if mode != 2:
+            chosen = self._pick_interesting(rng)
+            if chosen is not None:
+                leaf_id, strategy = chosen
+                subspace_index, region = self._leaves[leaf_id]
+                if mode == 1:
+                    goal = region.low + rng.random(region.low.size) * (region.high - region.low)
+                else:
+                    goal = self._lowest_competence_goal(region, rng)
+                return self._selection(subspace_index, strategy, goal, mode)
+        subspace_index, strategy = self._mode2_pairs[rng.integers(len(self._mode2_pairs))]
+        dim = self.spaces[self._subspace_names[subspace_index]].dim
+        return self._selection(int(subspace_index), int(strategy), rng.random(dim), 2)
+
+    def _pick_interesting(self, rng: np.random.Generator) -> tuple[int, int] | None:
+        flat = self._interest[: len(self._leaves)].ravel()
+        k = min(self.config.top_regions, flat.size)
+        top = np.argpartition(flat, flat.size - k)[flat.size - k :]
+        weights = flat[top]
+        total = weights.sum()
+        if not total > 0:
+            return None
+        pick = np.searchsorted(np.cumsum(weights), rng.random() * total, side="right")
+        choice = int(top[min(int(pick), k - 1)])
+        return divmod(choice, self._interest.shape[1])
+
+    def _lowest_competence_goal(self, region: Region, rng: np.random.Generator) -> np.ndarray:
+        worst = region.goals[int(np.argmin(region.competences))]
+        noisy = worst + self.config.mode3_noise * rng.standard_normal(worst.size)
+        return np.clip(noisy, 0.0, 1.0)
+
+    def _selection(self, subspace_index: int, strategy: int, goal: np.ndarray, mode: int) -> Selection:
+        name = self._subspace_names[subspace_index]
+        return Selection(
+            subspace=name,
+            strategy=self.strategy_names[strategy],
+            goal=self.spaces[name].denormalize(goal),
+            goal_normalized=goal,
+            mode=mode,
+        )

@@ -1,0 +1,26 @@
+"""Learners: the SGIM-SAHT episode loop and its named configurations (SPEC §6)."""
+
+from saht.learners import configurations as _configurations  # noqa: F401 - registers learners
+from saht.learners.base import EpisodeLog, Learner, LearnerParams, NoGoals, UniformGoals
+from saht.learners.registry import (
+    LearnerSpec,
+    learner_spec,
+    make_learner,
+    register_learner,
+    registered_learners,
+    resolve_params,
+)
+
+__all__ = [
+    "EpisodeLog",
+    "Learner",
+    "LearnerParams",
+    "LearnerSpec",
+    "NoGoals",
+    "UniformGoals",
+    "learner_spec",
+    "make_learner",
+    "register_learner",
+    "registered_learners",
+    "resolve_params",
+]

@@ -1,0 +1,313 @@
+"""The SGIM-SAHT episode loop (the paper's Algorithm 1, SPEC §2), shared by every learner.
+
+Each episode: select a goal ω_g, a subspace and a strategy σ; build a feature sequence l_f with σ;
+execute it primitive after primitive, observing the outcomes of every prefix; store them in the
+episodic memory; update the competence and the interest map. Evaluation, progress display,
+logging and checkpoints are callbacks (:mod:`saht.callbacks`), not part of the loop.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from saht.competence import competence
+from saht.envs.base import Environment, Outcomes
+from saht.envs.checker import validate_outcomes
+from saht.errors import ConfigError, EnvironmentFailure
+from saht.interest import InterestConfig, Selection
+from saht.memory import EpisodicMemory, GrowingArray
+from saht.strategies.base import FeatureSequence, Strategy
+
+if TYPE_CHECKING:
+    from saht.callbacks import Callback
+
+__all__ = ["LearnerParams", "GoalSource", "UniformGoals", "NoGoals", "Learner", "EpisodeLog"]
+
+
+@dataclass(frozen=True)
+class LearnerParams:
+    """Hyper-parameters of the episode loop and its strategies (SPEC §3-4 defaults).
+
+    Attributes:
+        max_policy_length: n_max, the longest complex policy (1: primitives only).
+        gamma: γ, cost of policy length in competence and inverse look-ups (SGIM-PB: 1.2).
+        exploration_noise: σ of the Gaussian perturbation, as a fraction of each primitive
+            dimension's range.
+        random_neighbours: neighbours whose mean distance sets the probability of random
+            exploration.
+        random_error, random_scale: centre and scale of that distance in the sigmoid rule.
+        candidates: nearest outcomes among which the cost-weighted inverse look-up chooses.
+        window, max_points, n_cuts, min_width, top_regions, mode_probabilities, mode3_noise,
+            divide_by_length: the interest map's numbers (see :class:`InterestConfig`).
+        teacher_cost: cost of asking a teacher (interest is divided by it).
+        n_demonstrations: demonstrations each teacher holds.
+        teacher_noise: noise (fraction of range) added when repeating a demonstration.
+        procedure_noise: noise (fraction of the outcome space) on a best known procedure.
+    """
+
+    max_policy_length: int = 1
+    gamma: float = 1.0
+    exploration_noise: float = 0.05
+    random_neighbours: int = 5
+    random_error: float = 0.02
+    random_scale: float = 0.01
+    candidates: int = 10
+    window: int = 20
+    max_points: int = 50
+    n_cuts: int = 20
+    min_width: float = 0.05
+    top_regions: int = 10
+    mode_probabilities: tuple[float, float, float] = (0.6, 0.2, 0.2)
+    mode3_noise: float = 0.05
+    divide_by_length: bool = False
+    teacher_cost: float = 10.0
+    n_demonstrations: int = 200
+    teacher_noise: float = 0.01
+    procedure_noise: float = 0.05
+
+    def __post_init__(self) -> None:
+        checks = {
+            "max_policy_length": self.max_policy_length >= 1,
+            "gamma": self.gamma >= 1.0,
+            "exploration_noise": self.exploration_noise >= 0,
+            "random_neighbours": self.random_neighbours >= 1,
+            "random_scale": self.random_scale > 0,
+            "candidates": self.candidates >= 1,
+            "teacher_cost": self.teacher_cost > 0,
+            "n_demonstrations": self.n_demonstrations >= 1,
+            "teacher_noise": self.teacher_noise >= 0,
+            "procedure_noise": self.procedure_noise >= 0,
+        }
+        for key, ok in checks.items():
+            if not ok:
+                raise ConfigError(f"learner parameter {key}={getattr(self, key)!r} is out of range")
+        self.interest_config()  # validates the interest map's numbers
+
+    def interest_config(self) -> InterestConfig:
+        """The interest map's configuration taken from these parameters."""
+        names = {f.name for f in dataclasses.fields(InterestConfig)}
+        return InterestConfig(**{k: v for k, v in dataclasses.asdict(self).items() if k in names})
+
+
+class GoalSource(Protocol):
+    """Chooses each episode's goal, subspace and strategy, and learns from its competence."""
+
+    def select(self, rng: np.random.Generator) -> Selection:
+        """Choose the next episode's (subspace, strategy, goal)."""
+
+    def update(self, selection: Selection, competence: float, policy_length: int) -> None:
+        """Record the episode's competence."""
+
+
+class UniformGoals:
+    """Random goal babbling: a uniformly chosen subspace and a uniform goal in it, no interest."""
+
+    def __init__(self, spaces: dict, strategy: str) -> None:
+        self.spaces = dict(spaces)
+        self._names = list(self.spaces)
+        self.strategy = strategy
+
+    def select(self, rng: np.random.Generator) -> Selection:
+        """A uniform goal in a uniformly chosen subspace."""
+        name = self._names[int(rng.integers(len(self._names)))] if len(self._names) > 1 else self._names[0]
+        u = rng.random(self.spaces[name].dim)
+        return Selection(name, self.strategy, self.spaces[name].denormalize(u), u, 2)
+
+    def update(self, selection: Selection, competence: float, policy_length: int) -> None:
+        """Random goal babbling keeps no interest."""
+
+
+class NoGoals:
+    """Motor babbling: no goal at all, always the same goal-less strategy."""
+
+    def __init__(self, strategy: str) -> None:
+        self.strategy = strategy
+
+    def select(self, rng: np.random.Generator) -> Selection:
+        """A selection with no subspace and no goal."""
+        return Selection(None, self.strategy, None, None, 0)  # type: ignore[arg-type]
+
+    def update(self, selection: Selection, competence: float, policy_length: int) -> None:
+        """Nothing to learn without goals."""
+
+
+class EpisodeLog:
+    """Per-episode records: goal subspace, strategy, policy length, procedure, competence, mode."""
+
+    def __init__(self, subspaces: Sequence[str], strategies: Sequence[str]) -> None:
+        self.subspaces = list(subspaces)
+        self.strategies = list(strategies)
+        self.procedures: list[str] = []
+        self._procedure_ids: dict[str, int] = {}
+        self.goal_subspace = GrowingArray((), dtype=np.int16)
+        self.strategy = GrowingArray((), dtype=np.int16)
+        self.policy_length = GrowingArray((), dtype=np.int16)
+        self.procedure = GrowingArray((), dtype=np.int16)
+        self.competence = GrowingArray(())
+        self.mode = GrowingArray((), dtype=np.int8)
+        self.failed = GrowingArray((), dtype=bool)
+        self._sub_ids = {name: i for i, name in enumerate(self.subspaces)}
+        self._strat_ids = {name: i for i, name in enumerate(self.strategies)}
+
+    def __len__(self) -> int:
+        return len(self.strategy)
+
+    def procedure_id(self, label: str | None) -> int:
+        """Index of a procedure type label such as ``"object1+object2"`` (-1 for none)."""
+        if label is None:
+            return -1
+        if label not in self._procedure_ids:
+            self._procedure_ids[label] = len(self.procedures)
+            self.procedures.append(label)
+        return self._procedure_ids[label]
+
+    def append(self, selection: Selection, length: int, procedure: str | None, comp: float,
+               failed: bool) -> None:
+        """Record one episode."""
+        self.goal_subspace.append(-1 if selection.subspace is None else self._sub_ids[selection.subspace])
+        self.strategy.append(self._strat_ids[selection.strategy])
+        self.policy_length.append(length)
+        self.procedure.append(self.procedure_id(procedure))
+        self.competence.append(comp)
+        self.mode.append(selection.mode)
+        self.failed.append(failed)
+
+
+class Learner:
+    """An SGIM-SAHT learner: the episode loop configured with strategies and a goal source.
+
+    Args:
+        env: the environment.
+        strategies: the strategies σ_1..σ_n it may use.
+        goals: a factory ``(learner) -> GoalSource`` (e.g. an interest map over the subspaces).
+        params: hyper-parameters.
+        seed: the run's seed; the same seed and parameters give bit-identical runs.
+        name: the learner's registered name.
+    """
+
+    def __init__(
+        self,
+        env: Environment,
+        strategies: Sequence[Strategy],
+        goals,  # noqa: ANN001 - Callable[[Learner], GoalSource]
+        params: LearnerParams | None = None,
+        seed: int = 0,
+        name: str = "learner",
+    ) -> None:
+        self.env = env
+        self.params = params or LearnerParams()
+        self.seed = int(seed)
+        self.name = name
+        learner_seq, env_seq = np.random.SeedSequence(self.seed).spawn(2)
+        self.rng = np.random.default_rng(learner_seq)
+        self._env_seed = int(env_seq.generate_state(1)[0])
+        self.strategies = {s.name: s for s in strategies}
+        for strategy in strategies:
+            strategy.bind(self)
+        self.memory = EpisodicMemory(
+            env.policy_space, env.outcome_spaces, self.params.max_policy_length
+        )
+        self.goals: GoalSource = goals(self)
+        self.log = EpisodeLog(env.subspace_names, list(self.strategies))
+        self.episode = 0
+        self.failed_episodes = 0
+        self.last_failure: str | None = None
+        self._noise_scale = self.params.exploration_noise * env.policy_space.range
+        self._needs_reset = True
+
+    # -- the loop ----------------------------------------------------------------------------
+    def learn(self, n_episodes: int, callbacks: Iterable[Callback] = ()) -> Learner:
+        """Run episodes until ``n_episodes`` have been done in total, calling the callbacks."""
+        callbacks = list(callbacks)
+        for callback in callbacks:
+            callback.on_start(self)
+        while self.episode < n_episodes:
+            self.step()
+            for callback in callbacks:
+                callback.on_episode(self)
+        for callback in callbacks:
+            callback.on_end(self)
+        return self
+
+    def step(self) -> None:
+        """One SGIM-SAHT episode: select, build, execute, store, update."""
+        selection = self.goals.select(self.rng)
+        sequence = self.strategies[selection.strategy].build(selection.subspace, selection.goal)
+        try:
+            prefix_outcomes = self.execute(sequence.policy)
+        except EnvironmentFailure as failure:
+            self._record_failure(selection, sequence, failure)
+            return
+        self.memory.add(sequence.policy, prefix_outcomes)
+        self.after_store(selection, sequence, prefix_outcomes)
+        length = len(sequence.policy)
+        comp = self.competence(selection, prefix_outcomes[-1], length)
+        if selection.subspace is not None:
+            self.goals.update(selection, comp, length)
+        self.log.append(selection, length, self.procedure_label(sequence), comp, False)
+        self.episode += 1
+
+    def execute(self, policy: np.ndarray) -> list[Outcomes]:
+        """Run a complex policy primitive after primitive; return the outcomes of every prefix.
+
+        Raises:
+            EnvironmentFailure: the environment raised or returned an invalid outcome.
+        """
+        env = self.env
+        if self._needs_reset or self.episode % env.reset_every == 0:
+            env.reset(seed=self._env_seed if self._needs_reset and self.episode == 0 else None)
+            self._needs_reset = False
+        env.begin_episode()
+        outcomes = []
+        for primitive in policy:
+            try:
+                result = env.execute(primitive)
+            except EnvironmentFailure:
+                raise
+            except Exception as err:  # noqa: BLE001 - a user's environment may raise anything
+                raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
+            outcomes.append(validate_outcomes(env, result))
+        return outcomes
+
+    def _record_failure(self, selection: Selection, sequence: FeatureSequence,
+                        failure: EnvironmentFailure) -> None:
+        self.failed_episodes += 1
+        self.last_failure = str(failure)
+        self._needs_reset = True
+        self.log.append(selection, len(sequence.policy), self.procedure_label(sequence), 0.0, True)
+        self.episode += 1
+
+    # -- hooks for subclasses ------------------------------------------------------------------
+    def competence(self, selection: Selection, outcomes: Outcomes, length: int) -> float:
+        """competence(ω_g, ω) of the episode (NaN for goal-less episodes)."""
+        if selection.subspace is None:
+            return float("nan")
+        space = self.env.outcome_spaces[selection.subspace]
+        return competence(space, selection.goal, outcomes.get(selection.subspace), length,
+                          self.params.gamma)
+
+    def after_store(self, selection: Selection, sequence: FeatureSequence,
+                    prefix_outcomes: list[Outcomes]) -> None:
+        """Called after an episode is stored (e.g. to store procedures). Default: nothing."""
+
+    @staticmethod
+    def procedure_label(sequence: FeatureSequence) -> str | None:
+        """``"object1+object2"`` for a procedure over those subspaces, None for none."""
+        if sequence.procedure is None:
+            return None
+        return "+".join(part[0] for part in sequence.procedure)
+
+    # -- helpers for strategies and evaluation -------------------------------------------------
+    def perturb(self, policy: np.ndarray) -> np.ndarray:
+        """Add exploration noise to every primitive of a policy, kept inside Π."""
+        noisy = policy + self._noise_scale * self.rng.standard_normal(policy.shape)
+        return np.clip(noisy, self.env.policy_space.low, self.env.policy_space.high)
+
+    def best_policy(self, subspace: str, goal: np.ndarray) -> np.ndarray | None:
+        """The learner's best policy for ``goal``, without exploration noise (for evaluation)."""
+        return self.memory.best_policy(subspace, goal, self.params.gamma, self.params.candidates)

@@ -1,0 +1,133 @@
+"""Registry of learners by name (STYLE 7): ``make_learner("sagg-riac", env, seed=0)``."""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from saht.envs.base import Environment
+from saht.errors import ConfigError
+from saht.learners.base import Learner, LearnerParams
+
+__all__ = ["LearnerSpec", "register_learner", "make_learner", "learner_spec", "registered_learners",
+           "resolve_params"]
+
+PARAM_NAMES = tuple(f.name for f in dataclasses.fields(LearnerParams))
+
+
+@dataclass(frozen=True)
+class LearnerSpec:
+    """A registered learner: how to build it, its default parameters and the ones it uses.
+
+    Attributes:
+        name: registered name, e.g. ``"sgim-pb"``.
+        build: ``(env, params, seed) -> Learner``.
+        description: one line for ``saht learners``.
+        defaults: parameter values that differ from :class:`LearnerParams`' defaults.
+        parameters: names of the parameters this learner uses (others are rejected).
+        requires: environment capabilities needed (e.g. ``"teachers"``, ``"observe"``).
+    """
+
+    name: str
+    build: Callable[[Environment, LearnerParams, int], Learner]
+    description: str
+    defaults: dict[str, Any] = field(default_factory=dict)
+    parameters: tuple[str, ...] = PARAM_NAMES
+    requires: tuple[str, ...] = ()
+
+
+_LEARNERS: dict[str, LearnerSpec] = {}
+
+
+def register_learner(spec: LearnerSpec) -> None:
+    """Register a learner configuration under ``spec.name``."""
+    unknown = set(spec.defaults) - set(PARAM_NAMES)
+    if unknown:
+        raise ConfigError(f"learner {spec.name!r}: unknown default parameters {sorted(unknown)}")
+    _LEARNERS[spec.name] = spec
+
+
+def registered_learners() -> dict[str, LearnerSpec]:
+    """All registered learners, by name."""
+    return dict(_LEARNERS)
+
+
+def learner_spec(name: str) -> LearnerSpec:
+    """The spec of a registered learner, or a ConfigError listing valid names."""
+    if name not in _LEARNERS:
+        hint = difflib.get_close_matches(name, list(_LEARNERS), n=1)
+        extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+        raise ConfigError(f"unknown learner {name!r}{extra}; valid: {', '.join(sorted(_LEARNERS))}")
+    return _LEARNERS[name]
+
+
+def _coerce(key: str, value: Any, default: Any) -> Any:
+    """Convert a user-given value to the type of the parameter's default, or raise ConfigError."""
+    try:
+        if isinstance(default, bool):
+            if isinstance(value, str) and value.lower() in ("true", "false", "1", "0"):
+                return value.lower() in ("true", "1")
+            if isinstance(value, bool):
+                return value
+            raise TypeError
+        if isinstance(default, int):
+            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+                raise TypeError
+            return int(value)
+        if isinstance(default, float):
+            if isinstance(value, bool):
+                raise TypeError
+            return float(value)
+        if isinstance(default, tuple):
+            items = value.split(",") if isinstance(value, str) else list(value)
+            return tuple(float(v) for v in items)
+    except (TypeError, ValueError, AttributeError):
+        raise ConfigError(
+            f"learner parameter {key!r} must be of type {type(default).__name__}, got {value!r}"
+        ) from None
+    return value
+
+
+def resolve_params(name: str, overrides: dict[str, Any] | None = None) -> LearnerParams:
+    """The learner's parameters: LearnerParams defaults, then its own, then ``overrides``."""
+    spec = learner_spec(name)
+    base = LearnerParams()
+    values = dict(spec.defaults)
+    for key, value in (overrides or {}).items():
+        if key not in spec.parameters:
+            raise ConfigError(
+                f"unknown parameter {key!r} for learner {name!r}; valid: {', '.join(spec.parameters)}"
+            )
+        values[key] = _coerce(key, value, getattr(base, key))
+    return LearnerParams(**values)
+
+
+def make_learner(
+    name: str, env: Environment, seed: int = 0, params: dict[str, Any] | None = None
+) -> Learner:
+    """Build the registered learner ``name`` on ``env`` with the given seed and parameters.
+
+    Raises:
+        ConfigError: unknown learner or parameter, a bad value, or an environment lacking
+            what the learner needs (e.g. teachers).
+    """
+    spec = learner_spec(name)
+    resolved = resolve_params(name, params)
+    for capability in spec.requires:
+        if not _env_has(env, capability):
+            raise ConfigError(
+                f"learner {name!r} needs an environment with {capability}; "
+                f"{type(env).__name__} has none"
+            )
+    return spec.build(env, resolved, int(seed))
+
+
+def _env_has(env: Environment, capability: str) -> bool:
+    if capability == "teachers":
+        return hasattr(env, "policy_demonstrations") and hasattr(env, "teacher_subspaces")
+    if capability == "observe":
+        return type(env).observe is not Environment.observe
+    return hasattr(env, capability)

@@ -1,0 +1,321 @@
+"""Episodic memory of SGIM-SAHT: every executed policy prefix and the outcomes it reached.
+
+One data point is stored per executed prefix π_1..π_k of a complex policy (SPEC §2), with its
+length k. Each outcome subspace Ω_i has its own nearest-neighbour index over the (normalised)
+outcomes reached in it, so inverse look-ups ("which known policy reached nearest ω_g?") stay cheap
+as memory grows to 10^6 points: a scipy cKDTree over older points, rebuilt every few thousand
+inserts, plus a brute-force buffer of recent ones (PERF-NOTES). Storage is preallocated arrays
+that double when full; nothing copies the whole memory per episode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from saht.spaces import Box
+
+__all__ = ["GrowingArray", "NearestNeighbourIndex", "PolicyIndex", "EpisodicMemory"]
+
+
+class GrowingArray:
+    """A preallocated array of rows that doubles its capacity when full (amortised O(1) append)."""
+
+    def __init__(self, row_shape: tuple[int, ...] = (), dtype: type = float, capacity: int = 1024):
+        self._data = np.empty((max(1, capacity), *row_shape), dtype=dtype)
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def data(self) -> np.ndarray:
+        """A view of the rows stored so far (no copy)."""
+        return self._data[: self._n]
+
+    def append(self, row: np.ndarray | float | int) -> int:
+        """Store one row; return its index."""
+        if self._n == len(self._data):
+            self._grow(self._n + 1)
+        self._data[self._n] = row
+        self._n += 1
+        return self._n - 1
+
+    def extend(self, rows: np.ndarray) -> None:
+        """Store several rows at once."""
+        rows = np.asarray(rows, dtype=self._data.dtype)
+        if self._n + len(rows) > len(self._data):
+            self._grow(self._n + len(rows))
+        self._data[self._n : self._n + len(rows)] = rows
+        self._n += len(rows)
+
+    def _grow(self, needed: int) -> None:
+        capacity = max(needed, 2 * len(self._data))
+        bigger = np.empty((capacity, *self._data.shape[1:]), dtype=self._data.dtype)
+        bigger[: self._n] = self._data[: self._n]
+        self._data = bigger
+
+
+class NearestNeighbourIndex:
+    """Exact k-nearest-neighbour index over a growing set of low-dimensional points.
+
+    Points up to ``n_tree`` live in a cKDTree; newer ones in a brute-force buffer. The tree is
+    rebuilt when the buffer exceeds ``rebuild_factor·√n`` points (at least ``min_buffer``, at most
+    ``max_buffer``), which keeps both the amortised rebuild cost and the buffer scan small.
+
+    Args:
+        dim: dimension of the points.
+        min_buffer, max_buffer, rebuild_factor: the rebuild schedule (see above).
+    """
+
+    def __init__(
+        self, dim: int, min_buffer: int = 256, max_buffer: int = 8192, rebuild_factor: float = 8.0
+    ) -> None:
+        self.dim = dim
+        self.min_buffer = min_buffer
+        self.max_buffer = max_buffer
+        self.rebuild_factor = rebuild_factor
+        self._points = GrowingArray((dim,))
+        self._tree: cKDTree | None = None
+        self._n_tree = 0
+        self._buffer_limit = min_buffer
+
+    def __len__(self) -> int:
+        return len(self._points)
+
+    @property
+    def points(self) -> np.ndarray:
+        """All points, in insertion order (a view)."""
+        return self._points.data
+
+    def add(self, point: np.ndarray) -> int:
+        """Insert one point; return its index."""
+        index = self._points.append(point)
+        if index + 1 - self._n_tree > self._buffer_limit:
+            self._rebuild()
+        return index
+
+    def extend(self, points: np.ndarray) -> None:
+        """Insert several points."""
+        self._points.extend(points)
+        if len(self._points) - self._n_tree > self._buffer_limit:
+            self._rebuild()
+
+    def _rebuild(self) -> None:
+        n = len(self._points)
+        self._tree = cKDTree(self._points.data.copy(), balanced_tree=False, compact_nodes=False)
+        self._n_tree = n
+        limit = int(self.rebuild_factor * math.sqrt(n))
+        self._buffer_limit = min(self.max_buffer, max(self.min_buffer, limit))
+
+    def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest points to ``q``: (Euclidean distances, indices), nearest first.
+
+        Returns fewer than ``k`` when the index holds fewer points.
+        """
+        n = len(self._points)
+        k = min(k, n)
+        if k == 0:
+            return np.empty(0), np.empty(0, dtype=np.intp)
+        buffer = self._points.data[self._n_tree :]
+        diff = buffer - q
+        buf_d2 = np.einsum("ij,ij->i", diff, diff)
+        if len(buf_d2) > k:
+            keep = np.argpartition(buf_d2, k - 1)[:k]
+            buf_d2, buf_i = buf_d2[keep], keep + self._n_tree
+        else:
+            buf_i = np.arange(self._n_tree, n)
+        if self._tree is not None:
+            kt = min(k, self._n_tree)
+            tree_d, tree_i = self._tree.query(q, k=kt)
+            tree_d, tree_i = np.atleast_1d(tree_d), np.atleast_1d(tree_i)
+            d2 = np.concatenate([tree_d * tree_d, buf_d2])
+            idx = np.concatenate([tree_i, buf_i])
+        else:
+            d2, idx = buf_d2, buf_i
+        order = np.lexsort((idx, d2))[:k]
+        return np.sqrt(d2[order]), idx[order]
+
+    def query_batch(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """``query`` for each row of ``queries``: arrays of shape (m, k') with k' = min(k, n)."""
+        results = [self.query(q, k) for q in np.asarray(queries, dtype=float)]
+        return np.array([r[0] for r in results]), np.array([r[1] for r in results])
+
+
+class PolicyIndex:
+    """Nearest neighbours over primitive parameter vectors (20-60 dimensions).
+
+    Trees lose in these dimensions (PERF-NOTES), so this is a float32 brute-force scan with
+    cached squared norms, whose best candidates are re-ranked exactly in float64.
+    """
+
+    def __init__(self, dim: int) -> None:
+        self.dim = dim
+        self._exact = GrowingArray((dim,))
+        self._f32 = GrowingArray((dim,), dtype=np.float32)
+        self._norms = GrowingArray((), dtype=np.float32)
+
+    def __len__(self) -> int:
+        return len(self._exact)
+
+    def add(self, primitive: np.ndarray) -> int:
+        """Insert one primitive; return its index."""
+        self._f32.append(primitive)
+        self._norms.append(float(np.dot(primitive, primitive)))
+        return self._exact.append(primitive)
+
+    def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest primitives to ``q``: (distances, indices), nearest first."""
+        n = len(self._exact)
+        k = min(k, n)
+        if k == 0:
+            return np.empty(0), np.empty(0, dtype=np.intp)
+        q32 = np.asarray(q, dtype=np.float32)
+        approx = self._norms.data - 2.0 * (self._f32.data @ q32)
+        n_cand = min(n, max(4 * k, k + 16))
+        cand = np.argpartition(approx, n_cand - 1)[:n_cand] if n_cand < n else np.arange(n)
+        diff = self._exact.data[cand] - q
+        d2 = np.einsum("ij,ij->i", diff, diff)
+        order = np.lexsort((cand, d2))[:k]
+        return np.sqrt(d2[order]), cand[order]
+
+
+class _SubspaceMemory:
+    """Outcomes reached in one subspace Ω_i: normalised points, their data points and index."""
+
+    def __init__(self, space: Box) -> None:
+        self.space = space
+        self.index = NearestNeighbourIndex(space.dim)
+        self.point_ids = GrowingArray((), dtype=np.int64)
+
+    def add(self, outcome: np.ndarray, point_id: int) -> None:
+        self.index.add(self.space.normalize(outcome))
+        self.point_ids.append(point_id)
+
+
+class EpisodicMemory:
+    """The learner's episodic memory: policies, procedures and the outcomes of every prefix.
+
+    Args:
+        policy_space: the primitive space Π.
+        outcome_spaces: the outcome subspaces Ω_i, by name.
+        max_policy_length: n_max, the longest complex policy that will be stored.
+    """
+
+    def __init__(self, policy_space: Box, outcome_spaces: dict[str, Box], max_policy_length: int):
+        self.policy_space = policy_space
+        self.outcome_spaces = dict(outcome_spaces)
+        self.max_policy_length = max_policy_length
+        shape = (max_policy_length, policy_space.dim)
+        self._policies = GrowingArray(shape)
+        self._policy_lengths = GrowingArray((), dtype=np.int64)
+        self._point_policy = GrowingArray((), dtype=np.int64)
+        self._point_length = GrowingArray((), dtype=np.int64)
+        self._subspaces = {name: _SubspaceMemory(box) for name, box in outcome_spaces.items()}
+        self._primitive_index: PolicyIndex | None = None
+        self.procedures: dict[str, list[tuple[int, object]]] = {}
+
+    @property
+    def n_episodes(self) -> int:
+        """Number of stored policies (one per episode)."""
+        return len(self._policies)
+
+    @property
+    def n_points(self) -> int:
+        """Number of stored data points (one per executed prefix)."""
+        return len(self._point_policy)
+
+    def n_outcomes(self, subspace: str) -> int:
+        """Number of outcomes stored in ``subspace``."""
+        return len(self._subspaces[subspace].index)
+
+    def add(self, policy: np.ndarray, prefix_outcomes: Sequence[dict[str, np.ndarray]]) -> int:
+        """Store an executed policy and the outcomes after each of its prefixes; return its row.
+
+        ``prefix_outcomes[k]`` are the outcomes of the prefix of length k + 1.
+        """
+        n = len(policy)
+        padded = np.zeros((self.max_policy_length, self.policy_space.dim))
+        padded[:n] = policy
+        row = self._policies.append(padded)
+        self._policy_lengths.append(n)
+        for k, outcomes in enumerate(prefix_outcomes):
+            point_id = self._point_policy.append(row)
+            self._point_length.append(k + 1)
+            for name, outcome in outcomes.items():
+                self._subspaces[name].add(outcome, point_id)
+        if self._primitive_index is not None:
+            for primitive in policy:
+                self._primitive_index.add(primitive)
+        return row
+
+    def policy(self, row: int) -> np.ndarray:
+        """The complex policy stored at ``row``, shape ``(n, N)``."""
+        return self._policies.data[row, : self._policy_lengths.data[row]].copy()
+
+    def point_policy(self, point_id: int) -> np.ndarray:
+        """The prefix policy of data point ``point_id``, shape ``(k, N)``."""
+        row = self._point_policy.data[point_id]
+        return self._policies.data[row, : self._point_length.data[point_id]].copy()
+
+    def point_lengths(self, point_ids: np.ndarray) -> np.ndarray:
+        """Policy lengths of data points."""
+        return self._point_length.data[point_ids]
+
+    def outcomes(self, subspace: str) -> np.ndarray:
+        """All outcomes stored in ``subspace``, normalised, in insertion order (a view)."""
+        return self._subspaces[subspace].index.points
+
+    def outcome_point_ids(self, subspace: str) -> np.ndarray:
+        """The data point of each stored outcome of ``subspace`` (a view)."""
+        return self._subspaces[subspace].point_ids.data
+
+    def nearest(self, subspace: str, goal: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """k nearest stored outcomes to ``goal`` (raw units) in ``subspace``.
+
+        Returns:
+            (normalised distances divided by √dim, outcome indices in ``subspace``).
+        """
+        sub = self._subspaces[subspace]
+        dist, idx = sub.index.query(sub.space.normalize(goal), k)
+        return dist / math.sqrt(sub.space.dim), idx
+
+    def best_point(
+        self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10
+    ) -> tuple[int, float] | None:
+        """Inverse look-up: the data point minimising ‖ω − ω_g‖·γ^n among the k nearest outcomes.
+
+        Returns:
+            (data point id, its cost-weighted normalised distance), or None if ``subspace``
+            holds no outcome yet.
+        """
+        dist, idx = self.nearest(subspace, goal, k if gamma != 1.0 else 1)
+        if len(idx) == 0:
+            return None
+        point_ids = self._subspaces[subspace].point_ids.data[idx]
+        if gamma != 1.0:
+            dist = dist * gamma ** self._point_length.data[point_ids]
+            best = int(np.argmin(dist))
+        else:
+            best = 0
+        return int(point_ids[best]), float(dist[best])
+
+    def best_policy(
+        self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10
+    ) -> np.ndarray | None:
+        """The stored (prefix) policy whose outcome best reaches ``goal`` (see :meth:`best_point`)."""
+        found = self.best_point(subspace, goal, gamma, k)
+        return None if found is None else self.point_policy(found[0])
+
+    def nearest_primitives(self, primitive: np.ndarray, k: int = 1) -> np.ndarray:
+        """The k stored primitives nearest ``primitive`` (the index over policies, built lazily)."""
+        if self._primitive_index is None:
+            self._primitive_index = PolicyIndex(self.policy_space.dim)
+            for row in range(self.n_episodes):
+                for primitive_row in self.policy(row):
+                    self._primitive_index.add(primitive_row)
+        _, idx = self._primitive_index.query(primitive, k)
+        return self._primitive_index._exact.data[idx].copy()

@@ -1,0 +1,195 @@
+"""Figures of SPEC §8 from runs: error curves with seed bands, strategy and policy-length choice,
+the procedure-use matrix (the discovered hierarchy)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from saht.errors import ConfigError  # noqa: E402
+
+__all__ = ["write_run_figures", "plot_runs", "read_evaluation", "plot_strategy_choice",
+           "plot_policy_lengths", "plot_procedure_matrix"]
+
+
+def read_evaluation(run_dir: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """evaluation.csv of a run: test set → (episodes, mean errors)."""
+    path = Path(run_dir) / "evaluation.csv"
+    if not path.is_file():
+        raise ConfigError(f"{run_dir} is not a run directory: it has no evaluation.csv")
+    curves: dict[str, list[tuple[int, float]]] = defaultdict(list)
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            curves[row["subspace"]].append((int(row["episode"]), float(row["mean_error"])))
+    return {k: (np.array([e for e, _ in v]), np.array([m for _, m in v])) for k, v in curves.items()}
+
+
+def _grid(n: int) -> tuple[plt.Figure, np.ndarray]:
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    return fig, axes.ravel()
+
+
+def plot_evaluation(results, path: Path, title: str) -> None:  # noqa: ANN001
+    """Mean error per test set vs episodes for one run."""
+    curves: dict[str, list[tuple[int, float]]] = defaultdict(list)
+    for r in results:
+        curves[r.test_set].append((r.episode, r.mean_error))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, points in curves.items():
+        ax.plot([e for e, _ in points], [m for _, m in points], marker=".", label=name)
+    ax.set_xlabel("episodes")
+    ax.set_ylabel("mean error (normalised)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_strategy_choice(learner, path: Path, bins: int = 20) -> None:  # noqa: ANN001
+    """Share of each strategy over time, per goal subspace (which strategy for which task)."""
+    log = learner.log
+    sub, strat = log.goal_subspace.data, log.strategy.data
+    names = [n for i, n in enumerate(log.subspaces) if np.any(sub == i)]
+    if not names:
+        return
+    edges = np.linspace(0, len(strat), bins + 1).astype(int)
+    fig, axes = _grid(len(names))
+    for ax, name in zip(axes, names, strict=False):
+        mask = sub == log.subspaces.index(name)
+        centres, shares = [], []
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+            window = strat[lo:hi][mask[lo:hi]]
+            counts = np.bincount(window, minlength=len(log.strategies))
+            shares.append(counts / max(1, counts.sum()))
+            centres.append((lo + hi) / 2)
+        shares_arr = np.array(shares)
+        ax.stackplot(centres, shares_arr.T, labels=log.strategies)
+        ax.set_title(f"goals in {name}")
+        ax.set_xlabel("episodes")
+        ax.set_ylim(0, 1)
+    axes[0].set_ylabel("strategy share")
+    axes[0].legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_policy_lengths(learner, path: Path) -> None:  # noqa: ANN001
+    """Histogram of the policy length chosen per goal subspace (the paper's Fig. 7)."""
+    log = learner.log
+    sub, length = log.goal_subspace.data, log.policy_length.data
+    names = [n for i, n in enumerate(log.subspaces) if np.any(sub == i)]
+    if not names:
+        return
+    n_max = int(length.max()) if len(length) else 1
+    fig, axes = _grid(len(names))
+    for ax, name in zip(axes, names, strict=False):
+        lengths = length[sub == log.subspaces.index(name)]
+        counts = np.bincount(lengths, minlength=n_max + 1)[1:]
+        ax.bar(np.arange(1, n_max + 1), counts / max(1, counts.sum()))
+        ax.set_title(f"{name} (median {int(np.median(lengths))})")
+        ax.set_xlabel("policy length")
+        ax.set_xticks(np.arange(1, n_max + 1))
+    axes[0].set_ylabel("share of episodes")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def procedure_matrix(learner) -> tuple[list[str], list[str], np.ndarray]:  # noqa: ANN001
+    """Counts of procedure types (rows, e.g. ``object1+object2``) used per goal subspace (columns)."""
+    log = learner.log
+    proc, sub = log.procedure.data, log.goal_subspace.data
+    counts = np.zeros((len(log.procedures), len(log.subspaces)), dtype=int)
+    used = (proc >= 0) & (sub >= 0)
+    np.add.at(counts, (proc[used], sub[used]), 1)
+    return list(log.procedures), list(log.subspaces), counts
+
+
+def plot_procedure_matrix(learner, path: Path) -> None:  # noqa: ANN001
+    """The procedure-use matrix: which subspace pairs are used to reach which subspace."""
+    rows, cols, counts = procedure_matrix(learner)
+    if not rows:
+        return
+    share = counts / np.maximum(1, counts.sum(axis=0, keepdims=True))
+    fig, ax = plt.subplots(figsize=(1.2 * len(cols) + 2, 0.35 * len(rows) + 1.5))
+    image = ax.imshow(share, cmap="viridis", aspect="auto", vmin=0, vmax=max(1e-9, share.max()))
+    ax.set_xticks(range(len(cols)), cols)
+    ax.set_yticks(range(len(rows)), rows)
+    ax.set_xlabel("goal subspace")
+    ax.set_ylabel("procedure")
+    fig.colorbar(image, ax=ax, label="share of the subspace's procedures")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_run_figures(run_dir: Path, learner, results) -> None:  # noqa: ANN001
+    """All figures of one run into ``run_dir/figures``."""
+    figures = Path(run_dir) / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    plot_evaluation(results, figures / "evaluation.png",
+                    f"{learner.name} on {type(learner.env).__name__}, seed {learner.seed}")
+    if len(learner.log.strategies) > 1:
+        plot_strategy_choice(learner, figures / "strategies.png")
+    if learner.params.max_policy_length > 1:
+        plot_policy_lengths(learner, figures / "policy_lengths.png")
+    plot_procedure_matrix(learner, figures / "procedures.png")
+    extra = getattr(learner, "write_figures", None)
+    if extra is not None:
+        extra(figures)
+
+
+def _run_label(run_dir: Path) -> str:
+    config = Path(run_dir) / "config.json"
+    try:
+        return json.loads(config.read_text())["run"]["learner"]
+    except (OSError, ValueError, KeyError):
+        return Path(run_dir).name
+
+
+def plot_runs(run_dirs: list[Path], out: Path) -> Path:
+    """Mean error per test set vs episodes, one line per learner with a min–max band over seeds
+    (the paper's Fig. 5-6)."""
+    groups: dict[str, list[dict]] = defaultdict(list)
+    for run_dir in run_dirs:
+        groups[_run_label(run_dir)].append(read_evaluation(run_dir))
+    test_sets = sorted({name for runs in groups.values() for run in runs for name in run})
+    fig, axes = _grid(len(test_sets))
+    for ax, name in zip(axes, test_sets, strict=False):
+        for label, runs in groups.items():
+            curves = [run[name] for run in runs if name in run]
+            if not curves:
+                continue
+            n = min(len(c[0]) for c in curves)
+            episodes = curves[0][0][:n]
+            values = np.array([c[1][:n] for c in curves])
+            mean = values.mean(axis=0)
+            (line,) = ax.plot(episodes, mean, label=f"{label} (n={len(curves)})")
+            ax.fill_between(episodes, values.min(axis=0), values.max(axis=0),
+                            color=line.get_color(), alpha=0.2)
+        ax.set_title(name)
+        ax.set_xlabel("episodes")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("mean error (normalised)")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out

@@ -1,0 +1,66 @@
+"""Random and autonomous exploration of the policy space Π^N (SPEC §4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from saht.strategies.base import FeatureSequence, Strategy
+
+__all__ = ["RandomPolicyExploration", "AutonomousPolicyExploration", "random_probability"]
+
+
+def random_policy(learner, max_length: int) -> np.ndarray:  # noqa: ANN001 - Learner, avoids a cycle
+    """A random complex policy of uniformly random length 1..max_length."""
+    length = 1 if max_length == 1 else int(learner.rng.integers(1, max_length + 1))
+    return learner.env.policy_space.sample(learner.rng, length)
+
+
+def random_probability(mean_distance: float, error: float, scale: float) -> float:
+    """p_random = 0.8·(sigmoid(x) − 0.5) + 0.5 with x = (d̄ − error) / scale (SGIM's rule).
+
+    d̄ is the normalised mean distance from the goal to its nearest reached outcomes: far from
+    anything known, the learner explores randomly (p → 0.9); close, it refines (p → 0.1).
+    """
+    x = (mean_distance - error) / scale
+    sigmoid = 1.0 / (1.0 + math.exp(-x)) if x > -700 else 0.0
+    return 0.8 * (sigmoid - 0.5) + 0.5
+
+
+class RandomPolicyExploration(Strategy):
+    """Random policy exploration (motor babbling): a random policy of random length 1..n_max."""
+
+    name = "random"
+    needs_goal = False
+
+    def build(self, subspace: str | None, goal: np.ndarray | None) -> FeatureSequence:
+        """Draw a random complex policy, ignoring any goal."""
+        learner = self.learner
+        return FeatureSequence(random_policy(learner, learner.params.max_policy_length))
+
+
+class AutonomousPolicyExploration(Strategy):
+    """Autonomous (goal-directed) policy space exploration of SAGG-RIAC / SGIM-ACTS.
+
+    Takes the known policy whose outcome best reaches the goal under the cost-weighted distance
+    ‖ω − ω_g‖·γ^n and perturbs every primitive with Gaussian noise (``exploration_noise`` of each
+    dimension's range); with probability :func:`random_probability` of the mean distance to the
+    ``random_neighbours`` nearest reached outcomes, it explores randomly instead.
+    """
+
+    name = "autonomous"
+
+    def build(self, subspace: str | None, goal: np.ndarray | None) -> FeatureSequence:
+        """Perturb the best known policy for ``goal``, or explore randomly when far from known."""
+        learner = self.learner
+        params = learner.params
+        memory = learner.memory
+        dist, _ = memory.nearest(subspace, goal, params.random_neighbours)
+        if len(dist) == 0:
+            return FeatureSequence(random_policy(learner, params.max_policy_length), info={"random": True})
+        p_random = random_probability(float(dist.mean()), params.random_error, params.random_scale)
+        if learner.rng.random() < p_random:
+            return FeatureSequence(random_policy(learner, params.max_policy_length), info={"random": True})
+        policy = memory.best_policy(subspace, goal, params.gamma, params.candidates)
+        return FeatureSequence(learner.perturb(policy), info={"random": False})
