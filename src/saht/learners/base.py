@@ -54,8 +54,8 @@ class LearnerParams:
     gamma: float = 1.0
     exploration_noise: float = 0.05
     random_neighbours: int = 5
-    random_error: float = 0.02
-    random_scale: float = 0.01
+    random_error: float = 0.05
+    random_scale: float = 0.02
     candidates: int = 10
     window: int = 20
     max_points: int = 50

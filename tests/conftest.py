@@ -1,0 +1,42 @@
+"""Shared fixtures: small environments and a broken one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import saht
+from saht.envs.base import Environment
+from saht.spaces import Box
+
+
+@pytest.fixture
+def arm():
+    """The 3-joint simple arm (fast)."""
+    return saht.make("simple-arm", "low_dimensional")
+
+
+class FlakyEnv(Environment):
+    """An environment whose outcome is NaN whenever the first policy parameter is > 0.8."""
+
+    def __init__(self, threshold: float = 0.8) -> None:
+        self.threshold = threshold
+        self.policy_space = Box("p", [0.0, 0.0], [1.0, 1.0])
+        self.outcome_spaces = {"o": Box("o", [0.0, 0.0], [1.0, 1.0])}
+
+    def reset(self, seed=None):  # noqa: ANN001
+        pass
+
+    def execute(self, primitive):  # noqa: ANN001
+        if primitive[0] > self.threshold:
+            return {"o": np.array([np.nan, 0.0])}
+        return {"o": np.asarray(primitive, dtype=float) ** 2}
+
+    def test_goals(self):
+        return {"o": np.array([[0.25, 0.25], [0.5, 0.1]])}
+
+
+@pytest.fixture
+def flaky_env():
+    """An environment that returns NaN for part of its policy space."""
+    return FlakyEnv()

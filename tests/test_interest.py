@@ -1,0 +1,92 @@
+import numpy as np
+import pytest
+
+from saht.errors import ConfigError
+from saht.interest import InterestConfig, InterestMap, Selection, progress
+from saht.spaces import Box
+
+
+def test_progress_is_change_between_halves_of_window():
+    assert progress([0.0] * 10 + [1.0] * 10, 20) == pytest.approx(1.0)
+    assert progress([0.5] * 30, 20) == 0.0
+    assert progress([0.0, 1.0, 0.0], 20) == pytest.approx(1.0)  # last 2 values
+    assert progress([0.3], 20) == 0.0
+
+
+def _map(**cfg):
+    space = {"s": Box("s", [0, 0], [1, 1])}
+    return InterestMap(space, ["auto"], config=InterestConfig(**cfg))
+
+
+def _sel(goal):
+    goal = np.asarray(goal, dtype=float)
+    return Selection("s", "auto", goal, goal, 1)
+
+
+def test_region_splits_where_progress_differs():
+    imap = _map(max_points=100, window=100)
+    rng = np.random.default_rng(0)
+    for t in range(101):
+        x = rng.random(2)
+        # competence improves over time on the left (x0 < 0.3), constant on the right
+        comp = t / 100 if x[0] < 0.3 else 0.5
+        imap.update(_sel(x), comp)
+    root = imap.roots["s"]
+    assert root.children is not None
+    assert root.split_dim == 0 and abs(root.split_value - 0.3) < 0.06
+    left, right = root.children
+    assert len(left) + len(right) == 101
+    assert imap.interest(left, "auto") > imap.interest(right, "auto")
+
+
+def test_no_region_narrower_than_min_width():
+    imap = _map(max_points=10, min_width=0.2)
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        imap.update(_sel(rng.random(2) * 0.01), rng.random())
+    for leaf in imap.leaves("s"):
+        assert np.all(leaf.high - leaf.low >= 0.2 - 1e-12)
+
+
+def test_goal_selection_follows_interest():
+    imap = _map(max_points=20, mode_probabilities=(1.0, 0.0, 0.0))
+    rng = np.random.default_rng(1)
+    for t in range(400):
+        x = rng.random(2)
+        comp = (t % 40) / 40 if x[0] > 0.5 else 0.2  # only the right half progresses
+        imap.update(_sel(x), comp)
+    goals = np.array([imap.select(rng).goal for _ in range(500)])
+    assert np.mean(goals[:, 0] > 0.5) > 0.9
+
+
+def test_untouched_subspace_only_chosen_by_mode_2():
+    spaces = {"a": Box("a", [0], [1]), "b": Box("b", [0], [1])}
+    imap = InterestMap(spaces, ["auto"])
+    rng = np.random.default_rng(0)
+    for t in range(200):
+        g = rng.random(1)
+        imap.update(Selection("a", "auto", g, g, 1), (t % 10) / 10)
+    picks = [imap.select(rng) for _ in range(2000)]
+    b_modes = {p.mode for p in picks if p.subspace == "b"}
+    assert b_modes == {2}
+
+
+def test_strategy_cost_and_availability():
+    spaces = {"a": Box("a", [0], [1])}
+    imap = InterestMap(spaces, ["cheap", "teacher", "never"], costs={"teacher": 10.0},
+                       available={"a": ["cheap", "teacher"]})
+    rng = np.random.default_rng(0)
+    for t in range(30):
+        g = rng.random(1)
+        for s in ("cheap", "teacher"):
+            imap.update(Selection("a", s, g, g, 1), (t % 10) / 10)
+    leaf = imap.leaves("a")[0]
+    assert imap.interest(leaf, "cheap") == pytest.approx(10 * imap.interest(leaf, "teacher"))
+    assert all(imap.select(rng).strategy != "never" for _ in range(500))
+
+
+@pytest.mark.parametrize("kwargs", [dict(window=1), dict(min_width=0.6),
+                                    dict(mode_probabilities=(0.5, 0.2, 0.2))])
+def test_bad_interest_config(kwargs):
+    with pytest.raises(ConfigError):
+        InterestConfig(**kwargs)

@@ -1,0 +1,88 @@
+import numpy as np
+import pytest
+
+from saht.memory import EpisodicMemory, GrowingArray, NearestNeighbourIndex, PolicyIndex
+from saht.spaces import Box
+
+
+def test_growing_array_keeps_rows_across_growth():
+    arr = GrowingArray((2,), capacity=2)
+    for i in range(10):
+        arr.append([i, -i])
+    arr.extend(np.ones((5, 2)))
+    assert len(arr) == 15 and arr.data[9].tolist() == [9, -9] and arr.data[-1].tolist() == [1, 1]
+
+
+@pytest.mark.parametrize("dim", [2, 6])
+def test_index_equals_brute_force_across_rebuilds(dim):
+    rng = np.random.default_rng(1)
+    index = NearestNeighbourIndex(dim, min_buffer=16, rebuild_factor=1.0)
+    points = []
+    for step in range(3000):
+        p = rng.random(dim)
+        points.append(p)
+        index.add(p)
+        if step % 97 == 0:
+            q = rng.random(dim)
+            dist, idx = index.query(q, 7)
+            brute = np.linalg.norm(np.array(points) - q, axis=1)
+            expected = np.argsort(brute, kind="stable")[: len(idx)]
+            assert np.allclose(dist, brute[expected])
+            assert set(idx.tolist()) == set(expected.tolist())
+    assert index._n_tree > 0  # the tree was really rebuilt during the test
+
+
+def test_index_handles_fewer_points_than_k():
+    index = NearestNeighbourIndex(2)
+    assert len(index.query(np.zeros(2), 3)[1]) == 0
+    index.add(np.ones(2))
+    dist, idx = index.query(np.zeros(2), 3)
+    assert idx.tolist() == [0] and dist[0] == pytest.approx(np.sqrt(2))
+
+
+def test_policy_index_equals_brute_force():
+    rng = np.random.default_rng(2)
+    index = PolicyIndex(50)
+    data = rng.random((2000, 50))
+    for row in data:
+        index.add(row)
+    q = rng.random(50)
+    dist, idx = index.query(q, 5)
+    brute = np.linalg.norm(data - q, axis=1)
+    assert idx.tolist() == np.argsort(brute)[:5].tolist()
+    assert np.allclose(dist, np.sort(brute)[:5])
+
+
+def _memory():
+    policy_space = Box("p", [0], [1])
+    spaces = {"a": Box("a", [0, 0], [1, 1]), "b": Box("b", [0, 0], [1, 1])}
+    return EpisodicMemory(policy_space, spaces, max_policy_length=3)
+
+
+def test_every_prefix_is_stored_with_its_length():
+    memory = _memory()
+    policy = np.array([[0.1], [0.2], [0.3]])
+    memory.add(policy, [{"a": np.array([0.1, 0.1])}, {}, {"a": np.array([0.3, 0.3]),
+                                                           "b": np.array([0.5, 0.5])}])
+    assert memory.n_points == 3 and memory.n_outcomes("a") == 2 and memory.n_outcomes("b") == 1
+    found = memory.best_point("b", np.array([0.5, 0.5]))
+    assert memory.point_lengths(np.array([found[0]])).tolist() == [3]
+    assert memory.point_policy(found[0]).tolist() == policy.tolist()
+    assert memory.best_policy("a", np.array([0.1, 0.1])).tolist() == [[0.1]]
+
+
+def test_cost_weighted_lookup_prefers_short_policies():
+    memory = _memory()
+    goal = np.array([0.5, 0.5])
+    memory.add(np.array([[0.9], [0.9], [0.9]]), [{}, {}, {"a": goal + [0.010, 0]}])  # length 3
+    memory.add(np.array([[0.1]]), [{"a": goal + [0.011, 0]}])  # a bit further, length 1
+    assert len(memory.best_policy("a", goal, gamma=1.0)) == 3
+    assert len(memory.best_policy("a", goal, gamma=1.2)) == 1
+
+
+def test_lazy_primitive_index_sees_old_and_new_policies():
+    memory = _memory()
+    memory.add(np.array([[0.2], [0.7]]), [{}, {}])
+    assert memory.nearest_primitives(np.array([0.69]), 1).tolist() == [[0.7]]
+    memory.add(np.array([[0.5]]), [{}])
+    assert memory.nearest_primitives(np.array([0.49]), 1).tolist() == [[0.5]]
