@@ -1,0 +1,516 @@
+"""``playground``: CHIME's 2-D mobile-robot world (SPEC §7.2, paper Fig. 3).
+
+A round robot drives in the arena [−1, 1]² (walls all around, plus an inner wall from (0, −0.5)
+to (0, 0.5), 0.05 thick) and can push two round objects onto two spots. A primitive policy
+π_θ = (w_r, w_t) ∈ [−1, 1]² rotates the robot in place by w_r·π/2, then drives it w_t·0.3
+along its heading (backwards when w_t < 0) in a fixed duration: one primitive moves the robot at
+most 0.3. The physics is pymunk's, seen from above (no gravity): the robot is velocity-controlled,
+so walls stop it and it pushes objects; floor friction is emulated, as in pymunk's tank example,
+by a velocity-only pivot joint of limited force between each object and the static body.
+
+Outcome subspaces Ω_i (in this order), measured after each policy prefix since
+:meth:`Playground.begin_episode`:
+
+* ``robot`` (x, y): the robot's position (always present);
+* ``object1``, ``object2`` (x, y): the object's position, present only if it is more than
+  ``move_threshold`` away from where it was when the episode began;
+* ``reward`` (v,): the fraction of spots covered by an object (an object's centre within a spot's
+  radius), present only if it differs from its value at the episode's start or is nonzero.
+
+Geometry (*ours*; module constants below, start positions are constructor parameters): the robot
+starts at (−0.5, 0) facing +x (towards the inner wall); object 1 starts near it on the same side at
+(−0.3, 0.2); object 2 starts behind the inner wall at (0.5, −0.3); spot 1 is at (−0.6, −0.4) on the
+robot's side and spot 2 at (0.5, 0.4) on the far side, both at least 0.3 from every wall so the
+robot can get behind an object and push it onto them from any direction.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+
+import numpy as np
+import pymunk
+
+from saht.envs.base import Environment, Outcomes
+from saht.envs.registry import register
+from saht.spaces import Box
+
+__all__ = [
+    "ARENA_HALF_WIDTH",
+    "INNER_WALL",
+    "MAX_ROTATION",
+    "MAX_TRANSLATION",
+    "OBJECT_RADIUS",
+    "PRIMITIVE_DURATION",
+    "ROBOT_RADIUS",
+    "SPOT_RADIUS",
+    "WALL_THICKNESS",
+    "Playground",
+    "drive_policy",
+    "segment_distance",
+    "wrap_angle",
+]
+
+ARENA_HALF_WIDTH = 1.0
+"""The arena's free area is [−1, 1]²: the walls' inner faces lie at ±1."""
+WALL_THICKNESS = 0.05
+"""Thickness of the outer walls and of the inner wall."""
+INNER_WALL = ((0.0, -0.5), (0.0, 0.5))
+"""Axis of the inner wall: a capsule of radius WALL_THICKNESS/2 around this segment."""
+ROBOT_RADIUS = 0.05
+OBJECT_RADIUS = 0.05
+SPOT_RADIUS = 0.08
+MAX_ROTATION = math.pi / 2
+"""Rotation of a primitive with w_r = ±1 (radians)."""
+MAX_TRANSLATION = 0.3
+"""Distance driven by a primitive with w_t = ±1 (when nothing is in the way)."""
+PRIMITIVE_DURATION = 1.0
+"""Simulated seconds one primitive's translation lasts."""
+
+_ROBOT_FRICTION = 1.0  # contact friction = product of the two shapes' coefficients
+_OBJECT_FRICTION = 0.5
+_WALL_FRICTION = 0.0  # robot and objects slide along walls
+_SETTLE_STEPS = 2  # extra physics steps at rest resolving the last overlaps of a primitive
+_OVERLAP_CORRECTION = 0.8  # fraction of an overlap pymunk corrects per step
+_TOLERANCE = 1e-3  # start positions may overlap walls or bodies this much (resting contact)
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to [−π, π)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    denom = float(ab @ ab)
+    t = 0.0 if denom == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / denom))
+    return float(np.hypot(*(a + t * ab - p)))
+
+
+def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
+    def orient(p, q, r) -> float:
+        return float((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+
+    d1, d2 = orient(c, d, a), orient(c, d, b)
+    d3, d4 = orient(a, b, c), orient(a, b, d)
+    return d1 * d2 < 0 and d3 * d4 < 0
+
+
+def segment_distance(a: Sequence[float], b: Sequence[float],
+                     c: Sequence[float], d: Sequence[float]) -> float:
+    """Euclidean distance between the segments [a, b] and [c, d] (0 if they cross)."""
+    a, b, c, d = (np.asarray(v, dtype=float) for v in (a, b, c, d))
+    if _segments_cross(a, b, c, d):
+        return 0.0
+    return min(_point_segment_distance(a, c, d), _point_segment_distance(b, c, d),
+               _point_segment_distance(c, a, b), _point_segment_distance(d, a, b))
+
+
+def drive_policy(position: Sequence[float], heading: float,
+                 target: Sequence[float]) -> tuple[np.ndarray, float]:
+    """A complex policy driving the robot straight from ``position`` to ``target``.
+
+    The first primitive turns towards the target (or away from it, to drive backwards, when that
+    turn is smaller) and every primitive drives an equal share of the distance, at most
+    MAX_TRANSLATION each. Obstacles are ignored.
+
+    Returns:
+        ``(policy, heading)``: the ``(n, 2)`` primitives (n = 0 if already there) and the robot's
+        heading after them.
+    """
+    delta = np.asarray(target, dtype=float) - np.asarray(position, dtype=float)
+    distance = float(np.hypot(*delta))
+    if distance < 1e-12:
+        return np.zeros((0, 2)), heading
+    turn = wrap_angle(math.atan2(delta[1], delta[0]) - heading)
+    sign = 1.0
+    if abs(turn) > MAX_ROTATION:
+        turn, sign = wrap_angle(turn - math.pi), -1.0
+    n = math.ceil(distance / MAX_TRANSLATION - 1e-9)
+    policy = np.zeros((n, 2))
+    policy[0, 0] = turn / MAX_ROTATION
+    policy[:, 1] = sign * distance / n / MAX_TRANSLATION
+    return policy, wrap_angle(heading + turn)
+
+
+class Playground(Environment):
+    """CHIME's playground: Π = wheels (w_r, w_t), Ω = robot, object1, object2, reward.
+
+    Args:
+        reset_every: the learner resets the world every this many episodes (10, as in CHIME's code).
+        noise: standard deviation of Gaussian motor noise added to (w_r, w_t) before clipping to
+            [−1, 1], drawn from the environment's generator (reseeded by ``reset(seed)``).
+        n_test_goals: size of each position test set (``robot``, ``robot-behind-obstacle``,
+            ``object1``).
+        n_reward_goals: size of the ``reward`` test set (alternately v = 0.5 and v = 1.0).
+        test_set_seed: seed of the test sets (fixed, independent of the run's seed).
+        robot_start: the robot's start position (x, y).
+        robot_start_heading: the robot's start heading (radians, 0 = facing +x).
+        object1_start, object2_start: the objects' start positions.
+        spots: centres of the spots, ((x1, y1), (x2, y2), ...).
+        physics_steps: pymunk steps per primitive (dt = PRIMITIVE_DURATION / physics_steps).
+        robot_mass, object_mass: masses (the robot pushes the lighter objects).
+        floor_friction: the objects' floor-friction deceleration (force / mass): an object stops
+            within one step once nothing pushes it.
+        move_threshold: an object counts as moved (its outcome present) once this far from where
+            it was at the episode's start.
+
+    The world's state is the bodies' positions and ``robot_heading`` (every primitive ends with
+    all bodies at rest), plus pymunk's solver caches: ``reset`` rebuilds the space, so a reset and
+    the same primitives give the same outcomes bit for bit.
+
+    Attributes:
+        robot_heading: the robot's current heading (radians, in [−π, π)); not an outcome, but
+            a primitive's effect on ``robot`` depends on it.
+        spot_radius, robot_radius, object_radius: the geometry constants of this module.
+    """
+
+    robot_radius = ROBOT_RADIUS
+    object_radius = OBJECT_RADIUS
+    spot_radius = SPOT_RADIUS
+
+    def __init__(
+        self,
+        reset_every: int = 10,
+        noise: float = 0.0,
+        n_test_goals: int = 50,
+        n_reward_goals: int = 10,
+        test_set_seed: int = 0,
+        robot_start: tuple[float, float] = (-0.5, 0.0),
+        robot_start_heading: float = 0.0,
+        object1_start: tuple[float, float] = (-0.3, 0.2),
+        object2_start: tuple[float, float] = (0.5, -0.3),
+        spots: tuple[tuple[float, float], ...] = ((-0.6, -0.4), (0.5, 0.4)),
+        physics_steps: int = 20,
+        robot_mass: float = 20.0,
+        object_mass: float = 1.0,
+        floor_friction: float = 2.0,
+        move_threshold: float = 0.01,
+    ) -> None:
+        self.reset_every = _integer("reset_every", reset_every)
+        self.n_test_goals = _integer("n_test_goals", n_test_goals)
+        self.n_reward_goals = _integer("n_reward_goals", n_reward_goals)
+        self.physics_steps = _integer("physics_steps", physics_steps)
+        self.test_set_seed = _integer("test_set_seed", test_set_seed, low=-math.inf)
+        self.noise = _nonnegative("noise", noise)
+        self.robot_mass = _positive("robot_mass", robot_mass)
+        self.object_mass = _positive("object_mass", object_mass)
+        self.floor_friction = _positive("floor_friction", floor_friction)
+        self.move_threshold = _positive("move_threshold", move_threshold)
+        self.robot_start_heading = _number("robot_start_heading", robot_start_heading,
+                                           -math.inf, strict=False)
+        self.robot_start = self._free_start("robot_start", robot_start, ROBOT_RADIUS)
+        self.object1_start = self._free_start("object1_start", object1_start, OBJECT_RADIUS)
+        self.object2_start = self._free_start("object2_start", object2_start, OBJECT_RADIUS)
+        self.spots = self._check_spots(spots)
+        self._check_no_overlap()
+        self.policy_space = Box("wheels", [-1.0, -1.0], [1.0, 1.0], ("w_r", "w_t"))
+        self.outcome_spaces = {
+            name: Box(name, [-1.0, -1.0], [1.0, 1.0], ("x", "y"))
+            for name in ("robot", "object1", "object2")
+        }
+        self.outcome_spaces["reward"] = Box("reward", [0.0], [1.0], ("v",))
+        self._rng = np.random.default_rng()
+        self.reset()
+
+    # ----------------------------------------------------------------- validation
+    def _free_start(self, name: str, value: Sequence[float], radius: float) -> tuple[float, float]:
+        point = _pair(name, value)
+        if not self.is_free(point, radius - _TOLERANCE):
+            raise ValueError(f"{name} {point} puts a body of radius {radius} inside a wall")
+        return point
+
+    def _check_spots(self, spots: Sequence[Sequence[float]]) -> tuple[tuple[float, float], ...]:
+        try:
+            points = tuple(_pair("spots", s) for s in spots)
+        except TypeError as err:
+            raise ValueError(f"spots must be a sequence of (x, y) pairs, got {spots!r}") from err
+        if not points:
+            raise ValueError("spots must hold at least one (x, y) spot centre")
+        for point in points:
+            if not self.is_free(point, OBJECT_RADIUS):
+                raise ValueError(f"spots: {point} is not a place an object can reach")
+        return points
+
+    def _check_no_overlap(self) -> None:
+        bodies = {"robot_start": (self.robot_start, ROBOT_RADIUS),
+                  "object1_start": (self.object1_start, OBJECT_RADIUS),
+                  "object2_start": (self.object2_start, OBJECT_RADIUS)}
+        names = list(bodies)
+        for i, first in enumerate(names):
+            for second in names[i + 1:]:
+                (p, r), (q, s) = bodies[first], bodies[second]
+                if math.dist(p, q) < r + s - _TOLERANCE:
+                    raise ValueError(f"{first} {p} and {second} {q} overlap")
+
+    # ------------------------------------------------------------------- geometry
+    def is_free(self, point: Sequence[float], radius: float = ROBOT_RADIUS,
+                margin: float = 0.0) -> bool:
+        """Whether a disc of ``radius`` centred at ``point`` fits between the walls (+ margin)."""
+        x, y = float(point[0]), float(point[1])
+        limit = ARENA_HALF_WIDTH - radius - margin
+        if not (abs(x) <= limit and abs(y) <= limit):
+            return False
+        wall_distance = _point_segment_distance(np.array([x, y]), *_INNER_WALL_ARRAYS)
+        return wall_distance >= WALL_THICKNESS / 2 + radius + margin
+
+    def segment_blocked(self, a: Sequence[float], b: Sequence[float],
+                        radius: float = ROBOT_RADIUS) -> bool:
+        """Whether a disc of ``radius`` moving straight from ``a`` to ``b`` hits a wall.
+
+        Purely geometric (no physics, objects ignored): the move is blocked when its end points
+        leave the arena's free square or the segment passes within ``radius`` of the inner wall.
+        """
+        if not (self._in_square(a, radius) and self._in_square(b, radius)):
+            return True
+        clearance = segment_distance(a, b, *INNER_WALL)
+        return clearance < WALL_THICKNESS / 2 + radius
+
+    @staticmethod
+    def _in_square(point: Sequence[float], radius: float) -> bool:
+        limit = ARENA_HALF_WIDTH - radius
+        return abs(float(point[0])) <= limit and abs(float(point[1])) <= limit
+
+    # -------------------------------------------------------------------- physics
+    def _build_space(self) -> None:
+        """Build the pymunk world in its start state (a fresh space: exact, deterministic)."""
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.iterations = 10
+        space.collision_slop = 1e-4
+        dt = PRIMITIVE_DURATION / self.physics_steps
+        space.collision_bias = (1.0 - _OVERLAP_CORRECTION) ** (1.0 / dt)
+        self._add_walls(space)
+        self._robot = pymunk.Body(self.robot_mass, math.inf)
+        self._robot.position = self.robot_start
+        self._robot.velocity_func = self._drive
+        robot_shape = pymunk.Circle(self._robot, ROBOT_RADIUS)
+        robot_shape.friction = _ROBOT_FRICTION
+        space.add(self._robot, robot_shape)
+        self._objects = [self._add_object(space, p) for p in (self.object1_start, self.object2_start)]
+        self._space = space
+        self._command = (0.0, 0.0)
+        self.robot_heading = wrap_angle(self.robot_start_heading)
+
+    @staticmethod
+    def _add_walls(space: pymunk.Space) -> None:
+        half, edge = WALL_THICKNESS / 2, ARENA_HALF_WIDTH + WALL_THICKNESS / 2
+        corners = [(-edge, -edge), (edge, -edge), (edge, edge), (-edge, edge)]
+        walls = [pymunk.Segment(space.static_body, corners[i - 1], corners[i], half)
+                 for i in range(4)]
+        walls.append(pymunk.Segment(space.static_body, *INNER_WALL, half))
+        for wall in walls:
+            wall.friction = _WALL_FRICTION
+        space.add(*walls)
+
+    def _add_object(self, space: pymunk.Space, position: tuple[float, float]) -> pymunk.Body:
+        body = pymunk.Body(self.object_mass, math.inf)
+        body.position = position
+        shape = pymunk.Circle(body, OBJECT_RADIUS)
+        shape.friction = _OBJECT_FRICTION
+        floor = pymunk.PivotJoint(space.static_body, body, (0.0, 0.0), (0.0, 0.0))
+        floor.max_bias = 0.0  # velocity-only: Coulomb-like floor friction
+        floor.max_force = self.object_mass * self.floor_friction
+        space.add(body, shape, floor)
+        return body
+
+    def _drive(self, body: pymunk.Body, gravity, damping, dt) -> None:
+        """pymunk velocity callback: the wheels hold the commanded velocity (contacts act after)."""
+        body.velocity = self._command
+
+    def _simulate(self, wheels: np.ndarray) -> None:
+        """Turn by w_r·π/2, drive w_t·MAX_TRANSLATION for PRIMITIVE_DURATION, stop and settle.
+
+        The settle steps, with every body stopped, only push apart what still overlaps.
+        """
+        self.robot_heading = wrap_angle(self.robot_heading + float(wheels[0]) * MAX_ROTATION)
+        speed = float(wheels[1]) * MAX_TRANSLATION / PRIMITIVE_DURATION
+        self._command = (speed * math.cos(self.robot_heading),
+                         speed * math.sin(self.robot_heading))
+        self._robot.velocity = self._command
+        dt = PRIMITIVE_DURATION / self.physics_steps
+        for _ in range(self.physics_steps):
+            self._space.step(dt)
+        self._command = (0.0, 0.0)
+        for step in range(_SETTLE_STEPS + 1):
+            for body in (self._robot, *self._objects):
+                body.velocity = (0.0, 0.0)
+            if step < _SETTLE_STEPS:
+                self._space.step(dt)
+
+    # ----------------------------------------------------------- the contract
+    def reset(self, seed: int | None = None) -> None:
+        """Rebuild the world in its start state (and begin an episode); reseed the motor noise."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._build_space()
+        self.begin_episode()
+
+    def begin_episode(self) -> None:
+        """Mark the episode's start: object and reward outcomes are measured from here."""
+        self._episode_objects = [self._position(body) for body in self._objects]
+        self._episode_reward = self._reward()
+
+    def execute(self, primitive: np.ndarray) -> Outcomes:
+        """Run one primitive (w_r, w_t) from the current state; outcomes since the episode began."""
+        wheels = self.policy_space.check(primitive, "primitive")
+        if self.noise:
+            wheels = wheels + self.noise * self._rng.standard_normal(2)
+        self._simulate(np.clip(wheels, -1.0, 1.0))
+        return self._outcomes()
+
+    def _outcomes(self) -> Outcomes:
+        outcomes: Outcomes = {"robot": self._position(self._robot)}
+        for k, body in enumerate(self._objects):
+            position = self._position(body)
+            if math.dist(position, self._episode_objects[k]) > self.move_threshold:
+                outcomes[f"object{k + 1}"] = position
+        reward = self._reward()
+        if reward != self._episode_reward or reward > 0.0:
+            outcomes["reward"] = np.array([reward])
+        return outcomes
+
+    def observe(self) -> Outcomes:
+        """Current value of every observable (CHIME's planning root), all subspaces present."""
+        state: Outcomes = {"robot": self._position(self._robot)}
+        for k, body in enumerate(self._objects):
+            state[f"object{k + 1}"] = self._position(body)
+        state["reward"] = np.array([self._reward()])
+        return state
+
+    @staticmethod
+    def _position(body: pymunk.Body) -> np.ndarray:
+        return np.array([body.position.x, body.position.y])
+
+    def _reward(self) -> float:
+        """v: the fraction of spots with an object's centre within SPOT_RADIUS of their centre."""
+        centres = [(b.position.x, b.position.y) for b in self._objects]
+        covered = sum(any(math.dist(c, s) <= SPOT_RADIUS for c in centres) for s in self.spots)
+        return covered / len(self.spots)
+
+    # ------------------------------------------------------------------ test sets
+    def test_goals(self) -> dict[str, np.ndarray]:
+        """The fixed test sets (independent of the run's seed), SPEC §8.
+
+        * ``robot``: robot positions uniform over the whole free arena (both sides of the wall);
+        * ``robot-behind-obstacle``: robot positions on the far side of the inner wall whose
+          straight path from the start is blocked (all > 0.3 away: no single primitive reaches
+          them; going around the wall does);
+        * ``object1``: object-1 positions uniform on its start side, at least a robot's diameter
+          from every wall so the robot can get behind the object to push it there;
+        * ``reward``: v = 0.5 (one spot covered) and v = 1.0 (all covered), alternately.
+        """
+        rng = np.random.default_rng(self.test_set_seed)
+        start = np.array(self.robot_start)
+        side = 1.0 if self.object1_start[0] >= 0 else -1.0
+        far = -1.0 if self.robot_start[0] >= 0 else 1.0
+        reward = np.where(np.arange(self.n_reward_goals) % 2 == 0, 0.5, 1.0)[:, None]
+        return {
+            "robot": self._sample(rng, ROBOT_RADIUS, 0.02, lambda p: True),
+            "robot-behind-obstacle": self._sample(
+                rng, ROBOT_RADIUS, 0.02,
+                lambda p: p[0] * far > 0 and math.dist(p, start) > MAX_TRANSLATION
+                and self.segment_blocked(start, p)),
+            "object1": self._sample(rng, OBJECT_RADIUS, 2 * ROBOT_RADIUS,
+                                    lambda p: p[0] * side > 0),
+            "reward": reward,
+        }
+
+    def _sample(self, rng: np.random.Generator, radius: float, margin: float,
+                accept) -> np.ndarray:
+        """``n_test_goals`` points uniform in the free arena (for ``radius`` + ``margin``)."""
+        goals: list[np.ndarray] = []
+        while len(goals) < self.n_test_goals:
+            point = rng.uniform(-ARENA_HALF_WIDTH, ARENA_HALF_WIDTH, 2)
+            if self.is_free(point, radius, margin) and accept(point):
+                goals.append(point)
+        return np.array(goals)
+
+    def test_set_subspace(self, test_set: str) -> str:
+        """``robot-behind-obstacle`` goals live in subspace ``robot``; other sets in their own."""
+        return "robot" if test_set == "robot-behind-obstacle" else test_set
+
+    # ------------------------------------------------------------ scripted helpers
+    def policy_to(self, target: Sequence[float]) -> np.ndarray:
+        """A complex policy driving the robot straight from where it is to ``target`` (no planning)."""
+        return drive_policy(self._position(self._robot), self.robot_heading, target)[0]
+
+    def push_policy(self, index: int, target: Sequence[float], gap: float = 0.02) -> np.ndarray:
+        """A scripted complex policy pushing object ``index`` (1 or 2) straight to ``target``.
+
+        The robot circles the object at a safe distance to get behind it (opposite ``target``),
+        then drives through it to ``target``. Walls are ignored: meant for tests and teachers in
+        open space.
+        """
+        centre = self._position(self._objects[index - 1])
+        push = np.asarray(target, dtype=float) - centre
+        push /= max(float(np.hypot(*push)), 1e-12)
+        contact = ROBOT_RADIUS + OBJECT_RADIUS
+        waypoints = _circle_waypoints(self._position(self._robot), centre, -push, contact + 0.05)
+        waypoints += [centre - push * (contact + gap), np.asarray(target) - push * contact]
+        position, heading = self._position(self._robot), self.robot_heading
+        policies = []
+        for point in waypoints:
+            policy, heading = drive_policy(position, heading, point)
+            policies.append(policy)
+            position = point
+        return np.concatenate(policies)
+
+
+def _circle_waypoints(start: np.ndarray, centre: np.ndarray, direction: np.ndarray,
+                      radius: float) -> list[np.ndarray]:
+    """Points around a circle (chords of ≤ 45°) from ``start``'s side to the ``direction`` side."""
+    begin = math.atan2(*(start - centre)[::-1])
+    end = math.atan2(direction[1], direction[0])
+    sweep = wrap_angle(end - begin)
+    n = max(1, math.ceil(abs(sweep) / (math.pi / 4)))
+    angles = begin + sweep * np.arange(n + 1) / n
+    return [centre + radius * np.array([math.cos(a), math.sin(a)]) for a in angles]
+
+
+_INNER_WALL_ARRAYS = tuple(np.array(p, dtype=float) for p in INNER_WALL)
+
+
+def _pair(name: str, value: Sequence[float]) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be an (x, y) pair of numbers, got {value!r}") from err
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return (x, y)
+
+
+def _integer(name: str, value: int, low: float = 1) -> int:
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if not ok or value < low:
+        bound = f" >= {low}" if math.isfinite(low) else ""
+        raise ValueError(f"{name} must be an integer{bound}, got {value!r}")
+    return int(value)
+
+
+def _number(name: str, value: float, low: float, strict: bool) -> float:
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or value < low or (strict and value == low):
+        sign = ">" if strict else ">="
+        raise ValueError(f"{name} must be a finite number {sign} {low}, got {value!r}")
+    return float(value)
+
+
+def _positive(name: str, value: float) -> float:
+    return _number(name, value, 0.0, strict=True)
+
+
+def _nonnegative(name: str, value: float) -> float:
+    return _number(name, value, 0.0, strict=False)
+
+
+register(
+    "playground",
+    Playground,
+    "CHIME's 2-D mobile robot pushing objects onto spots around an inner wall (pymunk)",
+    presets={"default": {}},
+    default_preset="default",
+)
