@@ -78,7 +78,7 @@ class Region:
     """
 
     __slots__ = ("low", "high", "goals", "competences", "strategies", "lengths", "per_strategy",
-                 "split_dim", "split_value", "children", "leaf_id")
+                 "split_dim", "split_value", "children", "leaf_id", "next_split")
 
     def __init__(self, low: np.ndarray, high: np.ndarray, n_strategies: int) -> None:
         self.low = low
@@ -94,6 +94,7 @@ class Region:
         self.split_value = 0.0
         self.children: tuple[Region, Region] | None = None
         self.leaf_id = -1
+        self.next_split = 0
 
     def __len__(self) -> int:
         return len(self.competences)
@@ -224,12 +225,13 @@ class InterestMap:
         region = self.leaf(selection.subspace, goal)
         region.add(goal, competence, strategy, policy_length)
         self._refresh(region)
-        if len(region) > self.config.max_points:
+        if len(region) > max(self.config.max_points, region.next_split):
             self._split(region)
 
     def _split(self, region: Region) -> None:
         cut = self._best_cut(region)
-        if cut is None:
+        if cut is None:  # too narrow to cut here: try again when the region has doubled
+            region.next_split = 2 * len(region)
             return
         dim, value = cut
         n_strat = len(self.strategy_names)

@@ -72,7 +72,7 @@ class NearestNeighbourIndex:
     """
 
     def __init__(
-        self, dim: int, min_buffer: int = 256, max_buffer: int = 8192, rebuild_factor: float = 8.0
+        self, dim: int, min_buffer: int = 256, max_buffer: int = 8192, rebuild_factor: float = 4.0
     ) -> None:
         self.dim = dim
         self.min_buffer = min_buffer
@@ -114,29 +114,25 @@ class NearestNeighbourIndex:
     def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points to ``q``: (Euclidean distances, indices), nearest first.
 
-        Returns fewer than ``k`` when the index holds fewer points.
+        Ties are broken by insertion order. Returns fewer than ``k`` when the index holds fewer
+        points.
         """
         n = len(self._points)
         k = min(k, n)
         if k == 0:
             return np.empty(0), np.empty(0, dtype=np.intp)
-        buffer = self._points.data[self._n_tree :]
-        diff = buffer - q
-        buf_d2 = np.einsum("ij,ij->i", diff, diff)
-        if len(buf_d2) > k:
-            keep = np.argpartition(buf_d2, k - 1)[:k]
-            buf_d2, buf_i = buf_d2[keep], keep + self._n_tree
-        else:
-            buf_i = np.arange(self._n_tree, n)
-        if self._tree is not None:
-            kt = min(k, self._n_tree)
-            tree_d, tree_i = self._tree.query(q, k=kt)
-            tree_d, tree_i = np.atleast_1d(tree_d), np.atleast_1d(tree_i)
-            d2 = np.concatenate([tree_d * tree_d, buf_d2])
-            idx = np.concatenate([tree_i, buf_i])
-        else:
-            d2, idx = buf_d2, buf_i
-        order = np.lexsort((idx, d2))[:k]
+        n_tree = self._n_tree
+        diff = self._points._data[n_tree:n] - q
+        d2 = np.einsum("ij,ij->i", diff, diff)
+        idx = np.arange(n_tree, n)
+        if n_tree:
+            tree_d, tree_i = self._tree.query(q, k=range(1, min(k, n_tree) + 1))
+            d2 = np.concatenate((tree_d * tree_d, d2))
+            idx = np.concatenate((tree_i, idx))
+        if len(d2) > k:
+            keep = np.argpartition(d2, k - 1)[:k]
+            d2, idx = d2[keep], idx[keep]
+        order = np.lexsort((idx, d2))
         return np.sqrt(d2[order]), idx[order]
 
     def query_batch(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -283,6 +279,17 @@ class EpisodicMemory:
         dist, idx = sub.index.query(sub.space.normalize(goal), k)
         return dist / math.sqrt(sub.space.dim), idx
 
+    def choose_point(self, subspace: str, dist: np.ndarray, idx: np.ndarray,
+                     gamma: float = 1.0) -> tuple[int, float]:
+        """Among outcomes ``idx`` of ``subspace`` at distances ``dist`` (nearest first), the data
+        point minimising the cost-weighted distance ‖ω − ω_g‖·γ^n, with that distance."""
+        point_ids = self._subspaces[subspace].point_ids._data[idx]
+        if gamma == 1.0:
+            return int(point_ids[0]), float(dist[0])
+        weighted = dist * gamma ** self._point_length._data[point_ids]
+        best = int(np.argmin(weighted))
+        return int(point_ids[best]), float(weighted[best])
+
     def best_point(
         self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10
     ) -> tuple[int, float] | None:
@@ -295,13 +302,7 @@ class EpisodicMemory:
         dist, idx = self.nearest(subspace, goal, k if gamma != 1.0 else 1)
         if len(idx) == 0:
             return None
-        point_ids = self._subspaces[subspace].point_ids.data[idx]
-        if gamma != 1.0:
-            dist = dist * gamma ** self._point_length.data[point_ids]
-            best = int(np.argmin(dist))
-        else:
-            best = 0
-        return int(point_ids[best]), float(dist[best])
+        return self.choose_point(subspace, dist, idx, gamma)
 
     def best_policy(
         self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10

@@ -56,11 +56,18 @@ class AutonomousPolicyExploration(Strategy):
         learner = self.learner
         params = learner.params
         memory = learner.memory
-        dist, _ = memory.nearest(subspace, goal, params.random_neighbours)
+        k = max(params.random_neighbours, params.candidates if params.gamma != 1.0 else 1)
+        dist, idx = memory.nearest(subspace, goal, k)
         if len(dist) == 0:
-            return FeatureSequence(random_policy(learner, params.max_policy_length), info={"random": True})
-        p_random = random_probability(float(dist.mean()), params.random_error, params.random_scale)
-        if learner.rng.random() < p_random:
-            return FeatureSequence(random_policy(learner, params.max_policy_length), info={"random": True})
-        policy = memory.best_policy(subspace, goal, params.gamma, params.candidates)
-        return FeatureSequence(learner.perturb(policy), info={"random": False})
+            return self._random()
+        mean_distance = float(dist[: params.random_neighbours].mean())
+        if learner.rng.random() < random_probability(mean_distance, params.random_error,
+                                                     params.random_scale):
+            return self._random()
+        n = params.candidates if params.gamma != 1.0 else 1
+        point, _ = memory.choose_point(subspace, dist[:n], idx[:n], params.gamma)
+        return FeatureSequence(learner.perturb(memory.point_policy(point)), info={"random": False})
+
+    def _random(self) -> FeatureSequence:
+        policy = random_policy(self.learner, self.learner.params.max_policy_length)
+        return FeatureSequence(policy, info={"random": True})
