@@ -224,6 +224,9 @@ def run_experiment(
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     write_evaluation(out / "evaluation.csv", evaluation.results)
     write_episodes(out / "episodes.csv", learner)
+    extra_outputs = getattr(learner, "write_outputs", None)
+    if extra_outputs is not None:  # e.g. CHIME's models.json
+        extra_outputs(out)
     summary = summarise(config, learner, evaluation.results, wall, cpu)
     write_json(out / "summary.json", summary)
     from saht.plots import write_run_figures
