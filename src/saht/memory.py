@@ -279,37 +279,48 @@ class EpisodicMemory:
         dist, idx = sub.index.query(sub.space.normalize(goal), k)
         return dist / math.sqrt(sub.space.dim), idx
 
-    def choose_point(self, subspace: str, dist: np.ndarray, idx: np.ndarray,
-                     gamma: float = 1.0) -> tuple[int, float]:
+    def choose_point(self, subspace: str, dist: np.ndarray, idx: np.ndarray, gamma: float = 1.0,
+                     max_length: int | None = None) -> tuple[int, float]:
         """Among outcomes ``idx`` of ``subspace`` at distances ``dist`` (nearest first), the data
-        point minimising the cost-weighted distance ‖ω − ω_g‖·γ^n, with that distance."""
+        point minimising the cost-weighted distance ‖ω − ω_g‖·γ^n, with that distance.
+
+        With ``max_length``, points of longer policies are passed over unless none is shorter.
+        """
         point_ids = self._subspaces[subspace].point_ids._data[idx]
-        if gamma == 1.0:
+        if gamma == 1.0 and max_length is None:
             return int(point_ids[0]), float(dist[0])
-        weighted = dist * gamma ** self._point_length._data[point_ids]
+        lengths = self._point_length._data[point_ids]
+        weighted = dist * gamma ** lengths if gamma != 1.0 else dist.copy()
+        if max_length is not None and np.any(lengths <= max_length):
+            weighted[lengths > max_length] = np.inf
         best = int(np.argmin(weighted))
         return int(point_ids[best]), float(weighted[best])
 
     def best_point(
-        self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10
+        self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10,
+        max_length: int | None = None,
     ) -> tuple[int, float] | None:
-        """Inverse look-up: the data point minimising ‖ω − ω_g‖·γ^n among the k nearest outcomes.
+        """Inverse look-up: the data point minimising ‖ω − ω_g‖·γ^n among the k nearest outcomes
+        (preferring policies of at most ``max_length`` primitives when given).
 
         Returns:
             (data point id, its cost-weighted normalised distance), or None if ``subspace``
             holds no outcome yet.
         """
-        dist, idx = self.nearest(subspace, goal, k if gamma != 1.0 else 1)
+        narrow = gamma == 1.0 and max_length is None
+        dist, idx = self.nearest(subspace, goal, 1 if narrow else k)
         if len(idx) == 0:
             return None
-        return self.choose_point(subspace, dist, idx, gamma)
+        return self.choose_point(subspace, dist, idx, gamma, max_length)
 
     def best_policy(
-        self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10
+        self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10,
+        max_length: int | None = None,
     ) -> np.ndarray | None:
-        """The stored (prefix) policy whose outcome best reaches ``goal`` (see :meth:`best_point`)."""
-        found = self.best_point(subspace, goal, gamma, k)
-        return None if found is None else self.point_policy(found[0])
+        """The stored (prefix) policy whose outcome best reaches ``goal`` (see :meth:`best_point`),
+        cut to ``max_length`` primitives when given."""
+        found = self.best_point(subspace, goal, gamma, k, max_length)
+        return None if found is None else self.point_policy(found[0])[:max_length]
 
     def nearest_primitives(self, primitive: np.ndarray, k: int = 1) -> np.ndarray:
         """The k stored primitives nearest ``primitive`` (the index over policies, built lazily)."""

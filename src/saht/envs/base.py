@@ -33,11 +33,14 @@ class Environment(ABC):
     Attributes:
         reset_every: the learner resets the world every this many episodes (1: every episode;
             CHIME's playground: 10). Between resets, each episode starts where the last ended.
+        max_policy_length: n_max that learners use here unless told otherwise (1: primitives
+            only; the YuMi table: 4).
     """
 
     policy_space: Box
     outcome_spaces: dict[str, Box]
     reset_every: int = 1
+    max_policy_length: int = 1
 
     @abstractmethod
     def reset(self, seed: int | None = None) -> None:

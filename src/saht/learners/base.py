@@ -34,7 +34,8 @@ class LearnerParams:
     """Hyper-parameters of the episode loop and its strategies (SPEC §3-4 defaults).
 
     Attributes:
-        max_policy_length: n_max, the longest complex policy (1: primitives only).
+        max_policy_length: n_max, the longest complex policy drawn by random exploration
+            (None: the environment's ``max_policy_length``).
         gamma: γ, cost of policy length in competence and inverse look-ups (SGIM-PB: 1.2).
         exploration_noise: σ of the Gaussian perturbation, as a fraction of each primitive
             dimension's range.
@@ -47,10 +48,11 @@ class LearnerParams:
         teacher_cost: cost of asking a teacher (interest is divided by it).
         n_demonstrations: demonstrations each teacher holds.
         teacher_noise: noise (fraction of range) added when repeating a demonstration.
+        teacher_seed: seed of the teachers' demonstrations (fixed teachers across runs).
         procedure_noise: noise (fraction of the outcome space) on a best known procedure.
     """
 
-    max_policy_length: int = 1
+    max_policy_length: int | None = None
     gamma: float = 1.0
     exploration_noise: float = 0.05
     random_neighbours: int = 5
@@ -68,11 +70,12 @@ class LearnerParams:
     teacher_cost: float = 10.0
     n_demonstrations: int = 200
     teacher_noise: float = 0.01
+    teacher_seed: int = 0
     procedure_noise: float = 0.05
 
     def __post_init__(self) -> None:
         checks = {
-            "max_policy_length": self.max_policy_length >= 1,
+            "max_policy_length": self.max_policy_length is None or self.max_policy_length >= 1,
             "gamma": self.gamma >= 1.0,
             "exploration_noise": self.exploration_noise >= 0,
             "random_neighbours": self.random_neighbours >= 1,
@@ -200,7 +203,10 @@ class Learner:
         name: str = "learner",
     ) -> None:
         self.env = env
-        self.params = params or LearnerParams()
+        params = params or LearnerParams()
+        if params.max_policy_length is None:
+            params = dataclasses.replace(params, max_policy_length=int(env.max_policy_length))
+        self.params = params
         self.seed = int(seed)
         self.name = name
         learner_seq, env_seq = np.random.SeedSequence(self.seed).spawn(2)
@@ -210,7 +216,7 @@ class Learner:
         for strategy in strategies:
             strategy.bind(self)
         self.memory = EpisodicMemory(
-            env.policy_space, env.outcome_spaces, self.params.max_policy_length
+            env.policy_space, env.outcome_spaces, self.longest_policy()
         )
         self.goals: GoalSource = goals(self)
         self.log = EpisodeLog(env.subspace_names, list(self.strategies))
@@ -219,6 +225,10 @@ class Learner:
         self.last_failure: str | None = None
         self._noise_scale = self.params.exploration_noise * env.policy_space.range
         self._needs_reset = True
+
+    def longest_policy(self) -> int:
+        """The longest policy this learner may execute (procedures concatenate two policies)."""
+        return self.params.max_policy_length
 
     # -- the loop ----------------------------------------------------------------------------
     def learn(self, n_episodes: int, callbacks: Iterable[Callback] = ()) -> Learner:

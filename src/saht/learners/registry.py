@@ -66,6 +66,10 @@ def learner_spec(name: str) -> LearnerSpec:
 
 def _coerce(key: str, value: Any, default: Any) -> Any:
     """Convert a user-given value to the type of the parameter's default, or raise ConfigError."""
+    if default is None:  # optional integers such as max_policy_length
+        default = 0
+        if value is None:
+            return None
     try:
         if isinstance(default, bool):
             if isinstance(value, str) and value.lower() in ("true", "false", "1", "0"):

@@ -1,0 +1,81 @@
+"""Socially guided strategies: mimicry of policy teachers and procedural teachers (SPEC §4).
+
+Teachers are built by the environment's own solver (it knows its solutions), one per subspace,
+each holding a fixed number of demonstrations. Asking a teacher costs ``teacher_cost`` (interest is
+divided by it). Environments with teachers expose ``teacher_subspaces`` ({"policy": (...),
+"procedure": (...)}), ``policy_demonstrations(subspace, n, seed)`` and
+``procedure_demonstrations(subspace, n, seed)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from saht.strategies.base import FeatureSequence, Strategy
+from saht.strategies.procedural import procedure_sequence
+
+__all__ = ["PolicyTeacher", "ProceduralTeacher"]
+
+
+class _Teacher(Strategy):
+    """Base of teacher strategies: lazily asks the environment for demonstrations per subspace."""
+
+    kind = "policy"
+
+    def bind(self, learner) -> None:  # noqa: ANN001
+        """Attach to a learner; teachers exist for the environment's teacher subspaces."""
+        super().bind(learner)
+        self.cost = learner.params.teacher_cost
+        self._subspaces = tuple(learner.env.teacher_subspaces.get(self.kind, ()))
+        self._demos: dict[str, tuple[list, np.ndarray]] = {}
+
+    def available_for(self, subspace: str) -> bool:
+        """A teacher exists for this subspace."""
+        return subspace in self._subspaces
+
+    def demonstrations(self, subspace: str) -> tuple[list, np.ndarray]:
+        """The teacher's demonstrations for ``subspace`` and their normalised outcomes."""
+        if subspace not in self._demos:
+            learner = self.learner
+            seed = learner.params.teacher_seed + self._subspaces.index(subspace)
+            ask = getattr(learner.env, f"{self.kind}_demonstrations")
+            demos = list(ask(subspace, learner.params.n_demonstrations, seed))
+            space = learner.env.outcome_spaces[subspace]
+            outcomes = space.normalize(np.array([outcome for _, outcome in demos]))
+            self._demos[subspace] = (demos, outcomes)
+        return self._demos[subspace]
+
+    def nearest_demonstration(self, subspace: str, goal: np.ndarray):  # noqa: ANN201
+        """The demonstration whose outcome is nearest the goal."""
+        demos, outcomes = self.demonstrations(subspace)
+        goal_n = self.learner.env.outcome_spaces[subspace].normalize(goal)
+        return demos[int(np.argmin(np.sum((outcomes - goal_n) ** 2, axis=1)))][0]
+
+
+class PolicyTeacher(_Teacher):
+    """Mimicry of a policy teacher: repeat the demonstrated policy nearest the goal, with noise."""
+
+    name = "policy-teacher"
+    kind = "policy"
+
+    def build(self, subspace: str | None, goal: np.ndarray | None) -> FeatureSequence:
+        """The nearest demonstration's policy plus ``teacher_noise`` Gaussian noise."""
+        learner = self.learner
+        policy = np.asarray(self.nearest_demonstration(subspace, goal), dtype=float)
+        space = learner.env.policy_space
+        noise = learner.params.teacher_noise * space.range
+        noisy = policy + noise * learner.rng.standard_normal(policy.shape)
+        return FeatureSequence(np.clip(noisy, space.low, space.high)[: learner.longest_policy()],
+                               info={"teacher": subspace})
+
+
+class ProceduralTeacher(_Teacher):
+    """Mimicry of a procedural teacher: execute the demonstrated procedure nearest the goal."""
+
+    name = "procedural-teacher"
+    kind = "procedure"
+
+    def build(self, subspace: str | None, goal: np.ndarray | None) -> FeatureSequence:
+        """The nearest demonstrated procedure, executed through the learner's inverse model."""
+        procedure = self.nearest_demonstration(subspace, goal)
+        return procedure_sequence(self.learner, procedure)
