@@ -48,9 +48,9 @@ def test_same_seed_same_bytes_different_seed_different(tmp_path):
 @pytest.mark.parametrize("argv, words", [
     (["run", "--env", "nowhere"], ["unknown environment", "simple-arm"]),
     (["run", "--learner", "nobody"], ["unknown learner", "sagg-riac"]),
-    (["run", "--env-config", "huge"], ["high_dimensional"]),
+    (["run", "--env", "simple-arm", "--env-config", "huge"], ["high_dimensional"]),
     (["run", "--learner-param", "nope=1"], ["nope", "valid"]),
-    (["run", "--env-param", "n_jionts=3"], ["n_joints"]),
+    (["run", "--env", "simple-arm", "--env-param", "n_jionts=3"], ["n_joints"]),
     (["run", "--episodes", "0"], ["episodes"]),
 ])
 def test_bad_input_exits_2_with_one_line(argv, words, capsys):

@@ -15,8 +15,7 @@ __all__ = ["main", "DEFAULT_RUN"]
 
 #: What ``saht run`` with no options does: a short run of the flagship setup.
 DEFAULT_RUN: dict[str, Any] = dict(
-    env="simple-arm", env_config="high_dimensional", learner="sagg-riac", episodes=3000,
-    eval_every=500, seed=0,
+    env="yumi-table", env_config=None, learner="sgim-pb", episodes=2000, eval_every=500, seed=0,
 )
 
 
