@@ -21,13 +21,15 @@ import numpy as np
 
 import saht
 from saht.callbacks import Callback, EvaluationCallback, ProgressCallback
+from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
 from saht.envs.registry import env_spec, make, resolve_config
-from saht.errors import ConfigError
+from saht.errors import CheckpointError, ConfigError
 from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.learners.base import Learner
 from saht.learners.registry import learner_spec, make_learner, resolve_params
 
-__all__ = ["RunConfig", "run_experiment", "write_json", "run_name"]
+__all__ = ["RunConfig", "run_experiment", "resume_experiment", "CheckpointCallback", "write_json",
+           "run_name"]
 
 EVALUATION_COLUMNS = ("episode", "subspace", "mean_error", "mean_raw_error")
 EPISODE_COLUMNS = ("episode", "goal_subspace", "strategy", "policy_length", "procedure",
@@ -48,6 +50,8 @@ class RunConfig:
         seed: the run's seed.
         eval_every: evaluation period in episodes.
         out: run directory; ``runs/ENV__LEARNER__SEED`` if None.
+        checkpoint_every: save the full state every this many episodes (0: never); a multiple
+            of the environment's ``reset_every``.
     """
 
     env: str = "simple-arm"
@@ -59,10 +63,11 @@ class RunConfig:
     seed: int = 0
     eval_every: int = 500
     out: str | None = None
+    checkpoint_every: int = 0
 
     def validate(self) -> RunConfig:
         """Check every value up front; raise ConfigError naming the bad key."""
-        for key in ("episodes", "seed", "eval_every"):
+        for key in ("episodes", "seed", "eval_every", "checkpoint_every"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"{key} must be an integer, got {value!r}")
@@ -72,6 +77,10 @@ class RunConfig:
             raise ConfigError(f"seed must be >= 0, got {self.seed}")
         if self.eval_every < 1:
             raise ConfigError(f"eval_every must be >= 1, got {self.eval_every}")
+        if self.checkpoint_every < 0:
+            raise ConfigError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
+        if self.out is not None and not isinstance(self.out, str):
+            raise ConfigError(f"out must be a path string, got {self.out!r}")
         for key in ("env_params", "learner_params"):
             if not isinstance(getattr(self, key), dict):
                 raise ConfigError(f"{key} must be a mapping of parameter names to values")
@@ -197,6 +206,37 @@ def summarise(config: RunConfig, learner: Learner, results: list[EvaluationResul
     }
 
 
+class CheckpointCallback(Callback):
+    """Saves the run's full state every ``every`` episodes (learner, evaluation so far, timing)."""
+
+    def __init__(self, every: int, run_dir: Path, evaluation: EvaluationCallback,
+                 clock: _Clock) -> None:
+        super().__init__(every)
+        self.directory = Path(run_dir) / "checkpoints"
+        self.evaluation = evaluation
+        self.clock = clock
+
+    def _on_episode(self, learner: Learner) -> None:
+        state = {
+            "learner": learner.state(),
+            "evaluation": [dataclasses.asdict(r) for r in self.evaluation.results],
+            "clock": self.clock.elapsed(),
+        }
+        save_checkpoint(self.directory, learner.episode, state)
+
+
+class _Clock:
+    """Wall and CPU time of a run, carried over across resumes."""
+
+    def __init__(self, wall: float = 0.0, cpu: float = 0.0) -> None:
+        self.base_wall, self.base_cpu = wall, cpu
+        self.wall0, self.cpu0 = time.perf_counter(), time.process_time()
+
+    def elapsed(self) -> tuple[float, float]:
+        return (self.base_wall + time.perf_counter() - self.wall0,
+                self.base_cpu + time.process_time() - self.cpu0)
+
+
 def run_experiment(
     config: RunConfig, progress: bool = True, extra_callbacks: list[Callback] | None = None
 ) -> dict[str, Any]:
@@ -208,28 +248,80 @@ def run_experiment(
     config.validate()
     out = config.run_dir
     (out / "figures").mkdir(parents=True, exist_ok=True)
+    env, eval_env, learner = _build(config)
+    write_json(out / "config.json", full_config(config, env, learner))
+    return _learn(config, env, eval_env, learner, None, progress, extra_callbacks)
+
+
+def resume_experiment(
+    run_dir: Path, progress: bool = True, extra_callbacks: list[Callback] | None = None
+) -> dict[str, Any]:
+    """Continue a run from its newest checkpoint (or from scratch if it has none).
+
+    The outputs equal those of an uninterrupted run with the same configuration.
+
+    Raises:
+        ConfigError: ``run_dir`` holds no readable config.json.
+        CheckpointError: the newest checkpoint is corrupt or of another format version.
+    """
+    run_dir = Path(run_dir)
+    try:
+        saved = json.loads((run_dir / "config.json").read_text())
+        config = RunConfig.from_dict({**saved["run"], "out": str(run_dir)})
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ConfigError(f"{run_dir} is not a resumable run directory: {err}") from None
+    config.validate()
+    env, eval_env, learner = _build(config)
+    checkpoint = latest_checkpoint(run_dir / "checkpoints")
+    state = None
+    if checkpoint is not None:
+        _, state = load_checkpoint(checkpoint)
+        try:
+            learner.load_state(state["learner"])
+        except (KeyError, ValueError, TypeError, IndexError) as err:
+            raise CheckpointError(f"checkpoint {checkpoint} does not fit this run: {err}") from None
+    return _learn(config, env, eval_env, learner, state, progress, extra_callbacks)
+
+
+def _build(config: RunConfig):  # noqa: ANN202
     env = make(config.env, config.env_config, **config.env_params)
+    if config.checkpoint_every and config.checkpoint_every % env.reset_every:
+        raise ConfigError(
+            f"checkpoint_every={config.checkpoint_every} must be a multiple of the environment's "
+            f"reset_every={env.reset_every}"
+        )
     eval_env = make(config.env, config.env_config, **config.env_params)
     learner = make_learner(config.learner, env, config.seed, config.learner_params)
-    write_json(out / "config.json", full_config(config, env, learner))
+    return env, eval_env, learner
+
+
+def _learn(config: RunConfig, env, eval_env, learner: Learner, state: dict | None,  # noqa: ANN001
+           progress: bool, extra_callbacks: list[Callback] | None) -> dict[str, Any]:
+    out = config.run_dir
+    (out / "figures").mkdir(parents=True, exist_ok=True)
     test_goals = env.test_goals()
     save_test_goals(out / "test_goals.npz", test_goals)
     eval_seed = int(np.random.SeedSequence([config.seed, 1]).generate_state(1)[0] % 2**31)
     evaluation = EvaluationCallback(Evaluator(eval_env, test_goals, eval_seed), config.eval_every)
+    clock = _Clock()
+    if state is not None:
+        evaluation.results = [EvaluationResult(**r) for r in state["evaluation"]]
+        clock = _Clock(*state["clock"])
     callbacks: list[Callback] = [evaluation, *(extra_callbacks or [])]
+    if config.checkpoint_every:
+        callbacks.append(CheckpointCallback(config.checkpoint_every, out, evaluation, clock))
     if progress:
         callbacks.append(ProgressCallback(config.episodes, description=run_name(config)))
-    wall0, cpu0 = time.perf_counter(), time.process_time()
     learner.learn(config.episodes, callbacks)
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    wall, cpu = clock.elapsed()
     write_evaluation(out / "evaluation.csv", evaluation.results)
     write_episodes(out / "episodes.csv", learner)
     extra_outputs = getattr(learner, "write_outputs", None)
     if extra_outputs is not None:  # e.g. CHIME's models.json
         extra_outputs(out)
     summary = summarise(config, learner, evaluation.results, wall, cpu)
-    write_json(out / "summary.json", summary)
     from saht.plots import write_run_figures
 
     write_run_figures(out, learner, evaluation.results)
+    write_json(out / "summary.json", summary)
     return summary

@@ -244,6 +244,8 @@ class InterestMap:
                               strict=True):
             (left if g[dim] < value else right).add(g, c, s, n)
         region.split_dim, region.split_value, region.children = dim, value, (left, right)
+        region.goals, region.competences, region.strategies, region.lengths = [], [], [], []
+        region.per_strategy = []
         subspace_index = self._leaves[region.leaf_id][0]
         # the left child takes the parent's leaf slot, the right child a new one
         left.leaf_id = region.leaf_id
@@ -274,6 +276,63 @@ class InterestMap:
                 if best is None or key[:2] > best[:2]:
                     best = key
         return None if best is None else (best[2], best[3])
+
+    # -- checkpoints -------------------------------------------------------------------------
+    def state(self) -> dict:
+        """The region trees, pre-order, with each leaf's data and slot (for checkpoints)."""
+        trees = {}
+        for name, root in self.roots.items():
+            nodes: list[dict] = []
+            stack = [root]
+            while stack:
+                region = stack.pop()
+                nodes.append(self._region_state(region))
+                if region.children is not None:
+                    stack.extend(reversed(region.children))
+            trees[name] = nodes
+        return {"trees": trees, "n_leaves": len(self._leaves)}
+
+    @staticmethod
+    def _region_state(region: Region) -> dict:
+        node = {"low": region.low, "high": region.high, "split_dim": region.split_dim,
+                "split_value": region.split_value, "leaf_id": region.leaf_id,
+                "next_split": region.next_split}
+        if region.children is None:
+            node.update(goals=np.array(region.goals).reshape(len(region), region.low.size),
+                        competences=np.array(region.competences, dtype=float),
+                        strategies=np.array(region.strategies, dtype=np.int64),
+                        lengths=np.array(region.lengths, dtype=np.int64))
+        return node
+
+    def load_state(self, state: dict) -> None:
+        """Restore :meth:`state` (interest values are recomputed from the restored data)."""
+        self._leaves = [None] * int(state["n_leaves"])  # type: ignore[list-item]
+        for i, name in enumerate(self._subspace_names):
+            nodes = iter(state["trees"][name])
+            self.roots[name] = self._load_region(nodes, i)
+        for _, region in self._leaves:
+            self._refresh(region)
+
+    def _load_region(self, nodes, subspace_index: int) -> Region:  # noqa: ANN001
+        node = next(nodes)
+        region = Region(np.asarray(node["low"], dtype=float), np.asarray(node["high"], dtype=float),
+                        len(self.strategy_names))
+        region.next_split = int(node["next_split"])
+        if int(node["split_dim"]) >= 0:
+            region.split_dim, region.split_value = int(node["split_dim"]), float(node["split_value"])
+            region.per_strategy = []
+            left = self._load_region(nodes, subspace_index)
+            right = self._load_region(nodes, subspace_index)
+            region.children = (left, right)
+            return region
+        for g, c, st, n in zip(np.asarray(node["goals"], dtype=float), node["competences"],
+                               node["strategies"], node["lengths"], strict=True):
+            region.add(g, float(c), int(st), int(n))
+        region.leaf_id = int(node["leaf_id"])
+        self._leaves[region.leaf_id] = (subspace_index, region)
+        while region.leaf_id >= len(self._interest):
+            self._interest = np.vstack([self._interest, np.zeros_like(self._interest)])
+        return region
 
     # -- selection ---------------------------------------------------------------------------
     def select(self, rng: np.random.Generator) -> Selection:

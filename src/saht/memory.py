@@ -52,6 +52,15 @@ class GrowingArray:
         self._data[self._n : self._n + len(rows)] = rows
         self._n += len(rows)
 
+    def state(self) -> np.ndarray:
+        """The stored rows (a copy), for checkpoints."""
+        return self.data.copy()
+
+    def load_state(self, rows: np.ndarray) -> None:
+        """Replace the content by ``rows`` (inverse of :meth:`state`)."""
+        self._n = 0
+        self.extend(np.asarray(rows, dtype=self._data.dtype).reshape(-1, *self._data.shape[1:]))
+
     def _grow(self, needed: int) -> None:
         capacity = max(needed, 2 * len(self._data))
         bigger = np.empty((capacity, *self._data.shape[1:]), dtype=self._data.dtype)
@@ -110,6 +119,21 @@ class NearestNeighbourIndex:
         self._n_tree = n
         limit = int(self.rebuild_factor * math.sqrt(n))
         self._buffer_limit = min(self.max_buffer, max(self.min_buffer, limit))
+
+    def state(self) -> dict:
+        """Points and rebuild schedule (the tree is rebuilt over the same points on load)."""
+        return {"points": self._points.state(), "n_tree": self._n_tree,
+                "buffer_limit": self._buffer_limit}
+
+    def load_state(self, state: dict) -> None:
+        """Restore :meth:`state`: same points, same tree/buffer split, so same query results."""
+        self._points.load_state(state["points"])
+        self._n_tree = int(state["n_tree"])
+        self._buffer_limit = int(state["buffer_limit"])
+        self._tree = None
+        if self._n_tree:
+            points = self._points.data[: self._n_tree].copy()
+            self._tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
 
     def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points to ``q``: (Euclidean distances, indices), nearest first.
@@ -321,6 +345,31 @@ class EpisodicMemory:
         cut to ``max_length`` primitives when given."""
         found = self.best_point(subspace, goal, gamma, k, max_length)
         return None if found is None else self.point_policy(found[0])[:max_length]
+
+    def state(self) -> dict:
+        """Everything stored, as arrays (for checkpoints)."""
+        return {
+            "policies": self._policies.state(),
+            "policy_lengths": self._policy_lengths.state(),
+            "point_policy": self._point_policy.state(),
+            "point_length": self._point_length.state(),
+            "subspaces": {name: {"index": sub.index.state(), "point_ids": sub.point_ids.state()}
+                          for name, sub in self._subspaces.items()},
+            "primitive_index": self._primitive_index is not None,
+        }
+
+    def load_state(self, state: dict) -> None:
+        """Restore :meth:`state`."""
+        self._policies.load_state(state["policies"])
+        self._policy_lengths.load_state(state["policy_lengths"])
+        self._point_policy.load_state(state["point_policy"])
+        self._point_length.load_state(state["point_length"])
+        for name, sub in self._subspaces.items():
+            sub.index.load_state(state["subspaces"][name]["index"])
+            sub.point_ids.load_state(state["subspaces"][name]["point_ids"])
+        self._primitive_index = None
+        if state["primitive_index"]:
+            self.nearest_primitives(np.zeros(self.policy_space.dim))
 
     def nearest_primitives(self, primitive: np.ndarray, k: int = 1) -> np.ndarray:
         """The k stored primitives nearest ``primitive`` (the index over policies, built lazily)."""

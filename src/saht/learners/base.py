@@ -169,6 +169,23 @@ class EpisodeLog:
             self.procedures.append(label)
         return self._procedure_ids[label]
 
+    _COLUMNS = ("goal_subspace", "strategy", "policy_length", "procedure", "competence", "mode",
+                "failed")
+
+    def state(self) -> dict:
+        """Every column and the procedure labels (for checkpoints)."""
+        return {"procedures": list(self.procedures),
+                **{name: getattr(self, name).state() for name in self._COLUMNS}}
+
+    def load_state(self, state: dict) -> None:
+        """Restore :meth:`state`."""
+        self.procedures = []
+        self._procedure_ids = {}
+        for label in state["procedures"]:
+            self.procedure_id(label)
+        for name in self._COLUMNS:
+            getattr(self, name).load_state(state[name])
+
     def append(self, selection: Selection, length: int, procedure: str | None, comp: float,
                failed: bool) -> None:
         """Record one episode."""
@@ -270,7 +287,7 @@ class Learner:
         """
         env = self.env
         if self._needs_reset or self.episode % env.reset_every == 0:
-            env.reset(seed=self._env_seed if self._needs_reset and self.episode == 0 else None)
+            env.reset(seed=self.reset_seed(self.episode))
             self._needs_reset = False
         env.begin_episode()
         outcomes = []
@@ -284,6 +301,11 @@ class Learner:
             outcomes.append(validate_outcomes(env, result))
         return outcomes
 
+    def reset_seed(self, episode: int) -> int:
+        """Seed of the environment reset before ``episode``: derived from the run's seed only, so
+        a run resumed at a reset gives the same bits as an uninterrupted one."""
+        return (self._env_seed + episode) % 2**63
+
     def _record_failure(self, selection: Selection, sequence: FeatureSequence,
                         failure: EnvironmentFailure) -> None:
         self.failed_episodes += 1
@@ -291,6 +313,36 @@ class Learner:
         self._needs_reset = True
         self.log.append(selection, len(sequence.policy), self.procedure_label(sequence), 0.0, True)
         self.episode += 1
+
+    # -- checkpoints -------------------------------------------------------------------------
+    def state(self) -> dict:
+        """The learner's whole learned state: memory, interest map, log, counters, generator."""
+        goals_state = getattr(self.goals, "state", None)
+        return {
+            "name": self.name,
+            "episode": self.episode,
+            "failed_episodes": self.failed_episodes,
+            "last_failure": self.last_failure,
+            "needs_reset": self._needs_reset,
+            "rng": self.rng.bit_generator.state,
+            "memory": self.memory.state(),
+            "goals": goals_state() if goals_state is not None else None,
+            "log": self.log.state(),
+        }
+
+    def load_state(self, state: dict) -> None:
+        """Restore :meth:`state` into a learner built with the same configuration."""
+        if state["name"] != self.name:
+            raise ValueError(f"state of learner {state['name']!r} cannot load into {self.name!r}")
+        self.episode = int(state["episode"])
+        self.failed_episodes = int(state["failed_episodes"])
+        self.last_failure = state["last_failure"]
+        self._needs_reset = bool(state["needs_reset"])
+        self.rng.bit_generator.state = state["rng"]
+        self.memory.load_state(state["memory"])
+        if state["goals"] is not None:
+            self.goals.load_state(state["goals"])
+        self.log.load_state(state["log"])
 
     # -- hooks for subclasses ------------------------------------------------------------------
     def competence(self, selection: Selection, outcomes: Outcomes, length: int) -> float:

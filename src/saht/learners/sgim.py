@@ -39,6 +39,15 @@ class ProceduralLearner(Learner):
         """A procedure concatenates two policies of up to n_max primitives each."""
         return 2 * self.params.max_policy_length
 
+    def state(self) -> dict:
+        """The base learner's state plus the procedure memory."""
+        return {**super().state(), "procedures": self.procedures.state()}
+
+    def load_state(self, state: dict) -> None:
+        """Restore :meth:`state`."""
+        super().load_state(state)
+        self.procedures.load_state(state["procedures"])
+
     def after_store(self, selection: Selection, sequence: FeatureSequence,
                     prefix_outcomes: list[Outcomes]) -> None:
         """Store the procedure with the outcomes its execution reached."""
