@@ -43,6 +43,8 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="the run's seed")
     parser.add_argument("--eval-every", type=int, help="evaluation period in episodes")
     parser.add_argument("--out", help="run directory (default runs/ENV__LEARNER__SEED)")
+    parser.add_argument("--checkpoint-every", type=int,
+                        help="save the full state every N episodes (0: never); see `saht resume`")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -55,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command")
     run = sub.add_parser("run", help="run one learner on one environment")
     _add_run_arguments(run)
+    resume = sub.add_parser("resume", help="continue a run from its newest checkpoint")
+    resume.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    resume.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     plot = sub.add_parser("plot", help="plot mean error vs episodes for several runs")
     plot.add_argument("run_dirs", nargs="+", type=Path, metavar="RUN_DIR")
     plot.add_argument("--out", type=Path, required=True, help="figure file (e.g. fig.png)")
@@ -81,7 +86,8 @@ def run_config_from_args(args: argparse.Namespace):  # noqa: ANN201
         values.update(loaded)
     if args.env is not None and args.env != values["env"]:
         values["env"], values["env_config"] = args.env, None
-    for key in ("env_config", "learner", "episodes", "seed", "eval_every", "out"):
+    for key in ("env_config", "learner", "episodes", "seed", "eval_every", "out",
+                "checkpoint_every"):
         value = getattr(args, key)
         if value is not None:
             values[key] = value
@@ -98,6 +104,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     errors = ", ".join(f"{k} {v:.4f}" for k, v in summary["final_error"].items())
     print(f"{config.run_dir}: {summary['episodes']} episodes in {summary['wall_seconds']:.1f} s "
           f"({summary['episodes_per_second']:.0f}/s); final error: {errors}")
+    return 0
+
+
+def _cmd_resume(args: argparse.Namespace) -> int:
+    from saht.experiment import resume_experiment
+
+    summary = resume_experiment(args.run_dir, progress=not args.no_progress)
+    print(f"{args.run_dir}: finished at {summary['episodes']} episodes; "
+          f"mean final error {summary['mean_final_error']:.4f}")
     return 0
 
 
@@ -125,7 +140,13 @@ def _cmd_learners(_: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"run": _cmd_run, "plot": _cmd_plot, "envs": _cmd_envs, "learners": _cmd_learners}
+COMMANDS = {
+    "run": _cmd_run,
+    "resume": _cmd_resume,
+    "plot": _cmd_plot,
+    "envs": _cmd_envs,
+    "learners": _cmd_learners,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
