@@ -1,0 +1,522 @@
+"""``yumi-table``: SGIM-PB's YuMi arm and interactive sound table, as a kinematic world (SPEC §7.1).
+
+The right arm of an ABB YuMi (real URDF kinematics and joint limits) moves its gripper tip with
+dynamic movement primitives over a table at z = 0.10 m. A primitive π_θ ∈ R^12 is a DMP goal point
+(x, y, z) and 3 × 3 shape weights; a complex policy is a sequence of them, run without reset.
+Touching the table, dragging the two objects and the sounds their placements make give five
+hierarchically organised outcome subspaces: ``touch`` → ``object1`` → ``sound1``; ``touch`` →
+``object2``; ``object1`` + ``object2`` → ``sound2``. The environment also knows how to solve its
+own tasks: it builds the policy and procedural teachers' demonstrations and the fixed test goals.
+
+Example:
+    >>> import saht
+    >>> env = saht.make("yumi-table")
+    >>> env.reset(seed=0); env.begin_episode()
+    >>> press = np.array([0.35, -0.25, 0.105] + [0.0] * 6 + [1.0, 1.0, 0.0])  # come down on object 1
+    >>> drag = np.array([0.50, -0.40, 0.09] + [0.0] * 9)  # slide along the table
+    >>> sorted(env.execute(press)), sorted(env.execute(drag))
+    (['touch'], ['object1', 'sound1', 'touch'])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import numpy as np
+
+from saht.envs.base import Environment, Outcomes
+from saht.envs.registry import register
+from saht.envs.yumi.dmp import TipDMP
+from saht.envs.yumi.kinematics import ArmChain, load_right_arm
+from saht.envs.yumi.reach import ReachMap, build_reach_map
+from saht.envs.yumi.solver import YumiSolver
+from saht.envs.yumi.table import Holding, SoundMaps, drag_objects
+from saht.spaces import Box
+
+__all__ = ["START_JOINTS", "SUBSPACES", "WorldState", "YumiTable"]
+
+#: Start posture (rad, chain order 1, 2, 7, 3, 4, 5, 6): tip 0.1 m above the play area's centre,
+#: gripper pointing down, every joint at least 27 % of its range from its limits.
+START_JOINTS = (1.2767, -1.1292, -1.2163, 0.3816, -1.7342, 1.322, -0.987)
+
+#: The outcome subspaces, in order.
+SUBSPACES = ("touch", "object1", "object2", "sound1", "sound2")
+
+
+@dataclass
+class WorldState:
+    """The world between two primitives: arm, objects, and what the current episode has seen.
+
+    Attributes:
+        tip: gripper tip position (m).
+        joints: joint angles (only tracked with ``tracking="dls"``; ``None`` with the reach map).
+        objects: ``(2, 2)`` object centres.
+        holding: what the tip holds.
+        episode_objects: object centres when the episode began.
+        last_touch: where the tip last touched the interactive area in this episode, or ``None``.
+    """
+
+    tip: np.ndarray
+    joints: np.ndarray | None
+    objects: np.ndarray
+    holding: Holding = field(default_factory=Holding)
+    episode_objects: np.ndarray | None = None
+    last_touch: np.ndarray | None = None
+
+    def copy(self) -> WorldState:
+        """An independent copy."""
+        return replace(
+            self,
+            tip=self.tip.copy(),
+            joints=None if self.joints is None else self.joints.copy(),
+            objects=self.objects.copy(),
+            holding=Holding(self.holding.state, self.holding.offset),
+            episode_objects=self.objects.copy()
+            if self.episode_objects is None
+            else self.episode_objects.copy(),
+        )
+
+
+@lru_cache(maxsize=4)
+def _reach_map(
+    start_joints: tuple[float, ...], low: tuple[float, ...], high: tuple[float, ...], spacing: float
+) -> ReachMap:
+    return build_reach_map(
+        load_right_arm(), np.array(start_joints), np.array(low), np.array(high), spacing
+    )
+
+
+def _pair(value: tuple[float, float], name: str) -> tuple[float, ...]:
+    out = tuple(float(v) for v in value)
+    if len(out) != 2 or not all(np.isfinite(out)):
+        raise ValueError(f"{name} must be two finite numbers, got {value!r}")
+    return out
+
+
+class YumiTable(Environment):
+    """The YuMi right arm over an interactive table with two objects and two sounds (SPEC §7.1).
+
+    Primitive space Π (``policy_space``, Box ``"dmp"``, N = 12): DMP goal ``(x, y, z)`` then shape
+    weights ``w_x1..w_x3, w_y1..w_y3, w_z1..w_z3`` in ``[−weight_bound, weight_bound]``.
+    Outcome subspaces Ω (``outcome_spaces``): ``touch``, ``object1``, ``object2`` (x, y) over the
+    play area, ``sound1`` (pitch, intensity) and ``sound2`` (pitch, rhythm) in [0, 1]².
+
+    Args:
+        table_height: height of the table surface in the URDF world frame (m).
+        contact_margin: the tip touches the table when ``z ≤ table_height + contact_margin``.
+        object_radius: radius of the two objects (m).
+        object1_start, object2_start: the objects' start centres (x, y).
+        play_low, play_high: the interactive area of the table (the touch and object boxes).
+        goal_low, goal_high: bounds of the DMP goal point.
+        weight_bound: bound of the DMP shape weights.
+        shape_scale: path displacement (m) caused by a unit weight on one basis function.
+        n_steps: samples of a DMP rollout.
+        start_joints: start posture (rad).
+        noise: standard deviation (m) of Gaussian motor noise added to each DMP goal.
+        move_threshold: an object counts as moved when it ends farther than this from where it
+            was when the episode began (m).
+        sound1_centre: point about which sound1's angle and distance are measured.
+        sound2_max_distance: object distance giving sound2's highest pitch (m).
+        tracking: ``"map"`` (fast: the precomputed DLS reach map) or ``"dls"`` (exact sequential
+            damped-least-squares tracking from the current posture; milliseconds per primitive).
+        map_spacing: grid spacing of the reach map (m).
+        workspace_xy_low, workspace_xy_high, workspace_top: the box the tip is kept in (its lower
+            face is the table); it contains the arm's reach over the play area.
+        n_test_goals: goals per subspace in the fixed test set.
+        test_set_seed: seed of the test set (independent of the run's seed).
+        solver_tolerance: normalised distance within which the solver's solutions must reach
+            their goal to be kept (demonstrations and test goals).
+    """
+
+    reset_every = 1
+    max_policy_length = 4  # n_max of random complex policies here (SPEC §4)
+
+    def __init__(
+        self,
+        table_height: float = 0.10,
+        contact_margin: float = 0.01,
+        object_radius: float = 0.03,
+        object1_start: tuple[float, float] = (0.35, -0.25),
+        object2_start: tuple[float, float] = (0.45, -0.05),
+        play_low: tuple[float, float] = (0.20, -0.55),
+        play_high: tuple[float, float] = (0.65, 0.25),
+        goal_low: tuple[float, float, float] = (0.15, -0.60, 0.05),
+        goal_high: tuple[float, float, float] = (0.70, 0.30, 0.40),
+        weight_bound: float = 1.0,
+        shape_scale: float = 0.10,
+        n_steps: int = 50,
+        start_joints: tuple[float, ...] = START_JOINTS,
+        noise: float = 0.0,
+        move_threshold: float = 0.001,
+        sound1_centre: tuple[float, float] = (0.0, -0.15),
+        sound2_max_distance: float = 0.80,
+        tracking: str = "map",
+        map_spacing: float = 0.03,
+        workspace_xy_low: tuple[float, float] = (-0.05, -0.80),
+        workspace_xy_high: tuple[float, float] = (0.85, 0.50),
+        workspace_top: float = 0.61,
+        n_test_goals: int = 50,
+        test_set_seed: int = 0,
+        solver_tolerance: float = 0.02,
+    ) -> None:
+        for name, value in [
+            ("contact_margin", contact_margin),
+            ("object_radius", object_radius),
+            ("weight_bound", weight_bound),
+            ("shape_scale", shape_scale),
+            ("move_threshold", move_threshold),
+            ("map_spacing", map_spacing),
+            ("solver_tolerance", solver_tolerance),
+        ]:
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (np.isfinite(noise) and noise >= 0):
+            raise ValueError(f"noise must be >= 0, got {noise!r}")
+        if not np.isfinite(table_height):
+            raise ValueError(f"table_height must be finite, got {table_height!r}")
+        for name, value, low in [("n_steps", n_steps, 2), ("n_test_goals", n_test_goals, 1)]:
+            if int(value) != value or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if tracking not in ("map", "dls"):
+            raise ValueError(f"tracking must be 'map' or 'dls', got {tracking!r}")
+        self.table_height = float(table_height)
+        self.contact_margin = float(contact_margin)
+        self.object_radius = float(object_radius)
+        self.object1_start = _pair(object1_start, "object1_start")
+        self.object2_start = _pair(object2_start, "object2_start")
+        self.play_low = _pair(play_low, "play_low")
+        self.play_high = _pair(play_high, "play_high")
+        self.goal_low = tuple(float(v) for v in goal_low)
+        self.goal_high = tuple(float(v) for v in goal_high)
+        self.weight_bound = float(weight_bound)
+        self.shape_scale = float(shape_scale)
+        self.n_steps = int(n_steps)
+        self.start_joints = tuple(float(v) for v in start_joints)
+        self.noise = float(noise)
+        self.move_threshold = float(move_threshold)
+        self.sound1_centre = _pair(sound1_centre, "sound1_centre")
+        self.sound2_max_distance = float(sound2_max_distance)
+        self.tracking = tracking
+        self.map_spacing = float(map_spacing)
+        self.workspace_xy_low = _pair(workspace_xy_low, "workspace_xy_low")
+        self.workspace_xy_high = _pair(workspace_xy_high, "workspace_xy_high")
+        self.workspace_top = float(workspace_top)
+        self.n_test_goals = int(n_test_goals)
+        self.test_set_seed = int(test_set_seed)
+        self.solver_tolerance = float(solver_tolerance)
+        self._check_geometry()
+        self.arm: ArmChain = load_right_arm()
+        self.dmp = TipDMP(n_steps=self.n_steps, shape_scale=self.shape_scale)
+        self.sounds = SoundMaps(
+            self.sound1_centre,
+            self.play_low,
+            self.play_high,
+            self.object_radius,
+            self.sound2_max_distance,
+        )
+        self.policy_space = self._make_policy_space()
+        self.outcome_spaces = self._make_outcome_spaces()
+        self._play_lo, self._play_hi = np.array(self.play_low), np.array(self.play_high)
+        self._contact_z = self.table_height + self.contact_margin
+        self._workspace = (
+            np.array([*self.workspace_xy_low, self.table_height]),
+            np.array([*self.workspace_xy_high, self.workspace_top]),
+        )
+        self._start_tip = self.arm.forward_kinematics(np.array(self.start_joints))
+        q0 = np.array(self.start_joints)
+        if np.any(q0 < self.arm.lower) or np.any(q0 > self.arm.upper):
+            raise ValueError("start_joints must lie within the URDF joint limits")
+        if self._start_tip[2] < self.table_height:
+            raise ValueError("start_joints put the tip under the table")
+        self._rng = np.random.default_rng()
+        self._state = self.start_state()
+        self._solver: YumiSolver | None = None
+        self._test_goals: dict[str, np.ndarray] | None = None
+
+    # ----------------------------------------------------------------- construction helpers
+    def _check_geometry(self) -> None:
+        lo, hi = np.array(self.play_low), np.array(self.play_high)
+        if np.any(hi <= lo):
+            raise ValueError("play_high must exceed play_low in x and y")
+        if len(self.goal_low) != 3 or len(self.goal_high) != 3:
+            raise ValueError("goal_low and goal_high must have three values (x, y, z)")
+        if np.any(np.array(self.goal_high) <= self.goal_low):
+            raise ValueError("goal_high must exceed goal_low")
+        if len(self.start_joints) != 7:
+            raise ValueError(f"start_joints must have 7 angles, got {len(self.start_joints)}")
+        starts = np.array([self.object1_start, self.object2_start])
+        if np.any(starts < lo) or np.any(starts > hi):
+            raise ValueError("object1_start and object2_start must lie in the play area")
+        if np.hypot(*(starts[0] - starts[1])) < 2 * self.object_radius:
+            raise ValueError("object1_start and object2_start overlap (closer than 2 radii)")
+        if not self.sound2_max_distance > 2 * self.object_radius:
+            raise ValueError("sound2_max_distance must exceed two object radii")
+        if np.any(np.array(self.workspace_xy_high) <= self.workspace_xy_low):
+            raise ValueError("workspace_xy_high must exceed workspace_xy_low in x and y")
+        if not self.workspace_top > self.table_height + 2 * self.map_spacing:
+            raise ValueError("workspace_top must be at least two map cells above table_height")
+
+    def _make_policy_space(self) -> Box:
+        n_w = 3 * self.dmp.n_basis
+        labels = ["goal_x", "goal_y", "goal_z"] + [
+            f"w_{d}{i + 1}" for d in "xyz" for i in range(self.dmp.n_basis)
+        ]
+        low = np.concatenate([self.goal_low, np.full(n_w, -self.weight_bound)])
+        high = np.concatenate([self.goal_high, np.full(n_w, self.weight_bound)])
+        return Box("dmp", low, high, labels)
+
+    def _make_outcome_spaces(self) -> dict[str, Box]:
+        xy = ("x", "y")
+        return {
+            "touch": Box("touch", self.play_low, self.play_high, xy),
+            "object1": Box("object1", self.play_low, self.play_high, xy),
+            "object2": Box("object2", self.play_low, self.play_high, xy),
+            "sound1": Box("sound1", (0.0, 0.0), (1.0, 1.0), ("pitch", "intensity")),
+            "sound2": Box("sound2", (0.0, 0.0), (1.0, 1.0), ("pitch", "rhythm")),
+        }
+
+    @property
+    def reach_map(self) -> ReachMap:
+        """The DLS reach map of the arm (built on first use, shared by identical environments)."""
+        low, high = (tuple(float(v) for v in corner) for corner in self._workspace)
+        return _reach_map(self.start_joints, low, high, self.map_spacing)
+
+    @property
+    def solver(self) -> YumiSolver:
+        """The environment's own solver (the teachers' knowledge of the world)."""
+        if self._solver is None:
+            self._solver = YumiSolver(self)
+        return self._solver
+
+    # ----------------------------------------------------------------- kinematics
+    def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
+        """Gripper tip position(s) for joint angles ``(7,)`` or ``(m, 7)`` (URDF world frame)."""
+        return self.arm.forward_kinematics(q)
+
+    def jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positional Jacobian of the tip and the tip, for ``(7,)`` or ``(m, 7)`` joint angles."""
+        return self.arm.jacobian(q)
+
+    # ----------------------------------------------------------------- world state
+    def start_state(self) -> WorldState:
+        """The reset state: arm in its start posture, objects at their start positions."""
+        objects = np.array([self.object1_start, self.object2_start])
+        joints = np.array(self.start_joints) if self.tracking == "dls" else None
+        return WorldState(self._start_tip.copy(), joints, objects, Holding(), objects.copy())
+
+    @property
+    def state(self) -> WorldState:
+        """A copy of the current world state."""
+        return self._state.copy()
+
+    @property
+    def tip(self) -> np.ndarray:
+        """Current gripper tip position (m)."""
+        return self._state.tip.copy()
+
+    @property
+    def joints(self) -> np.ndarray:
+        """Current joint angles (rad): tracked ones, or the reach map's posture for the tip."""
+        if self._state.joints is not None:
+            return self._state.joints.copy()
+        return self.reach_map.joints_at(self._state.tip[None])[0]
+
+    @property
+    def objects(self) -> np.ndarray:
+        """Current object centres, ``(2, 2)``."""
+        return self._state.objects.copy()
+
+    # ----------------------------------------------------------------- dynamics
+    def tip_path(
+        self, state: WorldState, primitive: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The tip path ``(n_steps, 3)`` (and joints, with DLS tracking) of a primitive from ``state``.
+
+        The DMP path is kept in the workspace box and above the table, then tracked: the tip goes
+        where the reach map (or sequential DLS IK) takes it, as far as the arm can go.
+        """
+        weights = primitive[3:].reshape(3, self.dmp.n_basis)
+        path = np.clip(self.dmp.rollout(state.tip, primitive[:3], weights), *self._workspace)
+        if self.tracking == "map":
+            tips = self.reach_map.project(path)
+            joints = None
+        else:
+            joints = self.arm.track(path, state.joints)
+            tips = self.arm.forward_kinematics(joints)
+        tips[:, 2] = np.maximum(tips[:, 2], self.table_height)
+        return tips, joints
+
+    def step(
+        self, state: WorldState, primitive: np.ndarray, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """Run one primitive from ``state`` (modified in place); return the tip path.
+
+        Args:
+            state: the world state to advance.
+            primitive: π_θ, shape ``(12,)``; clipped to the policy space.
+            rng: source of motor noise (none if ``None`` or ``noise == 0``).
+        """
+        space = self.policy_space
+        primitive = np.asarray(primitive, dtype=float)
+        if primitive.shape != (space.dim,) or not np.isfinite(primitive).all():
+            raise ValueError(
+                f"a primitive must be {space.dim} finite numbers, got shape {primitive.shape}"
+            )
+        primitive = np.clip(primitive, space.low, space.high)
+        if rng is not None and self.noise > 0:
+            primitive = primitive.copy()
+            primitive[:3] += self.noise * rng.standard_normal(3)
+        tips, joints = self.tip_path(state, primitive)
+        touching = tips[:, 2] <= self._contact_z
+        if touching.any():
+            self._record_touch(state, tips[:, :2], touching)
+        if touching.any() or state.holding.state >= 0:
+            state.objects, state.holding = drag_objects(
+                tips[:, :2],
+                touching,
+                state.objects,
+                state.holding,
+                self.object_radius,
+                self._play_lo,
+                self._play_hi,
+            )
+        state.tip = tips[-1].copy()
+        state.joints = None if joints is None else joints[-1]
+        return tips
+
+    def _record_touch(self, state: WorldState, xy: np.ndarray, touching: np.ndarray) -> None:
+        sensed = touching & np.all((xy >= self._play_lo) & (xy <= self._play_hi), axis=1)
+        if sensed.any():
+            state.last_touch = xy[len(xy) - 1 - int(sensed[::-1].argmax())].copy()
+
+    def outcomes(self, state: WorldState) -> Outcomes:
+        """The outcomes of the episode so far in ``state`` (absent ones left out)."""
+        out: Outcomes = {}
+        if state.last_touch is not None:
+            out["touch"] = state.last_touch.copy()
+        shift = state.objects - state.episode_objects
+        moved = np.einsum("od,od->o", shift, shift) > self.move_threshold**2
+        if moved[0]:
+            out["object1"] = state.objects[0].copy()
+        if moved[1]:
+            out["object2"] = state.objects[1].copy()
+        if moved[0]:
+            out["sound1"] = self.sounds.sound1(state.objects[0])
+        if moved[0] and moved[1]:
+            out["sound2"] = self.sounds.sound2(state.objects[0], state.objects[1])
+        return out
+
+    def run(
+        self, policy: np.ndarray, state: WorldState | None = None
+    ) -> tuple[WorldState, list[Outcomes]]:
+        """Run a complex policy ``(n, 12)`` noise-free from ``state`` (default: a fresh reset).
+
+        Does not touch the environment's own state.
+
+        Returns:
+            The final state and the outcomes after each primitive.
+        """
+        state = self.start_state() if state is None else state.copy()
+        history = []
+        for primitive in np.atleast_2d(policy):
+            self.step(state, primitive)
+            history.append(self.outcomes(state))
+        return state, history
+
+    # ----------------------------------------------------------------- the contract
+    def reset(self, seed: int | None = None) -> None:
+        """Arm to the start posture, objects to their start positions; a new episode begins."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._state = self.start_state()
+
+    def begin_episode(self) -> None:
+        """Mark the episode start: outcomes are measured from the current world from now on."""
+        self._state.episode_objects = self._state.objects.copy()
+        self._state.last_touch = None
+
+    def execute(self, primitive: np.ndarray) -> Outcomes:
+        """Run one DMP primitive π_θ from the current state.
+
+        Returns:
+            The outcomes reached by the policy prefix run since :meth:`begin_episode`.
+        """
+        self.step(self._state, primitive, self._rng)
+        return self.outcomes(self._state)
+
+    def observe(self) -> Outcomes:
+        """Current observables: tip (x, y) as ``touch``, and both object centres."""
+        s = self._state
+        return {
+            "touch": s.tip[:2].copy(),
+            "object1": s.objects[0].copy(),
+            "object2": s.objects[1].copy(),
+        }
+
+    def test_goals(self) -> dict[str, np.ndarray]:
+        """Fixed test goals per subspace: outcomes reached by the solver's policies (cached)."""
+        if self._test_goals is None:
+            rng = np.random.default_rng(self.test_set_seed)
+            self._test_goals = {
+                name: np.array(
+                    [
+                        outcome
+                        for _, outcome in self.solver.policy_solutions(name, self.n_test_goals, rng)
+                    ]
+                )
+                for name in SUBSPACES
+            }
+        return {name: goals.copy() for name, goals in self._test_goals.items()}
+
+    # ----------------------------------------------------------------- teachers (SPEC §4)
+    @property
+    def teacher_subspaces(self) -> dict[str, tuple[str, ...]]:
+        """Subspaces for which the environment can build policy and procedural teachers."""
+        return {"policy": SUBSPACES, "procedure": ("object1", "object2", "sound1", "sound2")}
+
+    def policy_demonstrations(
+        self, subspace: str, n: int, seed: int
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """A policy teacher's demonstrations: ``n`` pairs (policy ``(k, 12)``, reached outcome).
+
+        Goals are drawn uniformly in the subspace (seeded by ``seed``); the solver's policy for a
+        goal is kept when, run from a fresh reset, it reaches within ``solver_tolerance``.
+
+        Raises:
+            ValueError: unknown subspace.
+        """
+        self._check_subspace(subspace, "policy")
+        return self.solver.policy_solutions(subspace, n, np.random.default_rng(seed))
+
+    def procedure_demonstrations(
+        self, subspace: str, n: int, seed: int
+    ) -> list[tuple[tuple[tuple[str, np.ndarray], tuple[str, np.ndarray]], np.ndarray]]:
+        """A procedural teacher's demonstrations: ``n`` pairs (procedure, reached outcome).
+
+        A procedure is two parts (subspace name, outcome). ``object1``/``object2``: (touch the
+        object, touch where the drag ends); ``sound1``: the same for object 1; ``sound2``: (object1
+        placement, object2 placement). The outcome is what running the solver's policies for the
+        two parts (each solved from a fresh reset), one after the other, reached.
+
+        Raises:
+            ValueError: unknown subspace, or one without a procedural teacher (``touch``).
+        """
+        self._check_subspace(subspace, "procedure")
+        return self.solver.procedure_solutions(subspace, n, np.random.default_rng(seed))
+
+    def _check_subspace(self, subspace: str, kind: str) -> None:
+        valid = self.teacher_subspaces[kind]
+        if subspace not in valid:
+            raise ValueError(
+                f"no {kind} teacher for subspace {subspace!r}; valid: {', '.join(valid)}"
+            )
+
+
+register(
+    "yumi-table",
+    YumiTable,
+    "YuMi right arm (URDF kinematics) with DMP primitives over a sound table with two objects",
+    presets={"default": {}},
+    default_preset="default",
+)
