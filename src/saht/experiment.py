@@ -22,6 +22,7 @@ import numpy as np
 import saht
 from saht.callbacks import Callback, EvaluationCallback, ProgressCallback
 from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
+from saht.envs.checker import check_environment
 from saht.envs.registry import env_spec, make, resolve_config
 from saht.errors import CheckpointError, ConfigError
 from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
@@ -85,6 +86,8 @@ class RunConfig:
             if not isinstance(getattr(self, key), dict):
                 raise ConfigError(f"{key} must be a mapping of parameter names to values")
         env_spec(self.env)
+        if self.env_config is not None and not isinstance(self.env_config, str):
+            raise ConfigError(f"env_config must be a string, got {self.env_config!r}")
         resolve_config(self.env, self.env_config, **self.env_params)
         learner_spec(self.learner)
         resolve_params(self.learner, self.learner_params)
@@ -285,6 +288,7 @@ def resume_experiment(
 
 def _build(config: RunConfig):  # noqa: ANN202
     env = make(config.env, config.env_config, **config.env_params)
+    check_environment(env)
     if config.checkpoint_every and config.checkpoint_every % env.reset_every:
         raise ConfigError(
             f"checkpoint_every={config.checkpoint_every} must be a multiple of the environment's "

@@ -28,7 +28,10 @@ def validate_outcomes(env: Environment, outcomes: object) -> Outcomes:
             raise EnvironmentFailure(
                 f"execute() returned unknown outcome subspace {name!r}; known: {', '.join(spaces)}"
             )
-        arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise EnvironmentFailure(f"outcome {name!r} is not numeric: {value!r:.80}") from None
         if arr.shape != (space.dim,):
             raise EnvironmentFailure(
                 f"outcome {name!r} has shape {arr.shape}, expected ({space.dim},)"

@@ -49,13 +49,16 @@ def registered() -> dict[str, EnvSpec]:
 
 
 def _unknown(kind: str, value: str, valid: list[str]) -> ConfigError:
-    hint = difflib.get_close_matches(value, valid, n=1)
+    hint = difflib.get_close_matches(str(value), valid, n=1)
     extra = f" (did you mean {hint[0]!r}?)" if hint else ""
     return ConfigError(f"unknown {kind} {value!r}{extra}; valid: {', '.join(valid)}")
 
 
 def env_spec(name: str) -> EnvSpec:
     """The spec of a registered environment, or a ConfigError listing valid names."""
+    if not isinstance(name, str):
+        raise ConfigError(f"an environment name must be a string, got {name!r}; "
+                          f"valid: {', '.join(sorted(_REGISTRY))}")
     if name not in _REGISTRY:
         raise _unknown("environment", name, sorted(_REGISTRY))
     return _REGISTRY[name]
@@ -67,12 +70,12 @@ def resolve_config(name: str, preset: str | None = None, **overrides: Any) -> di
     preset = preset if preset is not None else spec.default_preset
     kwargs: dict[str, Any] = {}
     if preset is not None:
-        if preset not in spec.presets:
+        if not isinstance(preset, str) or preset not in spec.presets:
             raise _unknown(f"configuration of {name!r}", preset, sorted(spec.presets))
         kwargs.update(spec.presets[preset])
     valid = spec.parameter_names()
     for key in overrides:
-        if key not in valid:
+        if not isinstance(key, str) or key not in valid:
             raise _unknown(f"parameter of {name!r}", key, valid)
     kwargs.update(overrides)
     return kwargs
@@ -95,5 +98,5 @@ def make(name: str, preset: str | None = None, **overrides: Any) -> Environment:
         return env_spec(name).factory(**kwargs)
     except ConfigError:
         raise
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"environment {name!r}: {err}") from err
+    except Exception as err:  # noqa: BLE001 - any constructor failure is a bad configuration
+        raise ConfigError(f"environment {name!r}: {type(err).__name__}: {err}") from err

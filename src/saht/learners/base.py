@@ -9,6 +9,7 @@ logging and checkpoints are callbacks (:mod:`saht.callbacks`), not part of the l
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -74,17 +75,27 @@ class LearnerParams:
     procedure_noise: float = 0.05
 
     def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ConfigError(f"learner parameter {f.name}={value!r} must be finite")
         checks = {
-            "max_policy_length": self.max_policy_length is None or self.max_policy_length >= 1,
-            "gamma": self.gamma >= 1.0,
-            "exploration_noise": self.exploration_noise >= 0,
-            "random_neighbours": self.random_neighbours >= 1,
+            "max_policy_length": self.max_policy_length is None or 1 <= self.max_policy_length <= 100,
+            "gamma": 1.0 <= self.gamma <= 100.0,
+            "exploration_noise": 0 <= self.exploration_noise <= 10,
+            "random_neighbours": 1 <= self.random_neighbours <= 10_000,
             "random_scale": self.random_scale > 0,
-            "candidates": self.candidates >= 1,
+            "candidates": 1 <= self.candidates <= 10_000,
+            "n_cuts": self.n_cuts <= 1000,
+            "window": self.window <= 1_000_000,
+            "max_points": self.max_points <= 1_000_000,
+            "top_regions": self.top_regions <= 1_000_000,
             "teacher_cost": self.teacher_cost > 0,
-            "n_demonstrations": self.n_demonstrations >= 1,
-            "teacher_noise": self.teacher_noise >= 0,
-            "procedure_noise": self.procedure_noise >= 0,
+            "n_demonstrations": 1 <= self.n_demonstrations <= 100_000,
+            "teacher_noise": 0 <= self.teacher_noise <= 10,
+            "teacher_seed": self.teacher_seed >= 0,
+            "procedure_noise": 0 <= self.procedure_noise <= 10,
+            "mode3_noise": 0 <= self.mode3_noise <= 10,
         }
         for key, ok in checks.items():
             if not ok:
@@ -286,20 +297,16 @@ class Learner:
             EnvironmentFailure: the environment raised or returned an invalid outcome.
         """
         env = self.env
-        if self._needs_reset or self.episode % env.reset_every == 0:
-            env.reset(seed=self.reset_seed(self.episode))
-            self._needs_reset = False
-        env.begin_episode()
-        outcomes = []
-        for primitive in policy:
-            try:
-                result = env.execute(primitive)
-            except EnvironmentFailure:
-                raise
-            except Exception as err:  # noqa: BLE001 - a user's environment may raise anything
-                raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
-            outcomes.append(validate_outcomes(env, result))
-        return outcomes
+        try:
+            if self._needs_reset or self.episode % env.reset_every == 0:
+                env.reset(seed=self.reset_seed(self.episode))
+                self._needs_reset = False
+            env.begin_episode()
+            return [validate_outcomes(env, env.execute(primitive)) for primitive in policy]
+        except EnvironmentFailure:
+            raise
+        except Exception as err:  # noqa: BLE001 - a user's environment may raise anything
+            raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
 
     def reset_seed(self, episode: int) -> int:
         """Seed of the environment reset before ``episode``: derived from the run's seed only, so

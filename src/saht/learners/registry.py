@@ -57,8 +57,8 @@ def registered_learners() -> dict[str, LearnerSpec]:
 
 def learner_spec(name: str) -> LearnerSpec:
     """The spec of a registered learner, or a ConfigError listing valid names."""
-    if name not in _LEARNERS:
-        hint = difflib.get_close_matches(name, list(_LEARNERS), n=1)
+    if not isinstance(name, str) or name not in _LEARNERS:
+        hint = difflib.get_close_matches(str(name), list(_LEARNERS), n=1)
         extra = f" (did you mean {hint[0]!r}?)" if hint else ""
         raise ConfigError(f"unknown learner {name!r}{extra}; valid: {', '.join(sorted(_LEARNERS))}")
     return _LEARNERS[name]
@@ -87,8 +87,10 @@ def _coerce(key: str, value: Any, default: Any) -> Any:
             return float(value)
         if isinstance(default, tuple):
             items = value.split(",") if isinstance(value, str) else list(value)
+            if any(isinstance(v, bool) for v in items):
+                raise TypeError
             return tuple(float(v) for v in items)
-    except (TypeError, ValueError, AttributeError):
+    except (TypeError, ValueError, AttributeError, OverflowError):
         raise ConfigError(
             f"learner parameter {key!r} must be of type {type(default).__name__}, got {value!r}"
         ) from None
@@ -100,8 +102,10 @@ def resolve_params(name: str, overrides: dict[str, Any] | None = None) -> Learne
     spec = learner_spec(name)
     base = LearnerParams()
     values = dict(spec.defaults)
+    if not isinstance(overrides or {}, dict):
+        raise ConfigError(f"learner parameters must be a mapping, got {overrides!r}")
     for key, value in (overrides or {}).items():
-        if key not in spec.parameters:
+        if not isinstance(key, str) or key not in spec.parameters:
             raise ConfigError(
                 f"unknown parameter {key!r} for learner {name!r}; valid: {', '.join(spec.parameters)}"
             )
