@@ -161,6 +161,15 @@ def test_bad_seeds(text):
         parse_seeds(text)
 
 
+def test_spec_defaults_with_several_envs():
+    spec = SweepSpec.from_dict({"env": "simple-arm,yumi-table", "learners": "random",
+                                "seeds": 0}).validate()
+    configs = spec.run_configs("out")
+    assert [(c.env, c.env_config, c.env_params, c.episodes) for c in configs] == [
+        ("simple-arm", None, {}, 2000), ("yumi-table", None, {}, 2000)]
+    assert configs[1].out == "out/runs/yumi-table__random__0"
+
+
 def test_spec_round_trips_through_json():
     spec = _spec(env_params={"noise": 0.0}, learner_params={"random": {}})
     assert SweepSpec.from_dict(json.loads(json.dumps(spec.to_dict()))) == spec

@@ -65,7 +65,33 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", type=Path, required=True, help="figure file (e.g. fig.png)")
     sub.add_parser("envs", help="list registered environments")
     sub.add_parser("learners", help="list registered learners")
+    _add_sweep_parsers(sub)
     return parser
+
+
+def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
+    """``saht sweep`` and ``saht report`` (see docs/sweeps.md)."""
+    sweep = sub.add_parser("sweep", help="run every env x learner x seed combination on Dask")
+    sweep.add_argument("--file", type=Path, help="JSON sweep specification (options override it)")
+    sweep.add_argument("--env", help="environment name, or several separated by commas")
+    sweep.add_argument("--env-config", help="named environment configuration (preset)")
+    sweep.add_argument("--env-param", type=_key_value, action="append", default=[],
+                       metavar="KEY=VALUE", help="environment parameter (repeatable)")
+    sweep.add_argument("--learners", help="learner names separated by commas")
+    sweep.add_argument("--seeds", help="seeds, e.g. 0-9 or 0,3,5-7")
+    sweep.add_argument("--episodes", type=int, help="episodes per run")
+    sweep.add_argument("--eval-every", type=int, help="evaluation period in episodes")
+    sweep.add_argument("--checkpoint-every", type=int, help="checkpoint period in episodes")
+    sweep.add_argument("--import", dest="imports", action="append", metavar="MODULE",
+                       help="module registering user environments or learners (repeatable)")
+    sweep.add_argument("--out", type=Path, required=True, help="sweep directory")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="address or scheduler file of an existing Dask cluster")
+    sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    report = sub.add_parser("report", help="tables, figures and tests of a sweep's runs")
+    report.add_argument("sweep_dir", type=Path, metavar="SWEEP_DIR")
 
 
 def run_config_from_args(args: argparse.Namespace):  # noqa: ANN201
@@ -140,12 +166,36 @@ def _cmd_learners(_: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from saht.sweep import run_sweep, spec_from_options
+
+    spec = spec_from_options(
+        args.file, env=args.env, env_config=args.env_config, env_params=dict(args.env_param),
+        learners=args.learners, seeds=args.seeds, episodes=args.episodes,
+        eval_every=args.eval_every, checkpoint_every=args.checkpoint_every, imports=args.imports)
+    record = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                       progress=not args.no_progress)
+    counts = ", ".join(f"{n} {s}" for s, n in sorted(record["counts"].items()))
+    print(f"{args.out}: {len(record['runs'])} runs ({counts}) in {record['wall_seconds']:.1f} s; "
+          f"status in {args.out / 'sweep.json'}")
+    return 1 if record["counts"].get("failed") else 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from saht.report import write_report
+
+    print(write_report(args.sweep_dir))
+    return 0
+
+
 COMMANDS = {
     "run": _cmd_run,
     "resume": _cmd_resume,
     "plot": _cmd_plot,
     "envs": _cmd_envs,
     "learners": _cmd_learners,
+    "sweep": _cmd_sweep,
+    "report": _cmd_report,
 }
 
 

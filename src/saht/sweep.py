@@ -105,9 +105,10 @@ def _names(value: Any, key: str) -> list[str]:
 
 
 def _per_name(value: Any, names: list[str], key: str, flat: bool) -> dict[str, Any]:
-    """``{name: value}``: one flat value for every name, or a mapping keyed by the names."""
+    """``{name: value}``: one flat value for every name, or a mapping keyed by the names
+    (``{}``, every name's default, if ``value`` is None)."""
     if value is None:
-        value = {}
+        return {}
     if flat:
         return {n: value for n in names}
     if not isinstance(value, dict):

@@ -1,0 +1,158 @@
+"""Sweep reports: the tidy table, the final-error table and Welch's tests, checked against
+numbers computed independently from the run directories."""
+
+from __future__ import annotations
+
+import csv
+import json
+import statistics
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from saht.cli import main
+from saht.experiment import run_experiment, write_json
+from saht.report import TIDY_COLUMNS, confidence_band, write_report
+from saht.sweep import SweepSpec
+
+LEARNERS = ("random", "sagg-riac")
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory):
+    """A sweep directory: 2 environments × 2 learners × 3 seeds, and one failed run."""
+    root = tmp_path_factory.mktemp("sweep")
+    spec = SweepSpec.from_dict({
+        "env": ["simple-arm", "yumi-table"], "env_config": {"simple-arm": "low_dimensional"},
+        "learners": list(LEARNERS), "seeds": list(SEEDS), "episodes": 300, "eval_every": 100})
+    for config in spec.run_configs(root):
+        run_experiment(config, progress=False)
+    failed = root / "runs" / "yumi-table__random__9"
+    failed.mkdir()
+    write_json(failed / "error.json", {"type": "RuntimeError", "message": "boom", "traceback": ""})
+    write_report(root)
+    return root
+
+
+def _final_errors(run_dir):
+    """{subspace: mean_error at the last evaluation} read with the csv module."""
+    with open(run_dir / "evaluation.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    last = max(int(r["episode"]) for r in rows)
+    return {r["subspace"]: float(r["mean_error"]) for r in rows if int(r["episode"]) == last}
+
+
+def _samples(sweep_dir, env):
+    """{(learner, subspace): [final error per seed]}."""
+    samples = {}
+    for learner in LEARNERS:
+        for seed in SEEDS:
+            for sub, value in _final_errors(sweep_dir / "runs" / f"{env}__{learner}__{seed}").items():
+                samples.setdefault((learner, sub), []).append(value)
+    return samples
+
+
+def _section_tables(markdown, env):
+    """The Markdown tables of an environment's section, as lists of rows of cells."""
+    section = markdown.split(f"## {env}\n", 1)[1].split("\n## ", 1)[0]
+    tables, current = [], []
+    for line in section.splitlines() + [""]:
+        if line.startswith("|"):
+            current.append([c.strip() for c in line.strip("|").split("|")])
+        elif current:
+            tables.append([current[0], *current[2:]])
+            current = []
+    return tables
+
+
+def test_tidy_table_has_every_evaluation_row(sweep_dir):
+    table = pd.read_parquet(sweep_dir / "report" / "evaluation.parquet")
+    assert tuple(table.columns) == TIDY_COLUMNS
+    expected = 0
+    for run_dir in (sweep_dir / "runs").glob("*__*__[0-2]"):
+        with open(run_dir / "evaluation.csv") as fh:
+            expected += sum(1 for _ in fh) - 1
+    assert len(table) == expected == 3 * 2 * 4 * (1 + 5)  # seeds × learners × evals × subspaces
+    runs = set(table[["env", "learner", "seed"]].itertuples(index=False, name=None))
+    assert runs == {(e, lr, s) for e in ("simple-arm", "yumi-table") for lr in LEARNERS
+                    for s in SEEDS}
+    assert set(table.loc[table["env"] == "yumi-table", "subspace"]) == {
+        "touch", "object1", "object2", "sound1", "sound2"}
+    from_csv = pd.read_csv(sweep_dir / "report" / "evaluation.csv")
+    assert tuple(from_csv.columns) == TIDY_COLUMNS and len(from_csv) == len(table)
+    np.testing.assert_allclose(from_csv["mean_error"], table["mean_error"], rtol=1e-12)
+
+
+@pytest.mark.parametrize("env", ["simple-arm", "yumi-table"])
+def test_markdown_final_errors_match_the_run_directories(sweep_dir, env):
+    markdown = (sweep_dir / "report" / "report.md").read_text()
+    summary, _ = _section_tables(markdown, env)
+    header, rows = summary[0], {r[0]: r for r in summary[1:]}
+    assert set(rows) == set(LEARNERS)
+    for (learner, sub), values in _samples(sweep_dir, env).items():
+        cell = rows[learner][header.index(sub)]
+        mean, sd = statistics.mean(values), statistics.stdev(values)
+        assert cell == f"{mean:.4g} ± {sd:.4g} (n=3)"
+
+
+@pytest.mark.parametrize("env", ["simple-arm", "yumi-table"])
+def test_markdown_p_values_match_scipy(sweep_dir, env):
+    markdown = (sweep_dir / "report" / "report.md").read_text()
+    _, welch = _section_tables(markdown, env)
+    header, (row,) = welch[0], welch[1:]
+    assert row[0] == "random vs sagg-riac"
+    samples = _samples(sweep_dir, env)
+    for sub in header[1:]:
+        a, b = samples[("random", sub)], samples[("sagg-riac", sub)]
+        cell = row[header.index(sub)]
+        if len(set(a)) == 1 and len(set(b)) == 1:  # constant samples: no test
+            assert cell == "–"
+            continue
+        p = stats.ttest_ind(a, b, equal_var=False).pvalue
+        assert cell == f"{p:.3g}"
+    tests = pd.read_csv(sweep_dir / "report" / "welch.csv")
+    assert set(tests["env"]) == {"simple-arm", "yumi-table"}
+
+
+def test_report_lists_runs_left_out_and_draws_a_figure_per_env(sweep_dir):
+    markdown = (sweep_dir / "report" / "report.md").read_text()
+    assert "- yumi-table__random__9: failed: RuntimeError: boom" in markdown
+    for env in ("simple-arm", "yumi-table"):
+        assert (sweep_dir / "report" / f"{env}.png").stat().st_size > 5000
+        assert f"![{env}]({env}.png)" in markdown
+
+
+def test_confidence_band_is_the_student_t_interval():
+    values = np.array([[1.0, 2.0], [2.0, 2.5], [4.0, 3.5]])
+    mean, low, high = confidence_band(values)
+    for column in range(2):
+        sample = values[:, column]
+        interval = stats.t.interval(0.95, len(sample) - 1, loc=sample.mean(),
+                                    scale=stats.sem(sample))
+        np.testing.assert_allclose([low[column], high[column]], interval)
+    np.testing.assert_allclose(mean, values.mean(axis=0))
+    single = confidence_band(values[:1])
+    assert all(np.array_equal(part, values[0]) for part in single)
+
+
+def test_cli_report(sweep_dir, tmp_path, capsys):
+    assert main(["report", str(sweep_dir)]) == 0
+    assert capsys.readouterr().out.strip().endswith("report.md")
+    assert main(["report", str(tmp_path)]) == 2
+    assert "not a sweep directory" in capsys.readouterr().err
+    (tmp_path / "runs").mkdir()
+    assert main(["report", str(tmp_path)]) == 2
+    assert "no finished run" in capsys.readouterr().err
+
+
+def test_final_errors_csv_equals_each_runs_summary(sweep_dir):
+    final = pd.read_csv(sweep_dir / "report" / "final_errors.csv")
+    assert len(final) == 3 * 2 * (1 + 5)
+    for (env, learner, seed), rows in final.groupby(["env", "learner", "seed"]):
+        run_dir = sweep_dir / "runs" / f"{env}__{learner}__{seed}"
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert dict(zip(rows["subspace"], rows["mean_error"], strict=True)) == pytest.approx(
+            summary["final_error"], rel=1e-7)
