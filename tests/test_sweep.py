@@ -15,7 +15,7 @@ from saht.sweep import SweepSpec, is_finished, local_cluster, parse_seeds, run_s
 #: A module registering two user environments, imported by the driver and the workers:
 #: ``dying-arm`` (the 3-joint arm, whose first construction in a Dask worker kills that worker
 #: process with SIGKILL, once, marked by the file named in SAHT_TEST_DIE_ONCE) and ``broken-env``
-#: (raises when built).
+#: (raises when built), ``doomed-arm`` (kills every worker that builds it).
 PLUGIN = textwrap.dedent('''
     import inspect, os, signal
     from saht.envs import register
@@ -45,9 +45,15 @@ PLUGIN = textwrap.dedent('''
     def broken_env(**kwargs):
         raise RuntimeError("broken on purpose")
 
+    def doomed_arm(**kwargs):
+        if _in_worker():
+            os.kill(os.getpid(), signal.SIGKILL)
+        return SimpleArm(**kwargs)
+
     dying_arm.__signature__ = inspect.signature(SimpleArm)
     register("dying-arm", dying_arm, "dies once", presets=PRESETS, default_preset="low_dimensional")
     register("broken-env", broken_env, "raises when built")
+    register("doomed-arm", doomed_arm, "kills its worker every time", presets=PRESETS)
 ''')
 
 SMALL = {"env_config": "low_dimensional", "episodes": 1500, "eval_every": 500}
@@ -120,6 +126,22 @@ def test_a_run_that_raises_is_failed_and_the_others_finish(client, tmp_path):
         assert "broken on purpose" in error["message"] and "broken_env" in error["traceback"]
     again = run_sweep(spec, tmp_path, client=client, progress=False)
     assert again["counts"] == {"skipped": 2, "failed": 2}  # failed runs are tried again
+
+
+def test_a_run_that_keeps_killing_its_worker_is_failed(plugin, tmp_path):
+    from distributed import Client
+
+    spec = SweepSpec.from_dict({
+        "env": ["simple-arm", "doomed-arm"], "env_config": "low_dimensional",
+        "learners": "random", "seeds": [0], "episodes": 300, "eval_every": 100,
+        "imports": ["saht_test_plugins"]})
+    with local_cluster(1, allowed_failures=1) as cluster, Client(cluster) as client:
+        record = run_sweep(spec, tmp_path, client=client, progress=False)
+    status = {r["name"]: r for r in record["runs"]}
+    assert status["simple-arm__random__0"]["status"] == "done"
+    doomed = status["doomed-arm__random__0"]
+    assert doomed["status"] == "failed" and "KilledWorker" in doomed["error"]
+    assert (tmp_path / doomed["dir"] / "error.json").is_file()
 
 
 def test_a_finished_run_of_another_config_is_run_again(client, tmp_path):

@@ -37,7 +37,7 @@ from saht.errors import ConfigError
 from saht.experiment import RunConfig, run_experiment, run_name, write_json
 from saht.learners.registry import make_learner
 
-__all__ = ["SWEEP_FORMAT_VERSION", "WORKER_CONFIG", "SweepSpec", "is_finished", "load_spec",
+__all__ = ["SCHEDULER_CONFIG", "SWEEP_FORMAT_VERSION", "WORKER_CONFIG", "SweepSpec", "is_finished", "load_spec",
            "local_cluster", "parse_seeds", "run_sweep", "spec_from_options"]
 
 SWEEP_FORMAT_VERSION = 1
@@ -47,6 +47,11 @@ SPEC_KEYS = ("env", "env_config", "env_params", "learners", "learner_params", "s
 #: Dask configuration of the workers saht starts: keep glibc's own malloc trim threshold (Dask's
 #: nanny otherwise sets ``MALLOC_TRIM_THRESHOLD_=65536``, which made numpy-heavy runs 1.8× slower).
 WORKER_CONFIG: dict[str, Any] = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+
+#: Dask configuration of the scheduler saht starts: a worker holds no more runs than it has
+#: threads, so that a run waits for the first free worker and runs queued behind one on a worker
+#: that dies are not blamed for its death.
+SCHEDULER_CONFIG: dict[str, Any] = {"distributed.scheduler.worker-saturation": 1.0}
 
 log = logging.getLogger(__name__)
 
@@ -295,7 +300,8 @@ def local_cluster(workers: int | None = None, allowed_failures: int = 3, **kwarg
     n = workers if workers is not None else _cores()
     if n < 1:
         raise ConfigError(f"workers must be >= 1, got {n}")
-    settings = {**WORKER_CONFIG, "distributed.scheduler.allowed-failures": allowed_failures}
+    settings = {**WORKER_CONFIG, **SCHEDULER_CONFIG,
+                "distributed.scheduler.allowed-failures": allowed_failures}
     kwargs.setdefault("dashboard_address", ":0")  # any free port: no clash with other clusters
     with dask_config.set(settings):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, **kwargs)
@@ -398,6 +404,7 @@ def _connect(workers: int | None, scheduler: str | None, client: Any) -> Iterato
     from distributed import Client
 
     if client is not None:
+        _check_workers(client)
         yield client
     elif scheduler is not None:
         is_file = Path(scheduler).is_file()
@@ -545,8 +552,22 @@ def _run_all(client: Any, todo: list[RunConfig], imports: list[str], status: _St
 
 
 def _result(future: Any, config: RunConfig) -> dict[str, Any]:
-    """A finished task's record; a task that errored (e.g. its workers kept dying) is failed."""
+    """A finished task's record; a task that errored (e.g. its workers kept dying) is failed.
+
+    A run submitted unfinished that its task found finished was done by an earlier attempt in
+    this sweep (its result was lost with its worker and Dask ran the task again): it is done.
+    """
     try:
-        return future.result()
+        record = future.result()
     except Exception as err:  # noqa: BLE001 - e.g. distributed.KilledWorker
         return _fail(config, _error(err), {"wall_seconds": None, "worker": None})
+    if record["status"] == "skipped":
+        record = {**record, "status": "done", "wall_seconds": _summary_wall(config)}
+    return record
+
+
+def _summary_wall(config: RunConfig) -> float | None:
+    try:
+        return json.loads((config.run_dir / "summary.json").read_text())["wall_seconds"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
