@@ -2,7 +2,9 @@
 
 Each measurement starts a fresh local cluster (``saht.sweep.local_cluster``), imports saht in its
 workers, then times ``run_sweep`` over a new sweep directory (so no run is skipped). ``sweep`` is
-that time; ``total`` adds the cluster's start-up. ``--dask-defaults`` also measures a cluster
+that time; ``total`` adds the cluster's start-up. Each line also says how many CPU-seconds
+other processes of the machine used meanwhile (0 on a quiet machine; the best of ``--repeat``
+measurements is used for the ratio). ``--dask-defaults`` also measures a cluster
 with Dask's default worker environment (``MALLOC_TRIM_THRESHOLD_=65536``) for comparison.
 
     python benchmarks/bench_sweep.py [--runs 8] [--env yumi-table] [--learner sagg-riac]
@@ -13,8 +15,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import tempfile
 import time
+from pathlib import Path
 
 from distributed import Client, LocalCluster
 
@@ -22,15 +26,32 @@ from saht.sweep import SweepSpec, local_cluster, run_sweep
 
 
 def _import_saht() -> int:
-    import saht.experiment  # noqa: F401 - warm the worker up
+    import saht.experiment
+    import saht.plots  # noqa: F401 - warm the worker up (a run imports saht.plots lazily)
 
     return os.getpid()
+
+
+def _busy_seconds() -> float:
+    """CPU seconds all processes of the machine have used (Linux /proc/stat), else 0."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
+    except OSError:
+        return 0.0
+    user, nice, system, _idle, _iowait, irq, softirq = (int(v) for v in fields[:7])
+    return (user + nice + system + irq + softirq) / os.sysconf("SC_CLK_TCK")
+
+
+def _own_seconds() -> float:
+    me, children = (resource.getrusage(w) for w in (resource.RUSAGE_SELF,
+                                                     resource.RUSAGE_CHILDREN))
+    return me.ru_utime + me.ru_stime + children.ru_utime + children.ru_stime
 
 
 def measure(spec: SweepSpec, workers: int, dask_defaults: bool = False) -> tuple[float, float]:
     """(sweep seconds, total seconds including cluster start-up) of one sweep."""
     start = time.perf_counter()
-    if dask_defaults:  # Dask's nanny also sets the variable in this process: measure this last
+    if dask_defaults:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=":0")
     else:
         cluster = local_cluster(workers)
@@ -39,6 +60,8 @@ def measure(spec: SweepSpec, workers: int, dask_defaults: bool = False) -> tuple
         sweep_start = time.perf_counter()
         record = run_sweep(spec, out, client=client, progress=False)
         end = time.perf_counter()
+    if dask_defaults:  # Dask's nanny set it in this process too, for its children to inherit
+        os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
     if record["counts"] != {"done": len(record["runs"])}:
         raise RuntimeError(f"runs did not all finish: {record['counts']}")
     return end - sweep_start, end - start
@@ -64,12 +87,16 @@ def main() -> None:
         settings.append(("2 workers, Dask default MALLOC_TRIM_THRESHOLD_", 2, True))
     print(f"{args.runs} runs of {args.learner} on {args.env}, {args.episodes} episodes each; "
           f"load average before: {os.getloadavg()[0]:.2f}")
-    times = {}
-    for label, workers, defaults in settings:
-        for attempt in range(args.repeat):
+    times: dict[str, list[tuple[float, float]]] = {}
+    for attempt in range(args.repeat):  # interleaved, so that a change of load hits all alike
+        for label, workers, defaults in settings:
+            busy, own = _busy_seconds(), _own_seconds()
             sweep, total = measure(spec, workers, defaults)
+            others = (_busy_seconds() - busy) - (_own_seconds() - own)
             times.setdefault(label, []).append((sweep, total))
-            print(f"{label:48s} sweep {sweep:6.2f} s   total {total:6.2f} s   (#{attempt + 1})")
+            print(f"{label:48s} sweep {sweep:6.2f} s   total {total:6.2f} s   "
+                  f"(#{attempt + 1}; other processes used {max(0.0, others):5.1f} CPU-s)",
+                  flush=True)
     one, two = min(times["1 worker"]), min(times["2 workers"])
     print(f"ratio 2 workers / 1 worker (best of {args.repeat}): sweep {two[0] / one[0]:.3f}, "
           f"total {two[1] / one[1]:.3f}")
