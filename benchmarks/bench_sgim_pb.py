@@ -29,9 +29,11 @@ def main() -> None:
     learner.learn(args.episodes)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     lengths = learner.log.policy_length.data
-    print(f"{args.learner}: {args.episodes} episodes in {cpu:.1f} CPU-s ({wall:.1f} s wall), "
-          f"{args.episodes / cpu:.0f} episodes/CPU-s, mean policy length {np.mean(lengths):.2f}, "
-          f"{learner.memory.n_points} data points")
+    print(
+        f"{args.learner}: {args.episodes} episodes in {cpu:.1f} CPU-s ({wall:.1f} s wall), "
+        f"{args.episodes / cpu:.0f} episodes/CPU-s, mean policy length {np.mean(lengths):.2f}, "
+        f"{learner.memory.n_points} data points"
+    )
 
 
 if __name__ == "__main__":

@@ -24,10 +24,10 @@ class FlakyEnv(Environment):
         self.policy_space = Box("p", [0.0, 0.0], [1.0, 1.0])
         self.outcome_spaces = {"o": Box("o", [0.0, 0.0], [1.0, 1.0])}
 
-    def reset(self, seed=None):  # noqa: ANN001
+    def reset(self, seed=None):
         pass
 
-    def execute(self, primitive):  # noqa: ANN001
+    def execute(self, primitive):
         if primitive[0] > self.threshold:
             return {"o": np.array([np.nan, 0.0])}
         return {"o": np.asarray(primitive, dtype=float) ** 2}

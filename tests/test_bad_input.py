@@ -18,13 +18,34 @@ PARAM_KEYS = [f.name for f in dataclasses.fields(LearnerParams)]
 FAST_ENVS = ["simple-arm", "playground"]
 
 scalars = st.one_of(
-    st.none(), st.booleans(), st.integers(-10**6, 10**6), st.integers(),
-    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
-    st.sampled_from(["simple-arm", "playground", "sagg-riac", "random", "high_dimensional",
-                     "0.5", "1e9", "-3", "nan", "true"]),
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**6), 10**6),
+    st.integers(),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=8),
+    st.sampled_from(
+        [
+            "simple-arm",
+            "playground",
+            "sagg-riac",
+            "random",
+            "high_dimensional",
+            "0.5",
+            "1e9",
+            "-3",
+            "nan",
+            "true",
+        ]
+    ),
 )
-values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=4)
-                      | st.dictionaries(st.text(max_size=5), inner, max_size=3), max_leaves=6)
+values = st.recursive(
+    scalars,
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=5), inner, max_size=3)
+    ),
+    max_leaves=6,
+)
 keys = st.one_of(st.sampled_from(RUN_KEYS), st.text(max_size=10))
 param_keys = st.one_of(st.sampled_from(PARAM_KEYS), st.text(max_size=10))
 
@@ -49,11 +70,26 @@ def test_malformed_run_configs_give_config_errors(data):
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
-@given(st.sampled_from(["random", "random-goal", "sagg-riac"]),
-       st.dictionaries(param_keys, values, max_size=4),
-       st.dictionaries(st.sampled_from(["n_joints", "noise", "joint_limit", "length_ratio",
-                                        "n_test_goals", "test_goals_in", "hand_low", "bogus"]),
-                       values, max_size=3))
+@given(
+    st.sampled_from(["random", "random-goal", "sagg-riac"]),
+    st.dictionaries(param_keys, values, max_size=4),
+    st.dictionaries(
+        st.sampled_from(
+            [
+                "n_joints",
+                "noise",
+                "joint_limit",
+                "length_ratio",
+                "n_test_goals",
+                "test_goals_in",
+                "hand_low",
+                "bogus",
+            ]
+        ),
+        values,
+        max_size=3,
+    ),
+)
 def test_malformed_parameters_give_config_errors(learner, params, env_params):
     try:
         env = saht.make("simple-arm", "low_dimensional", **env_params)
@@ -64,14 +100,27 @@ def test_malformed_parameters_give_config_errors(learner, params, env_params):
 
 outcome_values = st.one_of(
     st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=4),
-    st.just([0.5, 0.5]), st.text(max_size=3), st.none(), st.integers(),
+    st.just([0.5, 0.5]),
+    st.text(max_size=3),
+    st.none(),
+    st.integers(),
     st.dictionaries(st.text(max_size=2), st.integers(), max_size=2),
 )
 outputs = st.one_of(
     st.dictionaries(st.sampled_from(["o", "p", "", "O"]), outcome_values, max_size=3),
-    st.none(), st.integers(), st.lists(st.floats(), max_size=3), st.text(max_size=3),
-    st.sampled_from([ValueError("boom"), ZeroDivisionError(), KeyError("k"), MemoryError(),
-                     RuntimeError("physics exploded")]),
+    st.none(),
+    st.integers(),
+    st.lists(st.floats(), max_size=3),
+    st.text(max_size=3),
+    st.sampled_from(
+        [
+            ValueError("boom"),
+            ZeroDivisionError(),
+            KeyError("k"),
+            MemoryError(),
+            RuntimeError("physics exploded"),
+        ]
+    ),
 )
 
 
@@ -84,10 +133,10 @@ class ScriptedEnv(Environment):
         self.outcome_spaces = {"o": Box("o", [0.0, 0.0], [1.0, 1.0])}
         self._step = 0
 
-    def reset(self, seed=None):  # noqa: ANN001
+    def reset(self, seed=None):
         pass
 
-    def execute(self, primitive):  # noqa: ANN001
+    def execute(self, primitive):
         item = self.script[self._step % len(self.script)]
         self._step += 1
         if isinstance(item, BaseException):
@@ -98,7 +147,7 @@ class ScriptedEnv(Environment):
         return {"o": np.array([[0.5, 0.5]])}
 
 
-def _is_valid(item) -> bool:  # noqa: ANN001
+def _is_valid(item) -> bool:
     if not isinstance(item, dict) or set(item) - {"o"}:
         return False
     if "o" not in item:

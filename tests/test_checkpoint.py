@@ -17,14 +17,31 @@ from saht.errors import CheckpointError
 from saht.experiment import RunConfig, resume_experiment, run_experiment
 from saht.learners import make_learner
 
-RUN = ["run", "--env", "simple-arm", "--env-config", "low_dimensional", "--learner", "sagg-riac",
-       "--episodes", "8000", "--eval-every", "500", "--seed", "4", "--no-progress"]
+RUN = [
+    "run",
+    "--env",
+    "simple-arm",
+    "--env-config",
+    "low_dimensional",
+    "--learner",
+    "sagg-riac",
+    "--episodes",
+    "8000",
+    "--eval-every",
+    "500",
+    "--seed",
+    "4",
+    "--no-progress",
+]
 
 
 def _saht(args, env=None):
-    return subprocess.Popen([sys.executable, "-m", "saht.cli", *args],
-                            env={**os.environ, **(env or {})},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    return subprocess.Popen(
+        [sys.executable, "-m", "saht.cli", *args],
+        env={**os.environ, **(env or {})},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
 
 
 def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
@@ -33,8 +50,10 @@ def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
     run_dir = tmp_path / "killed"
     rng = random.Random(0)
     # first kill: inside the write of the checkpoint of episode 1200 (arrays written, JSON not)
-    first = _saht([*RUN, "--out", str(run_dir), "--checkpoint-every", "300"],
-                  env={"SAHT_FAULT_KILL_IN_CHECKPOINT": "1200"})
+    first = _saht(
+        [*RUN, "--out", str(run_dir), "--checkpoint-every", "300"],
+        env={"SAHT_FAULT_KILL_IN_CHECKPOINT": "1200"},
+    )
     assert first.wait() == -signal.SIGKILL
     assert (run_dir / "checkpoints" / "ckpt-000001200.npz").exists()
     assert latest_checkpoint(run_dir / "checkpoints").name == "ckpt-000000900.json"
@@ -54,22 +73,35 @@ def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
 
 
 def test_killed_before_first_checkpoint_starts_again(tmp_path):
-    config = RunConfig(env="simple-arm", env_config="low_dimensional", learner="random-goal",
-                       episodes=600, eval_every=200, seed=1, out=str(tmp_path / "a"),
-                       checkpoint_every=400)
-    reference = run_experiment(RunConfig(**{**config.to_dict(), "out": str(tmp_path / "b")}),
-                               progress=False)
+    config = RunConfig(
+        env="simple-arm",
+        env_config="low_dimensional",
+        learner="random-goal",
+        episodes=600,
+        eval_every=200,
+        seed=1,
+        out=str(tmp_path / "a"),
+        checkpoint_every=400,
+    )
+    reference = run_experiment(
+        RunConfig(**{**config.to_dict(), "out": str(tmp_path / "b")}), progress=False
+    )
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "config.json").write_text(
-        (tmp_path / "b" / "config.json").read_text().replace(str(tmp_path / "b"), str(tmp_path / "a")))
+        (tmp_path / "b" / "config.json")
+        .read_text()
+        .replace(str(tmp_path / "b"), str(tmp_path / "a"))
+    )
     summary = resume_experiment(tmp_path / "a", progress=False)
     assert summary["final_error"] == reference["final_error"]
-    assert (tmp_path / "a" / "evaluation.csv").read_bytes() == \
-        (tmp_path / "b" / "evaluation.csv").read_bytes()
+    assert (tmp_path / "a" / "evaluation.csv").read_bytes() == (
+        tmp_path / "b" / "evaluation.csv"
+    ).read_bytes()
 
 
-@pytest.mark.parametrize("name", ["random", "random-goal", "sagg-riac", "sgim-acts", "im-pb",
-                                  "sgim-pb"])
+@pytest.mark.parametrize(
+    "name", ["random", "random-goal", "sagg-riac", "sgim-acts", "im-pb", "sgim-pb"]
+)
 def test_state_round_trip_continues_identically(name, tmp_path):
     env_name = "yumi-table" if name.startswith(("sgim", "im")) else "simple-arm"
     params = {"n_demonstrations": 10} if name in ("sgim-acts", "sgim-pb") else {}
@@ -119,9 +151,27 @@ def test_resume_cli_errors(tmp_path, capsys):
     assert main(["resume", str(tmp_path / "nothing")]) == 2
     assert "not a resumable run directory" in capsys.readouterr().err
     run_dir = tmp_path / "r"
-    assert main(["run", "--env", "simple-arm", "--env-config", "low_dimensional", "--learner",
-                 "random", "--episodes",
-                 "300", "--checkpoint-every", "100", "--out", str(run_dir), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--env",
+                "simple-arm",
+                "--env-config",
+                "low_dimensional",
+                "--learner",
+                "random",
+                "--episodes",
+                "300",
+                "--checkpoint-every",
+                "100",
+                "--out",
+                str(run_dir),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     checkpoint = latest_checkpoint(run_dir / "checkpoints")
     checkpoint.write_text("garbage")
     assert main(["resume", str(run_dir), "--no-progress"]) == 2

@@ -8,9 +8,23 @@ from saht.cli import main
 
 def _run(tmp_path, name, *extra):
     out = tmp_path / name
-    argv = ["run", "--env", "simple-arm", "--env-config", "low_dimensional", "--learner",
-            "sagg-riac", "--episodes", "400", "--eval-every", "100", "--out", str(out),
-            "--no-progress", *extra]
+    argv = [
+        "run",
+        "--env",
+        "simple-arm",
+        "--env-config",
+        "low_dimensional",
+        "--learner",
+        "sagg-riac",
+        "--episodes",
+        "400",
+        "--eval-every",
+        "100",
+        "--out",
+        str(out),
+        "--no-progress",
+        *extra,
+    ]
     assert main(argv) == 0
     return out
 
@@ -25,15 +39,27 @@ def test_run_writes_the_run_directory(tmp_path):
     assert list(rows[0])[:3] == ["episode", "subspace", "mean_error"]
     assert [int(r["episode"]) for r in rows] == [0, 100, 200, 300, 400]
     summary = json.loads((out / "summary.json").read_text())
-    for key in ("final_error", "mean_final_error", "episodes", "wall_seconds",
-                "episodes_per_second", "saht_version"):
+    for key in (
+        "final_error",
+        "mean_final_error",
+        "episodes",
+        "wall_seconds",
+        "episodes_per_second",
+        "saht_version",
+    ):
         assert key in summary
     assert set(summary["final_error"]) == {"hand"} and summary["episodes"] == 400
     assert (out / "figures" / "evaluation.png").stat().st_size > 1000
     with open(out / "episodes.csv") as fh:
         header = next(csv.reader(fh))
-    assert header[:6] == ["episode", "goal_subspace", "strategy", "policy_length", "procedure",
-                          "competence"]
+    assert header[:6] == [
+        "episode",
+        "goal_subspace",
+        "strategy",
+        "policy_length",
+        "procedure",
+        "competence",
+    ]
 
 
 def test_same_seed_same_bytes_different_seed_different(tmp_path):
@@ -45,14 +71,17 @@ def test_same_seed_same_bytes_different_seed_different(tmp_path):
     assert (a / "evaluation.csv").read_bytes() != (c / "evaluation.csv").read_bytes()
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["run", "--env", "nowhere"], ["unknown environment", "simple-arm"]),
-    (["run", "--learner", "nobody"], ["unknown learner", "sagg-riac"]),
-    (["run", "--env", "simple-arm", "--env-config", "huge"], ["high_dimensional"]),
-    (["run", "--learner-param", "nope=1"], ["nope", "valid"]),
-    (["run", "--env", "simple-arm", "--env-param", "n_jionts=3"], ["n_joints"]),
-    (["run", "--episodes", "0"], ["episodes"]),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["run", "--env", "nowhere"], ["unknown environment", "simple-arm"]),
+        (["run", "--learner", "nobody"], ["unknown learner", "sagg-riac"]),
+        (["run", "--env", "simple-arm", "--env-config", "huge"], ["high_dimensional"]),
+        (["run", "--learner-param", "nope=1"], ["nope", "valid"]),
+        (["run", "--env", "simple-arm", "--env-param", "n_jionts=3"], ["n_joints"]),
+        (["run", "--episodes", "0"], ["episodes"]),
+    ],
+)
 def test_bad_input_exits_2_with_one_line(argv, words, capsys):
     assert main([*argv, "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()

@@ -73,8 +73,12 @@ def test_untouched_subspace_only_chosen_by_mode_2():
 
 def test_strategy_cost_and_availability():
     spaces = {"a": Box("a", [0], [1])}
-    imap = InterestMap(spaces, ["cheap", "teacher", "never"], costs={"teacher": 10.0},
-                       available={"a": ["cheap", "teacher"]})
+    imap = InterestMap(
+        spaces,
+        ["cheap", "teacher", "never"],
+        costs={"teacher": 10.0},
+        available={"a": ["cheap", "teacher"]},
+    )
     rng = np.random.default_rng(0)
     for t in range(30):
         g = rng.random(1)
@@ -85,8 +89,9 @@ def test_strategy_cost_and_availability():
     assert all(imap.select(rng).strategy != "never" for _ in range(500))
 
 
-@pytest.mark.parametrize("kwargs", [dict(window=1), dict(min_width=0.6),
-                                    dict(mode_probabilities=(0.5, 0.2, 0.2))])
+@pytest.mark.parametrize(
+    "kwargs", [dict(window=1), dict(min_width=0.6), dict(mode_probabilities=(0.5, 0.2, 0.2))]
+)
 def test_bad_interest_config(kwargs):
     with pytest.raises(ConfigError):
         InterestConfig(**kwargs)

@@ -62,8 +62,10 @@ def _memory():
 def test_every_prefix_is_stored_with_its_length():
     memory = _memory()
     policy = np.array([[0.1], [0.2], [0.3]])
-    memory.add(policy, [{"a": np.array([0.1, 0.1])}, {}, {"a": np.array([0.3, 0.3]),
-                                                           "b": np.array([0.5, 0.5])}])
+    memory.add(
+        policy,
+        [{"a": np.array([0.1, 0.1])}, {}, {"a": np.array([0.3, 0.3]), "b": np.array([0.5, 0.5])}],
+    )
     assert memory.n_points == 3 and memory.n_outcomes("a") == 2 and memory.n_outcomes("b") == 1
     found = memory.best_point("b", np.array([0.5, 0.5]))
     assert memory.point_lengths(np.array([found[0]])).tolist() == [3]
@@ -74,8 +76,9 @@ def test_every_prefix_is_stored_with_its_length():
 def test_cost_weighted_lookup_prefers_short_policies():
     memory = _memory()
     goal = np.array([0.5, 0.5])
-    memory.add(np.array([[0.9], [0.9], [0.9]]), [{}, {}, {"a": goal + [0.010, 0]}])  # length 3
-    memory.add(np.array([[0.1]]), [{"a": goal + [0.011, 0]}])  # a bit further, length 1
+    long_outcome = goal + np.array([0.010, 0])
+    memory.add(np.array([[0.9], [0.9], [0.9]]), [{}, {}, {"a": long_outcome}])  # length 3
+    memory.add(np.array([[0.1]]), [{"a": goal + np.array([0.011, 0])}])  # a bit further, length 1
     assert len(memory.best_policy("a", goal, gamma=1.0)) == 3
     assert len(memory.best_policy("a", goal, gamma=1.2)) == 1
 

@@ -79,8 +79,13 @@ class ProgressCallback(Callback):
         """Open the bar."""
         from tqdm.auto import tqdm
 
-        self._bar = tqdm(total=self.total, initial=learner.episode, desc=self.description,
-                         unit="ep", dynamic_ncols=True)
+        self._bar = tqdm(
+            total=self.total,
+            initial=learner.episode,
+            desc=self.description,
+            unit="ep",
+            dynamic_ncols=True,
+        )
         self._shown = learner.episode
 
     def _on_episode(self, learner: Learner) -> None:

@@ -22,8 +22,14 @@ import numpy as np
 
 from saht.errors import CheckpointError
 
-__all__ = ["FORMAT_VERSION", "save_checkpoint", "load_checkpoint", "latest_checkpoint",
-           "flatten", "unflatten"]
+__all__ = [
+    "FORMAT_VERSION",
+    "save_checkpoint",
+    "load_checkpoint",
+    "latest_checkpoint",
+    "flatten",
+    "unflatten",
+]
 
 FORMAT_VERSION = 1
 _NAME = re.compile(r"^ckpt-(\d{9})\.json$")

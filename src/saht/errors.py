@@ -12,11 +12,14 @@ class SahtError(Exception):
 
 
 class ConfigError(SahtError, ValueError):
-    """A configuration value, key or combination is invalid; the message names it and the allowed values."""
+    """A configuration value, key or combination is invalid.
+
+    The message names the key and the allowed values.
+    """
 
 
 class EnvironmentFailure(SahtError, RuntimeError):
-    """An environment returned an outcome that is NaN, infinite, of the wrong shape or unknown, or raised."""
+    """An environment raised, or returned a NaN, infinite, wrong-shaped or unknown outcome."""
 
 
 class CheckpointError(SahtError, RuntimeError):

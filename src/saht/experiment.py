@@ -29,12 +29,26 @@ from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.learners.base import Learner
 from saht.learners.registry import learner_spec, make_learner, resolve_params
 
-__all__ = ["RunConfig", "run_experiment", "resume_experiment", "CheckpointCallback", "write_json",
-           "run_name"]
+__all__ = [
+    "RunConfig",
+    "run_experiment",
+    "resume_experiment",
+    "CheckpointCallback",
+    "write_json",
+    "run_name",
+]
 
 EVALUATION_COLUMNS = ("episode", "subspace", "mean_error", "mean_raw_error")
-EPISODE_COLUMNS = ("episode", "goal_subspace", "strategy", "policy_length", "procedure",
-                   "competence", "mode", "failed")
+EPISODE_COLUMNS = (
+    "episode",
+    "goal_subspace",
+    "strategy",
+    "policy_length",
+    "procedure",
+    "competence",
+    "mode",
+    "failed",
+)
 
 
 @dataclass
@@ -110,7 +124,9 @@ class RunConfig:
         valid = [f.name for f in dataclasses.fields(cls)]
         unknown = [k for k in data if k not in valid]
         if unknown:
-            raise ConfigError(f"unknown run configuration key {unknown[0]!r}; valid: {', '.join(valid)}")
+            raise ConfigError(
+                f"unknown run configuration key {unknown[0]!r}; valid: {', '.join(valid)}"
+            )
         return cls(**data)
 
 
@@ -142,10 +158,12 @@ def _json_default(value: Any) -> Any:
 
 
 def _fmt(value: float) -> str:
-    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.8g}"
+    return (
+        "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.8g}"
+    )
 
 
-def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:  # noqa: ANN001
+def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
     """config.json: the run config plus the resolved environment and learner parameters."""
     return {
         "saht_version": saht.__version__,
@@ -176,19 +194,34 @@ def write_episodes(path: Path, learner: Learner) -> None:
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(EPISODE_COLUMNS)
-        columns = zip(log.goal_subspace.data.tolist(), log.strategy.data.tolist(),
-                      log.policy_length.data.tolist(), log.procedure.data.tolist(),
-                      log.competence.data.tolist(), log.mode.data.tolist(),
-                      log.failed.data.tolist(), strict=True)
+        columns = zip(
+            log.goal_subspace.data.tolist(),
+            log.strategy.data.tolist(),
+            log.policy_length.data.tolist(),
+            log.procedure.data.tolist(),
+            log.competence.data.tolist(),
+            log.mode.data.tolist(),
+            log.failed.data.tolist(),
+            strict=True,
+        )
         for episode, (sub, strat, length, proc, comp, mode, failed) in enumerate(columns):
-            writer.writerow([
-                episode, subspaces[sub] if sub >= 0 else "", strategies[strat], length,
-                procedures[proc] if proc >= 0 else "", _fmt(comp), mode, int(failed),
-            ])
+            writer.writerow(
+                [
+                    episode,
+                    subspaces[sub] if sub >= 0 else "",
+                    strategies[strat],
+                    length,
+                    procedures[proc] if proc >= 0 else "",
+                    _fmt(comp),
+                    mode,
+                    int(failed),
+                ]
+            )
 
 
-def summarise(config: RunConfig, learner: Learner, results: list[EvaluationResult],
-              wall: float, cpu: float) -> dict[str, Any]:
+def summarise(
+    config: RunConfig, learner: Learner, results: list[EvaluationResult], wall: float, cpu: float
+) -> dict[str, Any]:
     """summary.json: final error per test set, mean final error, speed and failures."""
     last = max(r.episode for r in results)
     final = {r.test_set: r.mean_error for r in results if r.episode == last}
@@ -212,8 +245,9 @@ def summarise(config: RunConfig, learner: Learner, results: list[EvaluationResul
 class CheckpointCallback(Callback):
     """Saves the run's full state every ``every`` episodes (learner, evaluation so far, timing)."""
 
-    def __init__(self, every: int, run_dir: Path, evaluation: EvaluationCallback,
-                 clock: _Clock) -> None:
+    def __init__(
+        self, every: int, run_dir: Path, evaluation: EvaluationCallback, clock: _Clock
+    ) -> None:
         super().__init__(every)
         self.directory = Path(run_dir) / "checkpoints"
         self.evaluation = evaluation
@@ -236,8 +270,10 @@ class _Clock:
         self.wall0, self.cpu0 = time.perf_counter(), time.process_time()
 
     def elapsed(self) -> tuple[float, float]:
-        return (self.base_wall + time.perf_counter() - self.wall0,
-                self.base_cpu + time.process_time() - self.cpu0)
+        return (
+            self.base_wall + time.perf_counter() - self.wall0,
+            self.base_cpu + time.process_time() - self.cpu0,
+        )
 
 
 def run_experiment(
@@ -286,7 +322,7 @@ def resume_experiment(
     return _learn(config, env, eval_env, learner, state, progress, extra_callbacks)
 
 
-def _build(config: RunConfig):  # noqa: ANN202
+def _build(config: RunConfig):
     env = make(config.env, config.env_config, **config.env_params)
     check_environment(env)
     if config.checkpoint_every and config.checkpoint_every % env.reset_every:
@@ -299,8 +335,15 @@ def _build(config: RunConfig):  # noqa: ANN202
     return env, eval_env, learner
 
 
-def _learn(config: RunConfig, env, eval_env, learner: Learner, state: dict | None,  # noqa: ANN001
-           progress: bool, extra_callbacks: list[Callback] | None) -> dict[str, Any]:
+def _learn(
+    config: RunConfig,
+    env,
+    eval_env,
+    learner: Learner,
+    state: dict | None,
+    progress: bool,
+    extra_callbacks: list[Callback] | None,
+) -> dict[str, Any]:
     out = config.run_dir
     (out / "figures").mkdir(parents=True, exist_ok=True)
     test_goals = env.test_goals()

@@ -77,8 +77,20 @@ class Region:
     whose goal fell in it (children inherit them when the region is split).
     """
 
-    __slots__ = ("low", "high", "goals", "competences", "strategies", "lengths", "per_strategy",
-                 "split_dim", "split_value", "children", "leaf_id", "next_split")
+    __slots__ = (
+        "low",
+        "high",
+        "goals",
+        "competences",
+        "strategies",
+        "lengths",
+        "per_strategy",
+        "split_dim",
+        "split_value",
+        "children",
+        "leaf_id",
+        "next_split",
+    )
 
     def __init__(self, low: np.ndarray, high: np.ndarray, n_strategies: int) -> None:
         self.low = low
@@ -152,7 +164,7 @@ class InterestMap:
         self._strategy_index = {s: i for i, s in enumerate(self.strategy_names)}
         costs = dict(costs or {})
         self._costs = np.array([float(costs.get(s, 1.0)) for s in self.strategy_names])
-        avail = available or {name: self.strategy_names for name in self.spaces}
+        avail = available or dict.fromkeys(self.spaces, self.strategy_names)
         self._available = np.zeros((len(self.spaces), len(self.strategy_names)), dtype=bool)
         for i, name in enumerate(self._subspace_names):
             for s in avail.get(name, ()):
@@ -240,8 +252,9 @@ class InterestMap:
         right_low[dim] = value
         left = Region(region.low, left_high, n_strat)
         right = Region(right_low, region.high, n_strat)
-        for g, c, s, n in zip(region.goals, region.competences, region.strategies, region.lengths,
-                              strict=True):
+        for g, c, s, n in zip(
+            region.goals, region.competences, region.strategies, region.lengths, strict=True
+        ):
             (left if g[dim] < value else right).add(g, c, s, n)
         region.split_dim, region.split_value, region.children = dim, value, (left, right)
         region.goals, region.competences, region.strategies, region.lengths = [], [], [], []
@@ -263,7 +276,10 @@ class InterestMap:
         best: tuple[float, float, int, float] | None = None
         for dim in range(goals.shape[1]):
             for value in np.unique(np.quantile(goals[:, dim], quantiles)):
-                if value - region.low[dim] < cfg.min_width or region.high[dim] - value < cfg.min_width:
+                if (
+                    value - region.low[dim] < cfg.min_width
+                    or region.high[dim] - value < cfg.min_width
+                ):
                     continue
                 mask = goals[:, dim] < value
                 n_left = int(mask.sum())
@@ -294,14 +310,21 @@ class InterestMap:
 
     @staticmethod
     def _region_state(region: Region) -> dict:
-        node = {"low": region.low, "high": region.high, "split_dim": region.split_dim,
-                "split_value": region.split_value, "leaf_id": region.leaf_id,
-                "next_split": region.next_split}
+        node = {
+            "low": region.low,
+            "high": region.high,
+            "split_dim": region.split_dim,
+            "split_value": region.split_value,
+            "leaf_id": region.leaf_id,
+            "next_split": region.next_split,
+        }
         if region.children is None:
-            node.update(goals=np.array(region.goals).reshape(len(region), region.low.size),
-                        competences=np.array(region.competences, dtype=float),
-                        strategies=np.array(region.strategies, dtype=np.int64),
-                        lengths=np.array(region.lengths, dtype=np.int64))
+            node.update(
+                goals=np.array(region.goals).reshape(len(region), region.low.size),
+                competences=np.array(region.competences, dtype=float),
+                strategies=np.array(region.strategies, dtype=np.int64),
+                lengths=np.array(region.lengths, dtype=np.int64),
+            )
         return node
 
     def load_state(self, state: dict) -> None:
@@ -313,20 +336,31 @@ class InterestMap:
         for _, region in self._leaves:
             self._refresh(region)
 
-    def _load_region(self, nodes, subspace_index: int) -> Region:  # noqa: ANN001
+    def _load_region(self, nodes, subspace_index: int) -> Region:
         node = next(nodes)
-        region = Region(np.asarray(node["low"], dtype=float), np.asarray(node["high"], dtype=float),
-                        len(self.strategy_names))
+        region = Region(
+            np.asarray(node["low"], dtype=float),
+            np.asarray(node["high"], dtype=float),
+            len(self.strategy_names),
+        )
         region.next_split = int(node["next_split"])
         if int(node["split_dim"]) >= 0:
-            region.split_dim, region.split_value = int(node["split_dim"]), float(node["split_value"])
+            region.split_dim, region.split_value = (
+                int(node["split_dim"]),
+                float(node["split_value"]),
+            )
             region.per_strategy = []
             left = self._load_region(nodes, subspace_index)
             right = self._load_region(nodes, subspace_index)
             region.children = (left, right)
             return region
-        for g, c, st, n in zip(np.asarray(node["goals"], dtype=float), node["competences"],
-                               node["strategies"], node["lengths"], strict=True):
+        for g, c, st, n in zip(
+            np.asarray(node["goals"], dtype=float),
+            node["competences"],
+            node["strategies"],
+            node["lengths"],
+            strict=True,
+        ):
             region.add(g, float(c), int(st), int(n))
         region.leaf_id = int(node["leaf_id"])
         self._leaves[region.leaf_id] = (subspace_index, region)
@@ -371,7 +405,9 @@ class InterestMap:
         noisy = worst + self.config.mode3_noise * rng.standard_normal(worst.size)
         return np.clip(noisy, 0.0, 1.0)
 
-    def _selection(self, subspace_index: int, strategy: int, goal: np.ndarray, mode: int) -> Selection:
+    def _selection(
+        self, subspace_index: int, strategy: int, goal: np.ndarray, mode: int
+    ) -> Selection:
         name = self._subspace_names[subspace_index]
         return Selection(
             subspace=name,

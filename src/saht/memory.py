@@ -122,8 +122,11 @@ class NearestNeighbourIndex:
 
     def state(self) -> dict:
         """Points and rebuild schedule (the tree is rebuilt over the same points on load)."""
-        return {"points": self._points.state(), "n_tree": self._n_tree,
-                "buffer_limit": self._buffer_limit}
+        return {
+            "points": self._points.state(),
+            "n_tree": self._n_tree,
+            "buffer_limit": self._buffer_limit,
+        }
 
     def load_state(self, state: dict) -> None:
         """Restore :meth:`state`: same points, same tree/buffer split, so same query results."""
@@ -303,8 +306,14 @@ class EpisodicMemory:
         dist, idx = sub.index.query(sub.space.normalize(goal), k)
         return dist / math.sqrt(sub.space.dim), idx
 
-    def choose_point(self, subspace: str, dist: np.ndarray, idx: np.ndarray, gamma: float = 1.0,
-                     max_length: int | None = None) -> tuple[int, float]:
+    def choose_point(
+        self,
+        subspace: str,
+        dist: np.ndarray,
+        idx: np.ndarray,
+        gamma: float = 1.0,
+        max_length: int | None = None,
+    ) -> tuple[int, float]:
         """Among outcomes ``idx`` of ``subspace`` at distances ``dist`` (nearest first), the data
         point minimising the cost-weighted distance ‖ω − ω_g‖·γ^n, with that distance.
 
@@ -314,14 +323,18 @@ class EpisodicMemory:
         if gamma == 1.0 and max_length is None:
             return int(point_ids[0]), float(dist[0])
         lengths = self._point_length._data[point_ids]
-        weighted = dist * gamma ** lengths if gamma != 1.0 else dist.copy()
+        weighted = dist * gamma**lengths if gamma != 1.0 else dist.copy()
         if max_length is not None and np.any(lengths <= max_length):
             weighted[lengths > max_length] = np.inf
         best = int(np.argmin(weighted))
         return int(point_ids[best]), float(weighted[best])
 
     def best_point(
-        self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10,
+        self,
+        subspace: str,
+        goal: np.ndarray,
+        gamma: float = 1.0,
+        k: int = 10,
         max_length: int | None = None,
     ) -> tuple[int, float] | None:
         """Inverse look-up: the data point minimising ‖ω − ω_g‖·γ^n among the k nearest outcomes
@@ -338,7 +351,11 @@ class EpisodicMemory:
         return self.choose_point(subspace, dist, idx, gamma, max_length)
 
     def best_policy(
-        self, subspace: str, goal: np.ndarray, gamma: float = 1.0, k: int = 10,
+        self,
+        subspace: str,
+        goal: np.ndarray,
+        gamma: float = 1.0,
+        k: int = 10,
         max_length: int | None = None,
     ) -> np.ndarray | None:
         """The stored (prefix) policy whose outcome best reaches ``goal`` (see :meth:`best_point`),
@@ -353,8 +370,10 @@ class EpisodicMemory:
             "policy_lengths": self._policy_lengths.state(),
             "point_policy": self._point_policy.state(),
             "point_length": self._point_length.state(),
-            "subspaces": {name: {"index": sub.index.state(), "point_ids": sub.point_ids.state()}
-                          for name, sub in self._subspaces.items()},
+            "subspaces": {
+                name: {"index": sub.index.state(), "point_ids": sub.point_ids.state()}
+                for name, sub in self._subspaces.items()
+            },
             "primitive_index": self._primitive_index is not None,
         }
 

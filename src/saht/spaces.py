@@ -58,8 +58,10 @@ class Box:
         self.name = name
         self.low = low_arr
         self.high = high_arr
-        self.labels = tuple(labels) if labels is not None else tuple(
-            f"{name}[{i}]" for i in range(low_arr.size)
+        self.labels = (
+            tuple(labels)
+            if labels is not None
+            else tuple(f"{name}[{i}]" for i in range(low_arr.size))
         )
         self._range = high_arr - low_arr
         self._sqrt_dim = float(np.sqrt(low_arr.size))

@@ -7,9 +7,14 @@ from saht.envs.simple_arm import arm_lengths
 from saht.errors import ConfigError, EnvironmentFailure
 
 
-@pytest.mark.parametrize("preset, joints, limit", [("low_dimensional", 3, np.pi / 3),
-                                                   ("mid_dimensional", 7, np.pi / 3),
-                                                   ("high_dimensional", 50, np.pi / 12)])
+@pytest.mark.parametrize(
+    "preset, joints, limit",
+    [
+        ("low_dimensional", 3, np.pi / 3),
+        ("mid_dimensional", 7, np.pi / 3),
+        ("high_dimensional", 50, np.pi / 12),
+    ],
+)
 def test_presets_match_explauto(preset, joints, limit):
     env = saht.make("simple-arm", preset)
     assert env.policy_space.dim == joints
@@ -42,7 +47,7 @@ def test_high_dimensional_test_set_is_in_unit_disk():
 
 
 def test_registry_errors_name_valid_choices():
-    with pytest.raises(ConfigError, match="valid: .*simple-arm"):
+    with pytest.raises(ConfigError, match=r"valid: .*simple-arm"):
         saht.make("simple-armm")
     with pytest.raises(ConfigError, match="high_dimensional"):
         saht.make("simple-arm", "huge")

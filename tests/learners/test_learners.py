@@ -75,7 +75,7 @@ def test_bad_parameters_are_config_errors(arm):
         make_learner("sagg-riac", arm, params={"exploration_noise": -1})
     with pytest.raises(ConfigError, match="window"):
         make_learner("sagg-riac", arm, params={"window": "wide"})
-    with pytest.raises(ConfigError, match="valid: .*sagg-riac"):
+    with pytest.raises(ConfigError, match=r"valid: .*sagg-riac"):
         make_learner("sag-riac", arm)
 
 

@@ -19,6 +19,7 @@ __all__ = [
     "registered",
 ]
 
+
 def _register_optional_modules() -> None:
     """Import the environment modules that register themselves (yumi-table, playground)."""
     import importlib

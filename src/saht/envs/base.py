@@ -44,7 +44,7 @@ class Environment(ABC):
 
     @abstractmethod
     def reset(self, seed: int | None = None) -> None:
-        """Put the world back in its start state; reseed its random generator when ``seed`` is given."""
+        """Put the world in its start state; reseed its random generator when ``seed`` is given."""
 
     @abstractmethod
     def execute(self, primitive: np.ndarray) -> Outcomes:
@@ -72,7 +72,7 @@ class Environment(ABC):
         """
         return test_set
 
-    def begin_episode(self) -> None:
+    def begin_episode(self) -> None:  # noqa: B027 - an optional hook, deliberately empty
         """Mark the start of an episode (outcomes are measured from here). Default: nothing."""
 
     def observe(self) -> Outcomes:

@@ -1,4 +1,7 @@
-"""Registry of environments by string name (STYLE 7): ``saht.make("simple-arm", "high_dimensional")``."""
+"""Registry of environments by string name (STYLE 7).
+
+Example: ``saht.make("simple-arm", "high_dimensional")``.
+"""
 
 from __future__ import annotations
 
@@ -57,8 +60,10 @@ def _unknown(kind: str, value: str, valid: list[str]) -> ConfigError:
 def env_spec(name: str) -> EnvSpec:
     """The spec of a registered environment, or a ConfigError listing valid names."""
     if not isinstance(name, str):
-        raise ConfigError(f"an environment name must be a string, got {name!r}; "
-                          f"valid: {', '.join(sorted(_REGISTRY))}")
+        raise ConfigError(
+            f"an environment name must be a string, got {name!r}; "
+            f"valid: {', '.join(sorted(_REGISTRY))}"
+        )
     if name not in _REGISTRY:
         raise _unknown("environment", name, sorted(_REGISTRY))
     return _REGISTRY[name]
@@ -98,5 +103,5 @@ def make(name: str, preset: str | None = None, **overrides: Any) -> Environment:
         return env_spec(name).factory(**kwargs)
     except ConfigError:
         raise
-    except Exception as err:  # noqa: BLE001 - any constructor failure is a bad configuration
+    except Exception as err:
         raise ConfigError(f"environment {name!r}: {type(err).__name__}: {err}") from err

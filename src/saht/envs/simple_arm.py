@@ -17,16 +17,28 @@ __all__ = ["SimpleArm", "PRESETS", "arm_lengths"]
 
 PRESETS: dict[str, dict] = {
     "low_dimensional": dict(
-        n_joints=3, joint_limit=np.pi / 3, length_ratio=3.0, hand_low=(-0.5, -1.0),
-        hand_high=(1.0, 1.0), test_goals_in="reach",
+        n_joints=3,
+        joint_limit=np.pi / 3,
+        length_ratio=3.0,
+        hand_low=(-0.5, -1.0),
+        hand_high=(1.0, 1.0),
+        test_goals_in="reach",
     ),
     "mid_dimensional": dict(
-        n_joints=7, joint_limit=np.pi / 3, length_ratio=1.5, hand_low=(-0.5, -1.0),
-        hand_high=(1.0, 1.0), test_goals_in="reach",
+        n_joints=7,
+        joint_limit=np.pi / 3,
+        length_ratio=1.5,
+        hand_low=(-0.5, -1.0),
+        hand_high=(1.0, 1.0),
+        test_goals_in="reach",
     ),
     "high_dimensional": dict(
-        n_joints=50, joint_limit=np.pi / 12, length_ratio=1.0, hand_low=(-1.0, -1.0),
-        hand_high=(1.0, 1.0), test_goals_in="disk",
+        n_joints=50,
+        joint_limit=np.pi / 12,
+        length_ratio=1.0,
+        hand_low=(-1.0, -1.0),
+        hand_high=(1.0, 1.0),
+        test_goals_in="disk",
     ),
 }
 
@@ -93,7 +105,7 @@ class SimpleArm(Environment):
             self._rng = np.random.default_rng(seed)
 
     def forward(self, angles: np.ndarray) -> np.ndarray:
-        """Noise-free hand position(s) for joint angles of shape ``(n_joints,)`` or ``(m, n_joints)``."""
+        """Noise-free hand position(s) for joint angles of shape ``(n_joints,)`` or ``(m, n)``."""
         cumulative = np.cumsum(angles, axis=-1)
         return np.stack(
             [np.cos(cumulative) @ self.lengths, np.sin(cumulative) @ self.lengths], axis=-1

@@ -11,11 +11,24 @@ from saht.strategies.policy import AutonomousPolicyExploration, RandomPolicyExpl
 __all__ = ["interest_map_over", "build_random", "build_random_goal", "build_sagg_riac"]
 
 POLICY_EXPLORATION = (
-    "max_policy_length", "gamma", "exploration_noise", "random_neighbours", "random_error",
-    "random_scale", "candidates",
+    "max_policy_length",
+    "gamma",
+    "exploration_noise",
+    "random_neighbours",
+    "random_error",
+    "random_scale",
+    "candidates",
 )
-INTEREST = ("window", "max_points", "n_cuts", "min_width", "top_regions", "mode_probabilities",
-            "mode3_noise", "divide_by_length")
+INTEREST = (
+    "window",
+    "max_points",
+    "n_cuts",
+    "min_width",
+    "top_regions",
+    "mode_probabilities",
+    "mode3_noise",
+    "divide_by_length",
+)
 
 
 def interest_map_over(learner: Learner) -> InterestMap:
@@ -36,36 +49,51 @@ def interest_map_over(learner: Learner) -> InterestMap:
 
 def build_random(env: Environment, params: LearnerParams, seed: int) -> Learner:
     """``random``: motor babbling, random policies only."""
-    return Learner(env, [RandomPolicyExploration()], lambda _: NoGoals("random"), params, seed,
-                   name="random")
+    return Learner(
+        env, [RandomPolicyExploration()], lambda _: NoGoals("random"), params, seed, name="random"
+    )
 
 
 def build_random_goal(env: Environment, params: LearnerParams, seed: int) -> Learner:
     """``random-goal``: random goal babbling, uniform goals in a uniformly chosen subspace."""
     return Learner(
-        env, [AutonomousPolicyExploration()],
+        env,
+        [AutonomousPolicyExploration()],
         lambda learner: UniformGoals(learner.env.outcome_spaces, "autonomous"),
-        params, seed, name="random-goal",
+        params,
+        seed,
+        name="random-goal",
     )
 
 
 def build_sagg_riac(env: Environment, params: LearnerParams, seed: int) -> Learner:
     """``sagg-riac``: autonomous policy exploration with goals chosen by an interest map."""
-    return Learner(env, [AutonomousPolicyExploration()], interest_map_over, params, seed,
-                   name="sagg-riac")
+    return Learner(
+        env, [AutonomousPolicyExploration()], interest_map_over, params, seed, name="sagg-riac"
+    )
 
 
-register_learner(LearnerSpec(
-    "random", build_random, "motor babbling: random policies, no goals",
-    parameters=("max_policy_length",),
-))
-register_learner(LearnerSpec(
-    "random-goal", build_random_goal,
-    "random goal babbling: uniform goals, autonomous policy exploration, no interest",
-    parameters=POLICY_EXPLORATION,
-))
-register_learner(LearnerSpec(
-    "sagg-riac", build_sagg_riac,
-    "SAGG-RIAC: goals from interest maps over outcome subspaces, autonomous policy exploration",
-    parameters=POLICY_EXPLORATION + INTEREST,
-))
+register_learner(
+    LearnerSpec(
+        "random",
+        build_random,
+        "motor babbling: random policies, no goals",
+        parameters=("max_policy_length",),
+    )
+)
+register_learner(
+    LearnerSpec(
+        "random-goal",
+        build_random_goal,
+        "random goal babbling: uniform goals, autonomous policy exploration, no interest",
+        parameters=POLICY_EXPLORATION,
+    )
+)
+register_learner(
+    LearnerSpec(
+        "sagg-riac",
+        build_sagg_riac,
+        "SAGG-RIAC: goals from interest maps over outcome subspaces, autonomous policy exploration",
+        parameters=POLICY_EXPLORATION + INTEREST,
+    )
+)

@@ -12,8 +12,14 @@ from saht.envs.base import Environment
 from saht.errors import ConfigError
 from saht.learners.base import Learner, LearnerParams
 
-__all__ = ["LearnerSpec", "register_learner", "make_learner", "learner_spec", "registered_learners",
-           "resolve_params"]
+__all__ = [
+    "LearnerSpec",
+    "register_learner",
+    "make_learner",
+    "learner_spec",
+    "registered_learners",
+    "resolve_params",
+]
 
 PARAM_NAMES = tuple(f.name for f in dataclasses.fields(LearnerParams))
 
@@ -107,7 +113,8 @@ def resolve_params(name: str, overrides: dict[str, Any] | None = None) -> Learne
     for key, value in (overrides or {}).items():
         if not isinstance(key, str) or key not in spec.parameters:
             raise ConfigError(
-                f"unknown parameter {key!r} for learner {name!r}; valid: {', '.join(spec.parameters)}"
+                f"unknown parameter {key!r} for learner {name!r}; "
+                f"valid: {', '.join(spec.parameters)}"
             )
         values[key] = _coerce(key, value, getattr(base, key))
     return LearnerParams(**values)

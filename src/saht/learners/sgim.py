@@ -30,8 +30,15 @@ SGIM_PB_DEFAULTS = {"gamma": 1.2, "divide_by_length": True}
 class ProceduralLearner(Learner):
     """A learner that also explores procedures: keeps a procedure memory of what each reached."""
 
-    def __init__(self, env: Environment, strategies: list[Strategy], goals, params: LearnerParams,  # noqa: ANN001
-                 seed: int = 0, name: str = "learner") -> None:
+    def __init__(
+        self,
+        env: Environment,
+        strategies: list[Strategy],
+        goals,
+        params: LearnerParams,
+        seed: int = 0,
+        name: str = "learner",
+    ) -> None:
         super().__init__(env, strategies, goals, params, seed, name)
         self.procedures = ProcedureMemory(env.outcome_spaces)
 
@@ -48,14 +55,15 @@ class ProceduralLearner(Learner):
         super().load_state(state)
         self.procedures.load_state(state["procedures"])
 
-    def after_store(self, selection: Selection, sequence: FeatureSequence,
-                    prefix_outcomes: list[Outcomes]) -> None:
+    def after_store(
+        self, selection: Selection, sequence: FeatureSequence, prefix_outcomes: list[Outcomes]
+    ) -> None:
         """Store the procedure with the outcomes its execution reached."""
         if sequence.procedure is not None:
             self.procedures.add(sequence.procedure, prefix_outcomes[-1])
 
 
-def _build(name: str, strategies, procedural: bool):  # noqa: ANN001, ANN202
+def _build(name: str, strategies, procedural: bool):
     cls = ProceduralLearner if procedural else Learner
 
     def build(env: Environment, params: LearnerParams, seed: int) -> Learner:
@@ -65,30 +73,53 @@ def _build(name: str, strategies, procedural: bool):  # noqa: ANN001, ANN202
     return build
 
 
-build_sgim_acts = _build("sgim-acts", lambda: [AutonomousPolicyExploration(), PolicyTeacher()],
-                         procedural=False)
-build_im_pb = _build("im-pb", lambda: [AutonomousPolicyExploration(),
-                                       AutonomousProcedureExploration()], procedural=True)
-build_sgim_pb = _build("sgim-pb", lambda: [AutonomousPolicyExploration(),
-                                           AutonomousProcedureExploration(), PolicyTeacher(),
-                                           ProceduralTeacher()], procedural=True)
+build_sgim_acts = _build(
+    "sgim-acts", lambda: [AutonomousPolicyExploration(), PolicyTeacher()], procedural=False
+)
+build_im_pb = _build(
+    "im-pb",
+    lambda: [AutonomousPolicyExploration(), AutonomousProcedureExploration()],
+    procedural=True,
+)
+build_sgim_pb = _build(
+    "sgim-pb",
+    lambda: [
+        AutonomousPolicyExploration(),
+        AutonomousProcedureExploration(),
+        PolicyTeacher(),
+        ProceduralTeacher(),
+    ],
+    procedural=True,
+)
 
-register_learner(LearnerSpec(
-    "sgim-acts", build_sgim_acts,
-    "SGIM-ACTS: interest-driven choice of goal and strategy, autonomous policy exploration or "
-    "mimicry of policy teachers",
-    parameters=POLICY_EXPLORATION + INTEREST + TEACHING, requires=("teachers",),
-))
-register_learner(LearnerSpec(
-    "im-pb", build_im_pb,
-    "IM-PB: intrinsically motivated procedure babbling, autonomous policy and procedural "
-    "exploration",
-    defaults=SGIM_PB_DEFAULTS, parameters=POLICY_EXPLORATION + INTEREST + PROCEDURES,
-))
-register_learner(LearnerSpec(
-    "sgim-pb", build_sgim_pb,
-    "SGIM-PB: socially guided procedure babbling, autonomous policy/procedural exploration and "
-    "policy/procedural teachers",
-    defaults=SGIM_PB_DEFAULTS, parameters=POLICY_EXPLORATION + INTEREST + PROCEDURES + TEACHING,
-    requires=("teachers",),
-))
+register_learner(
+    LearnerSpec(
+        "sgim-acts",
+        build_sgim_acts,
+        "SGIM-ACTS: interest-driven choice of goal and strategy, autonomous policy exploration or "
+        "mimicry of policy teachers",
+        parameters=POLICY_EXPLORATION + INTEREST + TEACHING,
+        requires=("teachers",),
+    )
+)
+register_learner(
+    LearnerSpec(
+        "im-pb",
+        build_im_pb,
+        "IM-PB: intrinsically motivated procedure babbling, autonomous policy and procedural "
+        "exploration",
+        defaults=SGIM_PB_DEFAULTS,
+        parameters=POLICY_EXPLORATION + INTEREST + PROCEDURES,
+    )
+)
+register_learner(
+    LearnerSpec(
+        "sgim-pb",
+        build_sgim_pb,
+        "SGIM-PB: socially guided procedure babbling, autonomous policy/procedural exploration and "
+        "policy/procedural teachers",
+        defaults=SGIM_PB_DEFAULTS,
+        parameters=POLICY_EXPLORATION + INTEREST + PROCEDURES + TEACHING,
+        requires=("teachers",),
+    )
+)

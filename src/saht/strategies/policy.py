@@ -11,7 +11,7 @@ from saht.strategies.base import FeatureSequence, Strategy
 __all__ = ["RandomPolicyExploration", "AutonomousPolicyExploration", "random_probability"]
 
 
-def random_policy(learner, max_length: int) -> np.ndarray:  # noqa: ANN001 - Learner, avoids a cycle
+def random_policy(learner, max_length: int) -> np.ndarray:
     """A random complex policy of uniformly random length 1..max_length."""
     length = 1 if max_length == 1 else int(learner.rng.integers(1, max_length + 1))
     return learner.env.policy_space.sample(learner.rng, length)
@@ -61,8 +61,9 @@ class AutonomousPolicyExploration(Strategy):
         if len(dist) == 0:
             return self._random()
         mean_distance = float(dist[: params.random_neighbours].mean())
-        if learner.rng.random() < random_probability(mean_distance, params.random_error,
-                                                     params.random_scale):
+        if learner.rng.random() < random_probability(
+            mean_distance, params.random_error, params.random_scale
+        ):
             return self._random()
         n = params.candidates if params.gamma != 1.0 else 1
         point, _ = memory.choose_point(subspace, dist[:n], idx[:n], params.gamma)

@@ -11,14 +11,16 @@ from saht.strategies.policy import random_policy, random_probability
 __all__ = ["AutonomousProcedureExploration", "procedure_sequence"]
 
 
-def procedure_sequence(learner, procedure: Procedure) -> FeatureSequence:  # noqa: ANN001
+def procedure_sequence(learner, procedure: Procedure) -> FeatureSequence:
     """Execute a procedure in one step; fall back to a random policy when a part is unknown."""
     params = learner.params
-    policy = procedure_policy(learner.memory, procedure, params.gamma, params.candidates,
-                              params.max_policy_length)
+    policy = procedure_policy(
+        learner.memory, procedure, params.gamma, params.candidates, params.max_policy_length
+    )
     if policy is None:
-        return FeatureSequence(random_policy(learner, params.max_policy_length), procedure,
-                               info={"random": True})
+        return FeatureSequence(
+            random_policy(learner, params.max_policy_length), procedure, info={"random": True}
+        )
     return FeatureSequence(policy, procedure, info={"random": False})
 
 
@@ -33,7 +35,7 @@ class AutonomousProcedureExploration(Strategy):
 
     name = "procedural"
 
-    def bind(self, learner) -> None:  # noqa: ANN001
+    def bind(self, learner) -> None:
         """Attach to a learner that keeps a procedure memory."""
         super().bind(learner)
         self._pairs = procedure_pairs(learner.env.subspace_names)
@@ -44,7 +46,8 @@ class AutonomousProcedureExploration(Strategy):
         params = learner.params
         dist, known = learner.procedures.nearest(subspace, goal, params.random_neighbours)
         explore = len(known) == 0 or learner.rng.random() < random_probability(
-            float(dist.mean()), params.random_error, params.random_scale)
+            float(dist.mean()), params.random_error, params.random_scale
+        )
         procedure = self._random_procedure() if explore else self._perturb(known[0])
         return procedure_sequence(learner, procedure)
 
@@ -61,5 +64,7 @@ class AutonomousProcedureExploration(Strategy):
         parts = []
         for name, outcome in procedure:
             space = spaces[name]
-            parts.append((name, space.clip(outcome + noise * space.range * rng.standard_normal(space.dim))))
+            parts.append(
+                (name, space.clip(outcome + noise * space.range * rng.standard_normal(space.dim)))
+            )
         return (parts[0], parts[1])

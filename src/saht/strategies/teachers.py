@@ -22,7 +22,7 @@ class _Teacher(Strategy):
 
     kind = "policy"
 
-    def bind(self, learner) -> None:  # noqa: ANN001
+    def bind(self, learner) -> None:
         """Attach to a learner; teachers exist for the environment's teacher subspaces."""
         super().bind(learner)
         self.cost = learner.params.teacher_cost
@@ -45,7 +45,7 @@ class _Teacher(Strategy):
             self._demos[subspace] = (demos, outcomes)
         return self._demos[subspace]
 
-    def nearest_demonstration(self, subspace: str, goal: np.ndarray):  # noqa: ANN201
+    def nearest_demonstration(self, subspace: str, goal: np.ndarray):
         """The demonstration whose outcome is nearest the goal."""
         demos, outcomes = self.demonstrations(subspace)
         goal_n = self.learner.env.outcome_spaces[subspace].normalize(goal)
@@ -65,8 +65,10 @@ class PolicyTeacher(_Teacher):
         space = learner.env.policy_space
         noise = learner.params.teacher_noise * space.range
         noisy = policy + noise * learner.rng.standard_normal(policy.shape)
-        return FeatureSequence(np.clip(noisy, space.low, space.high)[: learner.longest_policy()],
-                               info={"teacher": subspace})
+        return FeatureSequence(
+            np.clip(noisy, space.low, space.high)[: learner.longest_policy()],
+            info={"teacher": subspace},
+        )
 
 
 class ProceduralTeacher(_Teacher):
