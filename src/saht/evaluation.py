@@ -64,13 +64,31 @@ class Evaluator:
     def _error(self, learner, subspace: str, goal: np.ndarray, index: int) -> tuple[float, float]:  # noqa: ANN001
         space = self.env.outcome_spaces[subspace]
         absent = (1.0, float(np.linalg.norm(space.range)))
-        policy = learner.best_policy(subspace, goal)
-        if policy is None or len(policy) == 0:
-            return absent
-        reached = self._run(policy, subspace, index)
+        if hasattr(learner, "attempt"):  # closed-loop learners (CHIME): act with feedback
+            reached = self._attempt(learner, subspace, goal, index)
+        else:
+            policy = learner.best_policy(subspace, goal)
+            if policy is None or len(policy) == 0:
+                return absent
+            reached = self._run(policy, subspace, index)
         if reached is None:
             return absent
         return float(space.distance(goal, reached)), float(np.linalg.norm(goal - reached))
+
+    def _attempt(self, learner, subspace: str, goal: np.ndarray, index: int) -> np.ndarray | None:  # noqa: ANN001
+        """Let the learner act on the freshly reset environment with feedback.
+
+        ``learner.attempt(env, subspace, goal)`` runs primitives on ``env`` (observing it after
+        each) and returns the outcomes of everything it ran since the episode began.
+        """
+        env = self.env
+        env.reset(seed=self.seed + index)
+        env.begin_episode()
+        try:
+            outcomes = learner.attempt(env, subspace, goal) or {}
+        except Exception:  # noqa: BLE001 - a failing attempt counts as not reaching the goal
+            return None
+        return self._reached(outcomes, subspace)
 
     def _run(self, policy: np.ndarray, subspace: str, index: int) -> np.ndarray | None:
         env = self.env
@@ -82,6 +100,10 @@ class Evaluator:
                 outcomes = env.execute(primitive)
         except Exception:  # noqa: BLE001 - a failing attempt counts as not reaching the goal
             return None
+        return self._reached(outcomes, subspace)
+
+    def _reached(self, outcomes: dict, subspace: str) -> np.ndarray | None:
+        env = self.env
         reached = outcomes.get(subspace)
         if reached is None:
             return None

@@ -162,13 +162,14 @@ def _run_label(run_dir: Path) -> str:
         return Path(run_dir).name
 
 
-def plot_runs(run_dirs: list[Path], out: Path) -> Path:
+def plot_runs(run_dirs: list[Path], out: Path, test_sets: tuple[str, ...] | None = None) -> Path:
     """Mean error per test set vs episodes, one line per learner with a min–max band over seeds
-    (the paper's Fig. 5-6)."""
+    (the paper's Fig. 5-6); only the named ``test_sets`` when given."""
     groups: dict[str, list[dict]] = defaultdict(list)
     for run_dir in run_dirs:
         groups[_run_label(run_dir)].append(read_evaluation(run_dir))
-    test_sets = sorted({name for runs in groups.values() for run in runs for name in run})
+    found = sorted({name for runs in groups.values() for run in runs for name in run})
+    test_sets = found if test_sets is None else [t for t in test_sets if t in found]
     fig, axes = _grid(len(test_sets))
     for ax, name in zip(axes, test_sets, strict=False):
         for label, runs in groups.items():

@@ -277,7 +277,7 @@ class Learner:
         selection = self.goals.select(self.rng)
         sequence = self.strategies[selection.strategy].build(selection.subspace, selection.goal)
         try:
-            prefix_outcomes = self.execute(sequence.policy)
+            prefix_outcomes = self.execute_sequence(sequence)
         except EnvironmentFailure as failure:
             self._record_failure(selection, sequence, failure)
             return
@@ -307,6 +307,15 @@ class Learner:
             raise
         except Exception as err:  # noqa: BLE001 - a user's environment may raise anything
             raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
+
+    def execute_sequence(self, sequence: FeatureSequence) -> list[Outcomes]:
+        """Execute a feature sequence l_f; return the outcomes of every prefix of its policy.
+
+        Default: run ``sequence.policy`` open loop (:meth:`execute`). A learner that executes
+        closed loop (CHIME's plans) overrides this and sets ``sequence.policy`` to the
+        primitives it actually ran.
+        """
+        return self.execute(sequence.policy)
 
     def reset_seed(self, episode: int) -> int:
         """Seed of the environment reset before ``episode``: derived from the run's seed only, so
