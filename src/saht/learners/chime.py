@@ -1,0 +1,322 @@
+"""``chime``: Continual Hierarchical Intrinsically Motivated Exploration (paper §III, SPEC §5-6).
+
+CHIME is the SGIM-SAHT episode loop with a *dynamic* set of models H. Each episode it chooses a
+model M(Ω_i → O_j) with probability ∝ the mean interest of M's own interest map, then a goal ω_g
+in Ω_i and a strategy (random primitive, or autonomous exploration with planning) inside that map.
+The competence of an episode is M's quality around ω_g. Every primitive is recorded with the
+observables before and after it; H is created from an empty set by correlation tests on these
+transitions, its models' contexts adapted and poor models disabled. Before any model exists the
+learner babbles (random primitives).
+
+Evaluation (:meth:`ChimeLearner.attempt`) plans and executes closed loop on the evaluation
+environment, with the models, the planner and a copy of the learned obstacle maps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from saht.envs.base import Environment, Outcomes
+from saht.envs.checker import validate_outcomes
+from saht.errors import EnvironmentFailure
+from saht.interest import InterestMap, Selection
+from saht.learners.base import Learner, LearnerParams
+from saht.learners.registry import LearnerSpec, register_learner
+from saht.memory import GrowingArray
+from saht.models.hierarchy import HierarchyParams, ModelHierarchy, ModelRecord
+from saht.models.model import ModelParams
+from saht.models.observation import Observer, TransitionLog
+from saht.planning import (
+    ExecutionParams,
+    ObstacleMap,
+    Planner,
+    PlannerParams,
+    monitor_transition,
+)
+from saht.strategies.base import FeatureSequence
+from saht.strategies.planning import PlanningExploration, RandomPrimitiveExploration
+
+__all__ = ["ChimeParams", "ChimeLearner", "ModelSelection", "ModelGoals", "build_chime"]
+
+
+@dataclass(frozen=True)
+class ChimeParams:
+    """CHIME's own numbers, grouped by part (see each group's defaults).
+
+    Attributes:
+        model: every model's numbers (local linear regression, competence).
+        hierarchy: creation, context adaptation and disabling of models.
+        planner: the RRT-like planner.
+        execution: closed-loop execution of plans.
+        eval_budget: most primitives of one evaluation attempt (*ours*).
+        model_floor: added to every map's mean interest in model selection, so that new models
+            (interest 0 until they have data) get chosen (*ours*).
+        change_threshold: a normalised change larger than this counts as a change (*ours*).
+    """
+
+    model: ModelParams = field(default_factory=ModelParams)
+    hierarchy: HierarchyParams = field(default_factory=HierarchyParams)
+    planner: PlannerParams = field(default_factory=PlannerParams)
+    execution: ExecutionParams = field(default_factory=ExecutionParams)
+    eval_budget: int = 60
+    model_floor: float = 0.005
+    change_threshold: float = 1e-3
+
+
+@dataclass(frozen=True)
+class ModelSelection(Selection):
+    """A selection inside one model's interest map: the model's index in H's records."""
+
+    model: int = -1
+
+
+class ModelGoals:
+    """CHIME's goal source: one interest map per model, models chosen ∝ mean interest."""
+
+    def __init__(self, learner: ChimeLearner) -> None:
+        self.learner = learner
+        self.maps: dict[int, InterestMap] = {}
+
+    def map_for(self, index: int) -> InterestMap:
+        """The interest map of model ``index`` (created with the model's outcome space)."""
+        if index not in self.maps:
+            learner = self.learner
+            record = learner.hierarchy.records[index]
+            space = learner.observer.spaces[record.spec.outcome]
+            self.maps[index] = InterestMap({space.name: space}, ["random", "autonomous"],
+                                           config=learner.params.interest_config())
+        return self.maps[index]
+
+    def select(self, rng: np.random.Generator) -> Selection:
+        """A model ∝ mean interest (+ floor), then (goal, strategy) in its map; motor babbling
+        while H is empty."""
+        records = self.learner.hierarchy.records
+        active = [i for i, r in enumerate(records) if r.active]
+        if not active:
+            self.learner.current_model = None
+            return ModelSelection(None, "random", None, None, 0)  # type: ignore[arg-type]
+        weights = np.array([self.map_for(i).mean_interest() for i in active])
+        weights = weights + self.learner.chime.model_floor
+        pick = int(np.searchsorted(np.cumsum(weights), rng.random() * weights.sum(), side="right"))
+        index = active[min(pick, len(active) - 1)]
+        self.learner.current_model = records[index]
+        chosen = self.map_for(index).select(rng)
+        return ModelSelection(**{f.name: getattr(chosen, f.name)
+                                 for f in dataclasses.fields(Selection)}, model=index)
+
+    def update(self, selection: Selection, competence: float, policy_length: int) -> None:
+        """Record the episode's competence in its model's map."""
+        index = getattr(selection, "model", -1)
+        if index >= 0:
+            self.map_for(index).update(selection, competence, policy_length)
+
+
+class ChimeLearner(Learner):
+    """CHIME: SGIM-SAHT with dynamic models H, per-model interest maps and planning.
+
+    Args:
+        env: the environment (it must implement ``observe``).
+        params: the episode loop's parameters; ``max_policy_length`` is the most primitives one
+            learning episode may run.
+        seed: the run's seed.
+        chime: CHIME's own numbers.
+    """
+
+    def __init__(self, env: Environment, params: LearnerParams | None = None, seed: int = 0,
+                 chime: ChimeParams | None = None) -> None:
+        self.chime = chime or ChimeParams()
+        self.observer = Observer(env)
+        self.transitions = TransitionLog(self.observer.spaces, env.policy_space,
+                                         self.chime.change_threshold)
+        self.hierarchy = ModelHierarchy(self.transitions, self.observer.spaces,
+                                        self.observer.context_only, self.chime.hierarchy,
+                                        self.chime.model)
+        self.planner = Planner(self.chime.planner)
+        self.obstacles: dict[str, ObstacleMap] = {}
+        self.model_choice = GrowingArray((), dtype=np.int16)
+        self.current_model: ModelRecord | None = None
+        self._state: Outcomes = {}
+        self._sandbox: Environment | None = None
+        super().__init__(env, [RandomPrimitiveExploration(), PlanningExploration()], ModelGoals,
+                         params, seed, name="chime")
+
+    # -- the episode ---------------------------------------------------------------------------
+    def step(self) -> None:
+        """One CHIME episode (the base loop, remembering which model was chosen)."""
+        episode = self.episode
+        super().step()
+        if self.episode > episode and len(self.model_choice) < self.episode:
+            self.model_choice.append(-1)
+
+    def execute_sequence(self, sequence: FeatureSequence) -> list[Outcomes]:
+        """Reset when due, then run the policy open loop or the plan closed loop."""
+        self._prefix: list[Outcomes] = []
+        self._executed: list[np.ndarray] = []
+        self.execute(sequence.policy[:0])  # periodic reset + begin_episode
+        self._state = self._observe(self.env)
+        strategy = sequence.info.get("closed_loop")
+        if strategy is None:
+            for primitive in sequence.policy:
+                self._act(primitive)
+        else:
+            self._run_closed_loop(strategy, sequence)
+        if not self._executed:  # nothing could be planned: babble once instead
+            self._act(self.env.policy_space.sample(self.rng))
+        sequence.policy = np.array(self._executed)
+        return self._prefix
+
+    def _run_closed_loop(self, strategy: PlanningExploration, sequence: FeatureSequence) -> None:
+        record = sequence.info["model"]
+        executor = strategy.executor(self._act, self.observer.normalise(self._state),
+                                     self.obstacles, self.rng, self.params.max_policy_length,
+                                     self.params.exploration_noise)
+        strategy.run(executor, record.spec.outcome, sequence.info["goal"], record)
+        sequence.info["plans"] = executor.plans
+
+    def _observe(self, env: Environment) -> Outcomes:
+        try:
+            return self.observer(env)
+        except Exception as err:
+            raise EnvironmentFailure(f"observe() raised {type(err).__name__}: {err}") from err
+
+    def _act(self, primitive: np.ndarray) -> dict[str, np.ndarray]:
+        """Execute one primitive, record the transition and judge the move (failed moves are
+        marked in the log and become obstacles)."""
+        env = self.env
+        primitive = np.asarray(primitive, dtype=float)
+        try:
+            outcomes = validate_outcomes(env, env.execute(primitive))
+        except EnvironmentFailure:
+            raise
+        except Exception as err:
+            raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
+        before, after = self._state, self._observe(env)
+        row = self.transitions.add(before, primitive, after, self.episode)
+        self._state = after
+        self._prefix.append(outcomes)
+        self._executed.append(primitive)
+        after_n = self.observer.normalise(after)
+        for space in self._monitor(self.observer.normalise(before), primitive, after_n,
+                                   self.obstacles):
+            self.transitions.mark_failed(row, space)
+        return after_n
+
+    def _monitor(self, before: dict[str, np.ndarray], primitive: np.ndarray,
+                 after: dict[str, np.ndarray], obstacles: dict[str, ObstacleMap]) -> list[str]:
+        good = self.chime.hierarchy.disable_threshold
+        models = [r.model for r in self.hierarchy.active if r.history and r.history[-1][1] >= good]
+        return monitor_transition(models, before, self.env.policy_space.normalize(primitive),
+                                  after, obstacles, self.chime.execution,
+                                  self.chime.planner.obstacle_radius)
+
+    def after_store(self, selection: Selection, sequence: FeatureSequence,
+                    prefix_outcomes: list[Outcomes]) -> None:
+        """Give the models the new transitions; run H's creation/adaptation/disabling round."""
+        self.model_choice.append(getattr(selection, "model", -1))
+        self.hierarchy.sync()
+        self.hierarchy.update(self.episode, self.rng)
+
+    def competence(self, selection: Selection, outcomes: Outcomes, length: int) -> float:
+        """CHIME's competence: the chosen model's quality around ω_g (NaN without a model)."""
+        index = getattr(selection, "model", -1)
+        if index < 0 or selection.subspace is None:
+            return float("nan")
+        return self.hierarchy.records[index].model.local_competence(selection.goal_normalized)
+
+    # -- evaluation ----------------------------------------------------------------------------
+    def attempt(self, env: Environment, subspace: str, goal: np.ndarray) -> Outcomes:
+        """Try to reach ``goal`` in ``subspace`` on ``env`` (already reset) with the models and
+        the planner, closed loop, without exploration noise and without learning.
+
+        This is the evaluation extension point: :class:`saht.evaluation.Evaluator` calls it
+        instead of replaying :meth:`best_policy` open loop.
+
+        Returns:
+            The outcomes of everything executed since the episode began (empty if nothing ran).
+        """
+        return self._attempt(env, subspace, goal)[0]
+
+    def _attempt(self, env: Environment, subspace: str,
+                 goal: np.ndarray) -> tuple[Outcomes, list[np.ndarray]]:
+        last: list[Outcomes] = [{}]
+        executed: list[np.ndarray] = []
+        strategy: PlanningExploration = self.strategies["autonomous"]  # type: ignore[assignment]
+
+        obstacles = {name: o.copy() for name, o in self.obstacles.items()}
+        state = [self.observer.normalise(self.observer(env))]
+
+        def act(primitive: np.ndarray) -> dict[str, np.ndarray]:
+            executed.append(np.asarray(primitive, dtype=float))
+            last[0] = env.execute(executed[-1])
+            before, state[0] = state[0], self.observer.normalise(self.observer(env))
+            self._monitor(before, executed[-1], state[0], obstacles)
+            return state[0]
+
+        digest = zlib.crc32(np.asarray(goal, dtype=float).tobytes())
+        rng = np.random.default_rng([self.seed, self.episode, digest])
+        executor = strategy.executor(act, state[0], obstacles, rng, self.chime.eval_budget, 0.0)
+        if self.hierarchy.controllers(subspace):
+            strategy.run(executor, subspace, goal)
+        if not executed:
+            fallback = self.memory.best_policy(subspace, goal)
+            for primitive in (fallback if fallback is not None else []):
+                act(primitive)
+        return last[0], executed
+
+    def best_policy(self, subspace: str, goal: np.ndarray) -> np.ndarray | None:
+        """The primitives :meth:`attempt` runs from the environment's reset state, planned and
+        executed closed loop in a private copy of the environment (for open-loop replay)."""
+        if self._sandbox is None:
+            self._sandbox = type(self.env)(**self.env.get_config())
+        self._sandbox.reset(seed=0)
+        self._sandbox.begin_episode()
+        executed = self._attempt(self._sandbox, subspace, goal)[1]
+        return np.array(executed) if executed else None
+
+    # -- outputs -------------------------------------------------------------------------------
+    def write_outputs(self, run_dir: Path) -> None:
+        """``models.json``: every model ever created in H, with its creation and disabling."""
+        from saht.experiment import write_json
+
+        entries = [r.to_dict() for r in self.hierarchy.records]
+        write_json(Path(run_dir) / "models.json", {"format_version": 1, "models": entries})
+
+    def write_figures(self, figures_dir: Path) -> None:
+        """Model selection over time (paper Fig. 4) and the discovered model graph."""
+        from saht.models.figures import plot_model_graph, plot_model_selection
+
+        plot_model_selection(self, Path(figures_dir) / "model_selection.png")
+        plot_model_graph(self.hierarchy, Path(figures_dir) / "model_graph.png")
+
+    def models_summary(self) -> str:
+        """One line per model: ``robot→wheels|heading created 35 (competence 0.81)``."""
+        lines = []
+        for record in self.hierarchy.records:
+            status = "" if record.active else f", disabled {record.disabled_episode}"
+            comp = record.history[-1][1] if record.history else float("nan")
+            lines.append(f"{record.spec.label} created {record.created_episode}{status} "
+                         f"(competence {comp:.2f})")
+        return "\n".join(lines)
+
+
+def build_chime(env: Environment, params: LearnerParams, seed: int) -> Learner:
+    """``chime``: random primitives + autonomous exploration with planning, dynamic models."""
+    return ChimeLearner(env, params, seed)
+
+
+CHIME_PARAMETERS = ("max_policy_length", "exploration_noise", "window", "max_points", "n_cuts",
+                    "min_width", "top_regions", "mode_probabilities", "mode3_noise")
+
+register_learner(LearnerSpec(
+    "chime", build_chime,
+    "CHIME: models M(Ω_i → O_j) created online, per-model interest maps, planning (random "
+    "primitives + autonomous exploration with planning)",
+    defaults={"max_policy_length": 15},
+    parameters=CHIME_PARAMETERS,
+    requires=("observe",),
+))

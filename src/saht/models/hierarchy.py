@@ -1,0 +1,391 @@
+"""The model hierarchy H of CHIME: models created, adapted and disabled online (SPEC §5).
+
+H starts empty. Every ``creation_period`` episodes (from episode ``creation_start``) the learner
+runs a *correlation test*: it takes candidate pairs (Ω_i, O_j) with Ω_i an outcome space that
+changed in the recent transitions and O_j another space (an observable, or the primitive space),
+fits the model M(Ω_i → O_j) on the data, and creates it when its competence is at least
+``creation_threshold``, it does not exist yet and it closes no cycle in H. *Ours*: the test also
+asks that the feature O_j itself predicts Ω_i: the model must beat its null model (same contexts,
+constant feature) by ``add_gain``, the gain a context must bring to be added. The same rounds adapt
+the contexts of existing models (add a context when that raises competence by ``add_gain``,
+remove one when that raises it by ``remove_gain``) and disable models whose competence stays below
+``disable_threshold`` with little progress for ``disable_patience`` episodes.
+
+*Ours*, documented in ``docs/chime.md``: the coding of a model is set by the kinds of its spaces
+(:func:`default_coding`); a candidate's initial contexts are chosen greedily with the add rule;
+contexts are judged on how well the model explains the changes of Ω_i
+(:meth:`~saht.models.model.Model.event_competence`); a candidate M(Ω_i → O_j) is redundant, and
+not created, when H already links Ω_i to O_j through other models (a *shortcut*) or when O_j is
+itself controlled through a space that already controls Ω_i (a *detour*); creating a model
+disables the models it makes redundant; a disabled pair is created again only if its competence
+reaches ``disable_threshold``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from saht.models.model import Model, ModelParams, ModelSpec, same_kind
+from saht.models.observation import TransitionLog
+from saht.spaces import Box
+
+__all__ = ["HierarchyParams", "ModelRecord", "ModelHierarchy", "default_coding"]
+
+
+@dataclass(frozen=True)
+class HierarchyParams:
+    """The numbers of H's creation, adaptation and disabling (SPEC §5; *ours* where marked).
+
+    Attributes:
+        creation_period: episodes between correlation tests (25).
+        creation_start: episode of the first test (10).
+        creation_threshold: minimum competence of a created model (0.3).
+        retest_growth: a pair is tested again once its outcome's data grew by this fraction
+            since its last test (*ours*: tests are costly and data grow slowly).
+        candidate_window: a candidate is fitted on the last this many transitions where its
+            outcome changed (*ours*).
+        add_gain: competence gain needed to add a context (0.1).
+        remove_gain: competence gain needed to remove a context (0.01).
+        max_contexts: most contexts a model may have (*ours*).
+        disable_threshold: a model stays below this competence... (0.5)
+        disable_patience: ...with little progress for this many episodes to be disabled (120).
+        disable_progress: "little progress": competence changed less than this (*ours*).
+        failure_ratio: a transition deviating from a new primitive-level model's prediction by
+            more than this fraction of it is a failed move (*ours*, as in execution).
+    """
+
+    creation_period: int = 25
+    creation_start: int = 10
+    creation_threshold: float = 0.3
+    retest_growth: float = 0.1
+    candidate_window: int = 1000
+    add_gain: float = 0.1
+    remove_gain: float = 0.01
+    max_contexts: int = 2
+    disable_threshold: float = 0.5
+    disable_patience: int = 120
+    disable_progress: float = 0.05
+    failure_ratio: float = 0.5
+
+
+@dataclass
+class ModelRecord:
+    """One model ever created in H, with its history (one entry of ``models.json``)."""
+
+    model: Model
+    created_episode: int
+    disabled_episode: int | None = None
+    history: list[tuple[int, float]] = field(default_factory=list)
+
+    @property
+    def active(self) -> bool:
+        """Whether the model is still in H."""
+        return self.disabled_episode is None
+
+    @property
+    def spec(self) -> ModelSpec:
+        """The model's spaces and coding."""
+        return self.model.spec
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        spec = self.spec
+        return {
+            "outcome_space": spec.outcome,
+            "input_space": spec.feature,
+            "context_space": list(spec.contexts) or None,
+            "coding": "relative" if spec.relative else "absolute",
+            "created_episode": self.created_episode,
+            "disabled_episode": self.disabled_episode,
+            "competence": self.history[-1][1] if self.history else self.model.competence(),
+            "n_points": len(self.model),
+            "history": [[e, c] for e, c in self.history],
+        }
+
+
+def default_coding(outcome: Box, feature: Box, feature_is_primitive: bool) -> bool:
+    """Relative coding (changes) when the feature is the primitive or the same kind of space as
+    the outcome (positions moved by positions); absolute coding (values) otherwise (a reward is
+    a function of where things are)."""
+    return feature_is_primitive or same_kind(outcome, feature)
+
+
+class ModelHierarchy:
+    """H: the set of CHIME models over a transition log, with their creation history.
+
+    Args:
+        log: the learner's transition log.
+        spaces: the observable spaces (outcome subspaces and context-only ones) by name.
+        context_only: names of the observables that are only ever contexts.
+        params: H's numbers.
+        model_params: every model's numbers.
+    """
+
+    def __init__(self, log: TransitionLog, spaces: dict[str, Box], context_only: tuple[str, ...],
+                 params: HierarchyParams | None = None,
+                 model_params: ModelParams | None = None) -> None:
+        self.log = log
+        self.params = params or HierarchyParams()
+        self.model_params = model_params or ModelParams()
+        self.observables = dict(spaces)
+        self.context_only = tuple(context_only)
+        self.policy_name = log.policy_space.name
+        self.spaces = {**self.observables, self.policy_name: log.policy_space}
+        self.records: list[ModelRecord] = []
+        self._last_round = 0
+        self._tested: dict[tuple[str, str], int] = {}
+
+    # -- queries ------------------------------------------------------------------------------
+    @property
+    def active(self) -> list[ModelRecord]:
+        """The models currently in H."""
+        return [r for r in self.records if r.active]
+
+    def edges(self) -> set[tuple[str, str]]:
+        """(outcome, feature) of the active models."""
+        return {(r.spec.outcome, r.spec.feature) for r in self.active}
+
+    def linked(self, source: str, target: str) -> bool:
+        """Whether H leads from ``source`` to ``target`` through one or more active models."""
+        edges = self.edges()
+        frontier, seen = [source], {source}
+        while frontier:
+            node = frontier.pop()
+            for a, b in edges:
+                if a == node and b not in seen:
+                    if b == target:
+                        return True
+                    seen.add(b)
+                    frontier.append(b)
+        return False
+
+    def controllers(self, space: str, exclude: frozenset[str] = frozenset()) -> list[ModelRecord]:
+        """Active models controlling ``space`` whose feature is not in ``exclude``, best first."""
+        found = [r for r in self.active
+                 if r.spec.outcome == space and r.spec.feature not in exclude]
+        return sorted(found, key=lambda r: -(r.history[-1][1] if r.history else 0.0))
+
+    def controllable(self, space: str, exclude: frozenset[str] = frozenset()) -> bool:
+        """Whether some active model can set ``space`` (without using spaces in ``exclude``)."""
+        return space not in exclude and bool(self.controllers(space, exclude))
+
+    # -- learning -----------------------------------------------------------------------------
+    def sync(self) -> None:
+        """Give every active model the log's new transitions."""
+        for record in self.active:
+            record.model.sync()
+
+    def update(self, episode: int, rng: np.random.Generator) -> list[ModelRecord]:
+        """Run the correlation test, context adaptation and disabling when one is due.
+
+        Returns:
+            The models created in this call.
+        """
+        p = self.params
+        if episode < p.creation_start or (episode - p.creation_start) % p.creation_period:
+            return []
+        start, self._last_round = self._last_round, len(self.log)
+        self.sync()
+        for record in self.active:
+            record.history.append((episode, record.model.competence()))
+        created = self._create(episode, start, rng)
+        self._adapt_contexts(rng)
+        self._disable(episode)
+        return created
+
+    def _fit(self, spec: ModelSpec, window: int | None, null: bool = False) -> Model:
+        return Model(spec, self.log, self.spaces, self.model_params, window, null)
+
+    def gain(self, model: Model, window: int | None) -> float:
+        """How much the feature explains: the quality of the model on the changes of Ω_i minus
+        that of its null model (same contexts, constant feature)."""
+        null = self._fit(model.spec, window, null=True)
+        return model.event_competence() - null.event_competence()
+
+    def _candidates(self, start: int, rng: np.random.Generator) -> list[tuple[str, str]]:
+        """Pairs (Ω_i, O_j) to test: Ω_i changed since the last test, has enough data and has
+        grown by ``retest_growth`` since the pair was last tested; O_j the primitive space or
+        an observable H can already control (a model is only useful if its feature can be
+        produced: H grows from the primitives up). In a random order."""
+        changed = self.log.since(start)
+        features = [self.policy_name] + [n for n in self.observables
+                                         if n not in self.context_only and self.controllable(n)]
+        pairs = []
+        for outcome in self.observables:
+            if outcome in self.context_only or not changed[outcome].any():
+                continue
+            count = int(self.log.usable(outcome).sum())
+            if count < self.model_params.min_points:
+                continue
+            for feature in features:
+                last = self._tested.get((outcome, feature), 0)
+                if feature != outcome and self._allowed(outcome, feature) and (
+                        count >= last * (1 + self.params.retest_growth) + 1):
+                    pairs.append((outcome, feature))
+                    self._tested[(outcome, feature)] = count
+        order = rng.permutation(len(pairs))
+        return [pairs[i] for i in order]
+
+    def _allowed(self, outcome: str, feature: str) -> bool:
+        """Not existing, no cycle, neither a shortcut nor a detour of models already in H."""
+        if (outcome, feature) in self.edges():
+            return False
+        if feature != self.policy_name and self.linked(feature, outcome):
+            return False  # would close a cycle
+        return not (self.linked(outcome, feature) or self._detour(outcome, feature))
+
+    def _detour(self, outcome: str, feature: str) -> bool:
+        """Whether ``feature`` is itself controlled through a space that already controls
+        ``outcome`` directly (e.g. object1 → object2 when object1 → robot and object2 → robot
+        exist): the new model would only be a detour to the same lower space."""
+        direct = {f for o, f in self.edges() if o == outcome}
+        return any(self.linked(feature, f) for f in direct)
+
+    def _create(self, episode: int, start: int, rng: np.random.Generator) -> list[ModelRecord]:
+        """Correlation test: for each changed outcome, the best candidate that passes it."""
+        best: dict[str, tuple[float, Model]] = {}
+        for outcome, feature in self._candidates(start, rng):
+            model = self._best_candidate(outcome, feature)
+            score = model.event_competence()
+            if score > best.get(outcome, (-1.0, None))[0] and self._passes(model):
+                best[outcome] = (score, model)
+        created = []
+        for outcome, (_, candidate) in best.items():
+            if not self._allowed(outcome, candidate.spec.feature):
+                continue
+            model = self._fit(candidate.spec, None)
+            if model.feature_is_primitive and model.spec.relative:
+                model = self._without_failed_moves(model)
+            record = ModelRecord(model, episode, history=[(episode, model.competence())])
+            self.records.append(record)
+            created.append(record)
+            self._disable_redundant(record, episode)
+        return created
+
+    def _passes(self, model: Model) -> bool:
+        """Competence ≥ ``creation_threshold`` (≥ ``disable_threshold`` for a pair disabled
+        before) and the feature explains Ω_i's changes better than the null model."""
+        threshold = self.params.creation_threshold
+        if self._was_disabled(model.spec.outcome, model.spec.feature):
+            threshold = max(threshold, self.params.disable_threshold)
+        if model.competence() < threshold:
+            return False
+        return self.gain(model, self.params.candidate_window) >= self.params.add_gain
+
+    def _without_failed_moves(self, model: Model) -> Model:
+        """Mark as failed moves the transitions of a new, good (competence ≥
+        ``disable_threshold``) primitive-level model whose change deviates from its
+        leave-one-out prediction by more than ``failure_ratio`` of it (moves an obstacle
+        stopped), and refit the model without them."""
+        rows = np.flatnonzero(self.log.usable(model.spec.outcome))
+        if len(rows) != len(model) or model.competence() < self.params.disable_threshold:
+            return model
+        predicted = model.predict_rows(np.arange(len(model)))
+        size = np.linalg.norm(predicted, axis=1)
+        deviation = np.linalg.norm(predicted - model.outcomes, axis=1)
+        failed = (deviation > self.params.failure_ratio * size) & (size > 1e-9)
+        for row in rows[failed]:
+            self.log.mark_failed(int(row), model.spec.outcome)
+        return self._fit(model.spec, None) if failed.any() else model
+
+    def _was_disabled(self, outcome: str, feature: str) -> bool:
+        return any(r.spec.outcome == outcome and r.spec.feature == feature and not r.active
+                   for r in self.records)
+
+    def _best_candidate(self, outcome: str, feature: str) -> Model:
+        """Fit M(outcome → feature) on recent data, adding contexts greedily (+add_gain each)."""
+        spec = ModelSpec(outcome, feature, (), default_coding(
+            self.spaces[outcome], self.spaces[feature], feature == self.policy_name))
+        window = self.params.candidate_window
+        model = self._fit(spec, window)
+        comp = self.score(model)
+        while len(model.spec.contexts) < self.params.max_contexts:
+            trials = [self._fit(model.spec.with_contexts((*model.spec.contexts, c)), window)
+                      for c in self._context_options(model.spec)]
+            if not trials:
+                break
+            scores = [self.score(t) for t in trials]
+            i = int(np.argmax(scores))
+            if scores[i] < comp + self.params.add_gain:
+                break
+            model, comp = trials[i], scores[i]
+        return model
+
+    def _context_options(self, spec: ModelSpec) -> list[str]:
+        """Observables that may be added as a context: any but the outcome itself (the
+        feature's value before the transition, e.g. where the robot stands, is allowed), and
+        for absolute coding the outcome's own previous value too (a reward that an object
+        already on a spot holds)."""
+        return [n for n in self.observables if n not in spec.contexts
+                and (n != spec.outcome or not spec.relative)]
+
+    def _disable_redundant(self, new: ModelRecord, episode: int) -> None:
+        """Disable the models of the same outcome that the new one makes a shortcut or a detour
+        (when it is at least as competent): H keeps the most direct explanation."""
+        competence = new.history[-1][1]
+        for record in self.active:
+            if record is new or record.spec.outcome != new.spec.outcome:
+                continue
+            old = record.history[-1][1] if record.history else 0.0
+            shortcut = self.linked(new.spec.feature, record.spec.feature)
+            detour = self.linked(record.spec.feature, new.spec.feature)
+            if (shortcut and competence >= old) or detour:
+                record.disabled_episode = episode
+
+    @staticmethod
+    def score(model: Model) -> float:
+        """What context decisions compare: the weaker of the model's competence on its data and
+        on the changes of Ω_i (the same number for relative coding)."""
+        return min(model.competence(), model.event_competence())
+
+    def _adapt_contexts(self, rng: np.random.Generator) -> None:
+        """Context adaptation: every struggling model (competence below
+        ``disable_threshold``) tries every context change, one other random model one random
+        change; a change is kept when it raises the score by ``add_gain`` (adding a context) or
+        ``remove_gain`` (removing one)."""
+        active = self.active
+        if not active:
+            return
+        low = self.params.disable_threshold
+        struggling = [r for r in active if r.history and r.history[-1][1] < low]
+        others = [r for r in active if r not in struggling]
+        for record in struggling:
+            self._try_contexts(record, self._context_changes(record.spec))
+        if others:
+            record = others[int(rng.integers(len(others)))]
+            changes = self._context_changes(record.spec)
+            if changes:
+                self._try_contexts(record, [changes[int(rng.integers(len(changes)))]])
+
+    def _context_changes(self, spec: ModelSpec) -> list[tuple[ModelSpec, float]]:
+        """Every spec one context away, with the score gain it must bring."""
+        changes = []
+        if len(spec.contexts) < self.params.max_contexts:
+            changes += [(spec.with_contexts((*spec.contexts, c)), self.params.add_gain)
+                        for c in self._context_options(spec)]
+        changes += [(spec.with_contexts(tuple(c for c in spec.contexts if c != old)),
+                     self.params.remove_gain) for old in spec.contexts]
+        return changes
+
+    def _try_contexts(self, record: ModelRecord, changes: list[tuple[ModelSpec, float]]) -> None:
+        if not changes:
+            return
+        window = self.params.candidate_window
+        current = self.score(self._fit(record.spec, window))
+        gains = [self.score(self._fit(spec, window)) - current - need for spec, need in changes]
+        best = int(np.argmax(gains))
+        if gains[best] >= 0:
+            record.model = self._fit(changes[best][0], None)
+
+    def _disable(self, episode: int) -> None:
+        """Disable models below ``disable_threshold`` with little progress for the patience."""
+        p = self.params
+        for record in self.active:
+            if episode - record.created_episode < p.disable_patience:
+                continue
+            recent = [c for e, c in record.history if e >= episode - p.disable_patience]
+            if recent and max(recent) < p.disable_threshold and (
+                    max(recent) - min(recent) < p.disable_progress):
+                record.disabled_episode = episode

@@ -1,0 +1,456 @@
+"""A CHIME model M(Ω_i → O_j | C): forward and inverse local linear models between spaces (SPEC §5).
+
+A model maps an outcome space Ω_i to one lower feature space O_j: the primitive space Π (e.g.
+M(robot → wheels)) or another observable space (e.g. M(object1 → robot)), optionally given context
+spaces C (e.g. the robot's heading, or where the robot stands relative to the object). Its data
+are primitive transitions of :class:`~saht.models.observation.TransitionLog` (relative coding:
+those in which Ω_i changed, failed moves excepted; absolute coding: those in which O_j changed,
+see :meth:`Model.selects`), coded as
+
+* outcome y: the change of Ω_i over the transition (``relative`` coding) or its value after it
+  (``absolute`` coding, for outcomes such as the reward that depend on where things are);
+* feature x: the primitive, or the change (relative) / the value after (absolute) of O_j;
+* context c: each context space's value before the transition, taken relative to Ω_i's value
+  when the coding is relative and both are the same kind of space (same bounds and labels),
+  absolute otherwise (a relative context would leak Ω_i's previous value into an absolute model).
+
+Forward model: local linear regression of y on z = (x, c) over the k nearest data points (each
+input divided by its spread, so that features and contexts weigh alike in the neighbourhoods).
+Inverse model: among the data points whose outcomes are nearest the wanted one, fit the local
+linear map around each and invert it (damped least squares); keep the most stable solution.
+Competence: the model's quality, clip((1 − e²)/exp(20·e), 0, 1), where e is the mean leave-one-out
+forward-prediction error, normalised by the spread of the outcomes, plus a small multiple of the
+errors' spread: 1 for a linear relation, ≈ 0 for unrelated spaces.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from saht.memory import GrowingArray
+from saht.models.index import BatchIndex, OccupancyGrid
+from saht.models.observation import TransitionLog
+from saht.models.regression import fit_local
+from saht.spaces import Box
+
+__all__ = ["ModelParams", "ModelSpec", "Model", "InverseResult", "quality", "same_kind"]
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """The numbers of a CHIME model (SPEC §5 defaults; *ours* where marked).
+
+    Attributes:
+        forward_neighbours: k of the forward model's local linear regression (10).
+        inverse_neighbours: nearest outcomes whose local maps the inverse model inverts (20).
+        ridge: damping of the local linear fits (*ours*).
+        inverse_damping: damping of the inversion (*ours*).
+        spread_weight: e = mean error + this × the errors' standard deviation (*ours*).
+        sharpness: the 20 in clip((1 − e²)/exp(20·e), 0, 1).
+        competence_samples: latest data points on which the global competence is measured
+            (leave-one-out) (*ours*).
+        local_points: data points nearest a goal on which the local competence is measured
+            (*ours*).
+        min_points: below this many data points a model has competence 0 and is not planned
+            with (20).
+        reach_tolerance: a wanted outcome is reachable when a data outcome lies within this
+            normalised distance of it (*ours*).
+        context_cost: inverse-model penalty per unit of normalised context change a free
+            (controllable) context needs (*ours*).
+        scale_floor: neighbourhoods are found with each input divided by its spread in the
+            model's first data (at least this) (*ours*).
+        min_move: smallest predicted change (normalised) a failed move is judged on (*ours*).
+        confidence: a prediction is confident when its local fit residual is below this
+            fraction of the predicted change (*ours*).
+    """
+
+    forward_neighbours: int = 10
+    inverse_neighbours: int = 20
+    ridge: float = 1e-3
+    inverse_damping: float = 1e-3
+    spread_weight: float = 0.1
+    sharpness: float = 20.0
+    competence_samples: int = 200
+    local_points: int = 20
+    min_points: int = 20
+    reach_tolerance: float = 0.02
+    context_cost: float = 0.2
+    scale_floor: float = 0.01
+    min_move: float = 0.02
+    confidence: float = 0.25
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """Which spaces a model links: M(outcome → feature | contexts), and how it codes them."""
+
+    outcome: str
+    feature: str
+    contexts: tuple[str, ...] = ()
+    relative: bool = True
+
+    @property
+    def label(self) -> str:
+        """``"robot→wheels|heading"``: the model's name in logs and figures."""
+        context = f"|{','.join(self.contexts)}" if self.contexts else ""
+        return f"{self.outcome}→{self.feature}{context}"
+
+    def with_contexts(self, contexts: tuple[str, ...]) -> ModelSpec:
+        """The same model with other contexts."""
+        return ModelSpec(self.outcome, self.feature, tuple(contexts), self.relative)
+
+
+@dataclass(frozen=True)
+class InverseResult:
+    """What the inverse model proposes for a wanted outcome (normalised, model coding).
+
+    Attributes:
+        feature: x, the primitive or the lower feature value/change to produce.
+        contexts: c, the context values (model coding) the solution assumes.
+        error: expected normalised distance between the outcome obtained and the wanted one
+            (its fit residual plus the mismatch the inversion leaves).
+    """
+
+    feature: np.ndarray
+    contexts: np.ndarray
+    error: float
+
+
+def quality(errors: np.ndarray, spread_weight: float = 0.1, sharpness: float = 20.0) -> float:
+    """Model quality from normalised errors: clip((1 − e²)/exp(sharpness·e), 0, 1).
+
+    e = mean(errors) + spread_weight·std(errors).
+    """
+    if len(errors) == 0:
+        return 0.0
+    e = float(np.mean(errors) + spread_weight * np.std(errors))
+    return float(np.clip((1.0 - e * e) / math.exp(min(sharpness * e, 700.0)), 0.0, 1.0))
+
+
+def same_kind(a: Box, b: Box) -> bool:
+    """Whether two spaces measure the same kind of thing (same bounds and labels)."""
+    return (a.dim == b.dim and a.labels == b.labels and np.array_equal(a.low, b.low)
+            and np.array_equal(a.high, b.high))
+
+
+class Model:
+    """M(Ω_i → O_j | C): a forward and an inverse model fitted on the transitions where Ω_i changed.
+
+    Args:
+        spec: the spaces and coding.
+        log: the transition log the model reads its data from.
+        spaces: every observable space (and the primitive space), by name.
+        params: the model's numbers.
+        window: use only the last ``window`` qualifying transitions (None: all); correlation
+            tests fit candidates on recent data only.
+        null: the *null model* of the correlation test: the feature is replaced by a constant,
+            so only the contexts predict the outcome. A model is only worth creating if its
+            feature predicts better than that.
+    """
+
+    def __init__(self, spec: ModelSpec, log: TransitionLog, spaces: dict[str, Box],
+                 params: ModelParams | None = None, window: int | None = None,
+                 null: bool = False) -> None:
+        self.spec = spec
+        self.null = null
+        self.log = log
+        self.params = params or ModelParams()
+        self.outcome_space = spaces[spec.outcome]
+        self.feature_space = spaces[spec.feature]
+        self.feature_is_primitive = spec.feature == log.policy_space.name
+        self.relative_context = tuple(spec.relative and same_kind(spaces[c], self.outcome_space)
+                                      for c in spec.contexts)
+        self.dx = self.feature_space.dim
+        self.dc = sum(spaces[c].dim for c in spec.contexts)
+        self.dy = self.outcome_space.dim
+        self._n_log = 0
+        self._z = BatchIndex(self.dx + self.dc)
+        self._y = BatchIndex(self.dy)
+        self._yc = BatchIndex(self.dy + self.dc)
+        self._after = BatchIndex(self.dy)
+        self._event = GrowingArray((), dtype=bool)
+        self._support = None
+        if self.dy <= 2:  # reachability in constant time for low-dimensional outcomes
+            low = -1.0 if spec.relative else 0.0
+            self._support = OccupancyGrid(np.full(self.dy, low), np.ones(self.dy),
+                                          self.params.reach_tolerance / 1.5)
+        self._step, self._step_n = 0.0, 0
+        self._z_scale = np.ones(self.dx + self.dc)
+        self._y_scale = np.ones(self.dy)
+        self.sync(window)
+
+    # -- data --------------------------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self._z)
+
+    def sync(self, window: int | None = None) -> None:
+        """Add the log's new transitions in which Ω_i changed."""
+        start, end = self._n_log, len(self.log)
+        self._n_log = end
+        if end <= start:
+            return
+        rows = start + np.flatnonzero(self.selects(start, end))
+        if window is not None:
+            rows = self._recent(rows, window)
+        if len(rows) == 0:
+            return
+        self._event.extend(self.log.changed[self.spec.outcome].data[rows])
+        y, x, c = self.encode(rows)
+        z = np.hstack([x, c])
+        if len(self) == 0:  # the metric of the neighbourhoods: each input ÷ its spread
+            floor = self.params.scale_floor
+            self._z_scale = np.maximum(z.std(axis=0), floor) if len(z) > 1 else self._z_scale
+            self._y_scale = np.maximum(y.std(axis=0), floor) if len(y) > 1 else self._y_scale
+        self._z.extend(z / self._z_scale)
+        self._y.extend(y)
+        if self._support is not None:
+            self._support.extend(y)
+        self._yc.extend(np.hstack([y / self._y_scale, c / self._z_scale[self.dx:]]))
+        self._after.extend(self.log.after[self.spec.outcome].data[rows])
+
+    def _recent(self, rows: np.ndarray, window: int) -> np.ndarray:
+        """The latest ``window`` rows (absolute coding: the latest ``window`` events and the
+        latest ``window`` other rows, since events are rare)."""
+        if self.spec.relative:
+            return rows[-window:]
+        event = self.log.changed[self.spec.outcome].data[rows]
+        return np.sort(np.concatenate([rows[event][-window:], rows[~event][-window:]]))
+
+    def selects(self, start: int, end: int) -> np.ndarray:
+        """Which log transitions from ``start`` to ``end`` are this model's data.
+
+        Relative coding: those where Ω_i changed (failed moves excepted): the changes to
+        explain. Absolute coding: those where the feature O_j changed, each an observation of
+        Ω_i's value where O_j ended (Ω_i changing with it is an *event*).
+        """
+        log = self.log
+        if self.spec.relative:
+            return log.usable(self.spec.outcome, start, end)
+        if self.feature_is_primitive:
+            return np.ones(end - start, dtype=bool)
+        return log.changed[self.spec.feature].data[start:end].copy()
+
+    def encode(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(y, x, c) of log transitions ``rows`` in this model's coding."""
+        log, spec = self.log, self.spec
+        before_o = log.before[spec.outcome].data[rows]
+        after_o = log.after[spec.outcome].data[rows]
+        y = after_o - before_o if spec.relative else after_o
+        if self.null:
+            x = np.zeros((len(rows), self.dx))
+        elif self.feature_is_primitive:
+            x = log.primitive.data[rows]
+        else:
+            after_f = log.after[spec.feature].data[rows]
+            x = after_f - log.before[spec.feature].data[rows] if spec.relative else after_f
+        c = [log.before[name].data[rows] - (before_o if rel else 0.0)
+             for name, rel in zip(spec.contexts, self.relative_context, strict=True)]
+        return y, x, np.hstack(c) if c else np.empty((len(rows), 0))
+
+    def encode_transition(self, before: dict[str, np.ndarray], primitive: np.ndarray,
+                          after: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """(y, z = (x, c)) of one transition given as normalised states and primitive."""
+        spec = self.spec
+        y = after[spec.outcome] - before[spec.outcome] if spec.relative else after[spec.outcome]
+        if self.feature_is_primitive:
+            x = primitive
+        else:
+            x = after[spec.feature] - before[spec.feature] if spec.relative else after[spec.feature]
+        return y, np.concatenate([x, self.context_of(before)])
+
+    def check_move(self, before: dict[str, np.ndarray], primitive: np.ndarray,
+                   after: dict[str, np.ndarray], failure_ratio: float = 0.5) -> str | None:
+        """Judge a transition against the forward model (relative coding).
+
+        Returns:
+            ``"failed"`` when the outcome change deviates from a confident prediction by more
+            than ``failure_ratio`` of it (an obstacle stopped or deflected the move), ``"ok"``
+            when it went as predicted, None when the model cannot tell (no confident
+            prediction of a sizeable change).
+        """
+        if not self.spec.relative or len(self) <= self.params.forward_neighbours:
+            return None
+        y, z = self.encode_transition(before, primitive, after)
+        fit = self._neighbour_fits((z / self._z_scale)[None, :])
+        predicted = fit.intercept[0]
+        size = float(np.linalg.norm(predicted))
+        if size < self.params.min_move or fit.residual[0] > self.params.confidence * size:
+            return None
+        deviation = float(np.linalg.norm(predicted - y))
+        if deviation > failure_ratio * size:
+            return "failed"
+        return "ok" if deviation < 0.2 * size else None
+
+    def predicted_change(self, before: dict[str, np.ndarray], primitive: np.ndarray,
+                         after: dict[str, np.ndarray]) -> np.ndarray:
+        """The forward model's prediction of the outcome change of a transition."""
+        _, z = self.encode_transition(before, primitive, after)
+        return self._neighbour_fits((z / self._z_scale)[None, :]).intercept[0]
+
+    def context_of(self, state: dict[str, np.ndarray]) -> np.ndarray:
+        """c for a normalised state (the model's coding of the current context)."""
+        parts = [state[name] - (state[self.spec.outcome] if rel else 0.0)
+                 for name, rel in zip(self.spec.contexts, self.relative_context, strict=True)]
+        return np.concatenate(parts) if parts else np.empty(0)
+
+    @property
+    def step_size(self) -> float:
+        """A typical large outcome step: the 90th percentile of |y| (relative coding),
+        recomputed when the data have grown by 10%."""
+        n = len(self)
+        if n == 0:
+            return 0.0
+        if n >= 1.1 * self._step_n + 1:
+            self._step = float(np.quantile(np.linalg.norm(self._y.points, axis=1), 0.9))
+            self._step_n = n
+        return self._step
+
+    # -- forward model -----------------------------------------------------------------------
+    def _neighbour_fits(self, z: np.ndarray, exclude_self: bool = False,
+                        radius: bool = False):
+        """Local linear fits around scaled inputs ``z`` (and, with ``radius``, the distance to
+        each one's farthest neighbour: the region where its fit can be trusted)."""
+        k = self.params.forward_neighbours + (1 if exclude_self else 0)
+        dist, idx = self._z.query(z, k)
+        if exclude_self and idx.shape[1] > 1:
+            dist, idx = dist[:, 1:], idx[:, 1:]
+        points = self._z.points
+        fits = fit_local(points[idx], self._y.points[idx], z, self.params.ridge)
+        return (fits, dist[:, -1]) if radius else fits
+
+    def forward(self, x: np.ndarray, c: np.ndarray | None = None) -> np.ndarray:
+        """Predicted outcomes y for features x in contexts c (batched, normalised)."""
+        x = np.atleast_2d(x)
+        c = np.zeros((len(x), 0)) if c is None else np.atleast_2d(c)
+        if len(c) != len(x):
+            c = np.broadcast_to(c, (len(x), c.shape[1]))
+        return self._neighbour_fits(np.hstack([x, c]) / self._z_scale).intercept
+
+    @property
+    def outcomes(self) -> np.ndarray:
+        """The outcomes y of the data points (a view)."""
+        return self._y.points
+
+    def predict_rows(self, rows: np.ndarray) -> np.ndarray:
+        """Leave-one-out forward predictions of data points ``rows``."""
+        return self._neighbour_fits(self._z.points[rows], exclude_self=True).intercept
+
+    def errors(self, rows: np.ndarray) -> np.ndarray:
+        """Leave-one-out normalised forward-prediction errors of data points ``rows``."""
+        if len(rows) == 0 or len(self) <= self.params.forward_neighbours:
+            return np.ones(len(rows))
+        z = self._z.points[rows]
+        predicted = self._neighbour_fits(z, exclude_self=True).intercept
+        diff = predicted - self._y.points[rows]
+        return np.linalg.norm(diff, axis=1) / math.sqrt(self.dy)
+
+    @property
+    def n_events(self) -> int:
+        """Data points in which Ω_i changed."""
+        return int(self._event.data.sum())
+
+    def competence(self) -> float:
+        """Global quality on the latest ``competence_samples`` data points (0 below
+        ``min_points`` points or, absolute coding, events)."""
+        n = len(self)
+        if min(n, self.n_events) < self.params.min_points:
+            return 0.0
+        rows = np.arange(max(0, n - self.params.competence_samples), n)
+        return self._quality(rows)
+
+    def event_competence(self) -> float:
+        """Quality on the latest data points in which Ω_i changed: how well the model explains
+        the changes (the same as :meth:`competence` for relative coding, whose data are all
+        changes). The correlation test compares it with the null model's."""
+        if self.spec.relative:
+            return self.competence()
+        events = np.flatnonzero(self._event.data)
+        if len(events) < self.params.min_points:
+            return 0.0
+        return self._quality(events[-self.params.competence_samples:])
+
+    def _quality(self, rows: np.ndarray) -> float:
+        return quality(self.errors(rows), self.params.spread_weight, self.params.sharpness)
+
+    def local_competence(self, goal: np.ndarray) -> float:
+        """Quality around a goal: on the latest ``local_points`` of the 4 × ``local_points``
+        data points whose outcome ended nearest ``goal`` (so that it follows learning there)."""
+        if len(self) < self.params.min_points:
+            return 0.0
+        _, idx = self._after.query(goal[None, :], 4 * self.params.local_points)
+        return self._quality(np.sort(idx[0])[-self.params.local_points:])
+
+    # -- inverse model -----------------------------------------------------------------------
+    def distance_to_data(self, y: np.ndarray) -> np.ndarray:
+        """Normalised distance from each wanted outcome y to the nearest reached one."""
+        d, _ = self._y.query(np.atleast_2d(y), 1)
+        return d[:, 0] if d.shape[1] else np.full(len(np.atleast_2d(y)), np.inf)
+
+    def reachable(self, y: np.ndarray) -> np.ndarray:
+        """Whether the inverse model can aim at each wanted outcome y: some reached outcome lies
+        within about ``reach_tolerance`` of it (an occupancy grid for outcomes of ≤ 2
+        dimensions, the exact nearest neighbour otherwise)."""
+        y = np.atleast_2d(y)
+        if self._support is not None:
+            return self._support.occupied(y)
+        return self.distance_to_data(y) <= self.params.reach_tolerance
+
+    def inverse(self, y_goal: np.ndarray, context: np.ndarray,
+                free_context: bool = False) -> InverseResult | None:
+        """The feature x (and, when the context is free, the context c) that yields ``y_goal``.
+
+        Among the ``inverse_neighbours`` data points nearest the wanted outcome (and the current
+        context, when it is fixed), fit the local linear map around each, solve it for the
+        change of x (and c) by damped least squares within the map's neighbourhood (a trust
+        region: a local map says nothing farther away), and keep the most stable solution: the
+        smallest fit residual plus remaining mismatch (plus ``context_cost`` × the context
+        change, when the context is free). A wanted outcome beyond the reached ones (not
+        :meth:`reachable`) is replaced by the nearest reached one.
+
+        Returns:
+            None when the model has no data.
+        """
+        if len(self) == 0:
+            return None
+        p = self.params
+        wanted = y_goal
+        if not self.reachable(y_goal[None, :])[0]:  # aim at the nearest outcome ever reached
+            _, nearest = self._y.query(y_goal[None, :], 1)
+            y_goal = self._y.points[nearest[0, 0]]
+        if free_context or self.dc == 0:
+            _, idx = self._y.query(y_goal[None, :], p.inverse_neighbours)
+        else:
+            query = np.concatenate([y_goal / self._y_scale, context / self._z_scale[self.dx:]])
+            _, idx = self._yc.query(query[None, :], p.inverse_neighbours)
+        idx = idx[0]
+        z0 = self._z.points[idx]  # scaled inputs: the fits' slopes are per scaled unit
+        fits, trust = self._neighbour_fits(z0, radius=True)
+        scale_x, scale_c = self._z_scale[: self.dx], self._z_scale[self.dx:]
+        c_now = np.broadcast_to(context / scale_c, (len(idx), self.dc))
+        target = y_goal - fits.intercept  # (m, dy)
+        a_x = fits.slope[:, :, : self.dx]
+        a_c = fits.slope[:, :, self.dx:]
+        if free_context:
+            jac = fits.slope
+        else:
+            target = target - np.einsum("mij,mj->mi", a_c, c_now - z0[:, self.dx:])
+            jac = a_x
+        gram = np.einsum("mki,mkj->mij", jac, jac)
+        gram[:, np.arange(jac.shape[2]), np.arange(jac.shape[2])] += p.inverse_damping
+        delta = np.linalg.solve(gram, np.einsum("mki,mk->mi", jac, target)[..., None])[..., 0]
+        size = np.linalg.norm(delta, axis=1)  # trust region: no farther than the neighbours
+        delta *= np.minimum(1.0, trust / np.maximum(size, 1e-12))[:, None]
+        low = -1.0 if self.spec.relative and not self.feature_is_primitive else 0.0
+        x = np.clip((z0[:, : self.dx] + delta[:, : self.dx]) * scale_x, low, 1.0) / scale_x
+        c = z0[:, self.dx:] + delta[:, self.dx:] if free_context else np.array(c_now)
+        predicted = fits(np.hstack([x, c]))
+        mismatch = np.linalg.norm(predicted - y_goal, axis=1)
+        score = mismatch + fits.residual
+        if free_context and self.dc:
+            score = score + p.context_cost * np.linalg.norm((c - c_now) * scale_c, axis=1)
+        best = int(np.argmin(score))
+        error = float(np.linalg.norm(predicted[best] - wanted) + fits.residual[best])
+        return InverseResult(x[best] * scale_x, c[best] * scale_c, error)

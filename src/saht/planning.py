@@ -1,0 +1,518 @@
+"""CHIME's planner and the execution of plans through the model hierarchy (SPEC §5).
+
+**Planner.** An RRT-like tree in a model's outcome space (normalised coordinates) rooted at the
+current state: each iteration samples the goal with probability ``goal_bias``, otherwise a point
+around the segment start → goal, and extends the nearest node towards it by at most one model
+step, if the inverse model says that step is reachable (some reached outcome change lies within
+``reach_tolerance`` of it) and the move does not run into a remembered obstacle. Obstacles are the
+places where earlier moves failed (:class:`ObstacleMap`). Planning is skipped (one direct step)
+while the model holds fewer than ``min_points`` points.
+
+**Execution.** :class:`Executor` turns a goal into primitives closed loop: plan, then for each
+waypoint ask the model's inverse for the feature to produce; a primitive is executed, an outcome of
+a lower space is reached recursively through the model controlling that space (sub-planning), and
+a context the model needs (e.g. where the robot must stand to push an object) is set first the
+same way. No space is controlled twice in one recursion. After every primitive the real state is
+observed (the ``act`` callback also judges the move, see
+:func:`saht.planning.monitor_transition`); a failed step makes the executor re-plan, with the
+obstacles learned so far.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from saht.models.hierarchy import ModelHierarchy, ModelRecord
+from saht.models.model import Model
+
+__all__ = ["PlannerParams", "ExecutionParams", "ObstacleMap", "Plan", "Planner", "Executor",
+           "monitor_transition"]
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """The planner's numbers (SPEC §5; *ours* where marked).
+
+    Attributes:
+        goal_bias: probability of sampling the goal itself (0.2).
+        segment_spread: other samples are a uniform point of the segment start → goal plus
+            Gaussian noise of this × max(segment length, step) (*ours*).
+        max_iterations: tree extensions tried before giving up (*ours*).
+        batch: samples drawn and checked together per round of tree growth (*ours*).
+        min_points: below this many model points, no planning: one direct step (20).
+        step_fraction: tree steps are this fraction of the model's typical large step (*ours*).
+        obstacle_radius: a move passing closer than this to an obstacle point is blocked
+            (normalised units, *ours*).
+    """
+
+    goal_bias: float = 0.2
+    segment_spread: float = 0.5
+    max_iterations: int = 240
+    batch: int = 24
+    min_points: int = 20
+    step_fraction: float = 0.9
+    obstacle_radius: float = 0.025
+
+
+@dataclass(frozen=True)
+class ExecutionParams:
+    """The numbers of closed-loop execution (*ours*).
+
+    Attributes:
+        goal_tolerance: a goal is reached within this normalised distance.
+        max_replans: re-planning attempts after a failed step.
+        failure_ratio: a move that covers less than this fraction of the intended change failed.
+        obstacle_offset: a failed move's obstacle point lies this far beyond where it stopped.
+        clear_radius: a move that went as predicted forgets obstacle points this close to its
+            path.
+        context_tolerance: a needed context farther than this from the current one is set first.
+        clearance: while setting a context relative to Ω_i, keep this fraction of the needed
+            distance away from Ω_i's current value (approach an object without pushing it).
+    """
+
+    goal_tolerance: float = 0.02
+    max_replans: int = 4
+    failure_ratio: float = 0.5
+    obstacle_offset: float = 0.015
+    clear_radius: float = 0.008
+    context_tolerance: float = 0.03
+    clearance: float = 0.85
+
+
+class ObstacleMap:
+    """Remembered obstacles of one outcome space: points where moves failed (normalised).
+
+    Args:
+        radius: moves passing closer than this to a point are blocked.
+    """
+
+    def __init__(self, radius: float = 0.025) -> None:
+        self.radius = radius
+        self._points = np.empty((0, 0))
+
+    def __len__(self) -> int:
+        return len(self._points)
+
+    @property
+    def points(self) -> np.ndarray:
+        """The obstacle points, ``(n, dim)``."""
+        return self._points
+
+    def add(self, point: np.ndarray) -> None:
+        """Remember an obstacle point (ignored if one lies within half a radius)."""
+        point = np.asarray(point, dtype=float)
+        if len(self._points) == 0:
+            self._points = point[None, :].copy()
+            return
+        if np.min(np.sum((self._points - point) ** 2, axis=1)) < (0.5 * self.radius) ** 2:
+            return
+        self._points = np.vstack([self._points, point])
+
+    def clear(self, a: np.ndarray, b: np.ndarray, radius: float) -> None:
+        """Forget the obstacle points a successful move a → b passed within ``radius`` of."""
+        if len(self._points):
+            _, closest, _ = _segment_geometry(a[None, :], b[None, :], self._points)
+            keep = closest[0] >= radius
+            if not keep.all():
+                self._points = self._points[keep]
+
+    def copy(self) -> ObstacleMap:
+        """An independent copy (evaluation plans with the learned map without changing it)."""
+        other = ObstacleMap(self.radius)
+        other._points = self._points.copy()
+        return other
+
+    def blocked(self, a: np.ndarray, b: np.ndarray,
+                discs: tuple[tuple[np.ndarray, float], ...] = ()) -> bool:
+        """Whether the straight move a → b runs into an obstacle point or a disc."""
+        return bool(self.blocked_many(a[None, :], b[None, :], discs)[0])
+
+    def blocked_many(self, a: np.ndarray, b: np.ndarray,
+                     discs: tuple[tuple[np.ndarray, float], ...] = ()) -> np.ndarray:
+        """For each move a[i] → b[i], whether it runs into an obstacle point or a disc.
+
+        A move that only goes away from an obstacle (its closest approach is its start) is free,
+        so a robot stopped against a wall can leave it.
+        """
+        points, radius = self._points, np.full(len(self._points), self.radius)
+        if discs:
+            extra = np.array([np.asarray(c, dtype=float) for c, _ in discs])
+            points = np.vstack([points.reshape(-1, extra.shape[1]), extra])
+            radius = np.concatenate([radius, [r for _, r in discs]])
+        if len(a) == 0:
+            return np.zeros(0, dtype=bool)
+        if len(points):  # only points near the moves' bounding box can block them
+            reach = radius.max()
+            low = np.minimum(a.min(axis=0), b.min(axis=0)) - reach
+            high = np.maximum(a.max(axis=0), b.max(axis=0)) + reach
+            near = np.all((points >= low) & (points <= high), axis=1)
+            points, radius = points[near], radius[near]
+        if len(points) == 0:
+            return np.zeros(len(a), dtype=bool)
+        t, closest, start = _segment_geometry(a, b, points)
+        hit = (closest < radius) & (t > 0.0) & (closest < start - 1e-12)
+        return hit.any(axis=1)
+
+
+def _segment_geometry(a: np.ndarray, b: np.ndarray,
+                      points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For segments a[i] → b[i] and points p[j]: the parameter t of the closest point of each
+    segment to each point, that closest distance, and the distance from the segment's start."""
+    ab = b - a
+    denom = np.maximum(np.einsum("id,id->i", ab, ab), 1e-18)
+    ap = points[None, :, :] - a[:, None, :]
+    t = np.clip(np.einsum("ijd,id->ij", ap, ab) / denom[:, None], 0.0, 1.0)
+    offset = ap - t[:, :, None] * ab[:, None, :]
+    closest = np.sqrt(np.einsum("ijd,ijd->ij", offset, offset))
+    start = np.sqrt(np.einsum("ijd,ijd->ij", ap, ap))
+    return t, closest, start
+
+
+def monitor_transition(models, before: dict[str, np.ndarray], primitive: np.ndarray,
+                       after: dict[str, np.ndarray], obstacles: dict[str, ObstacleMap],
+                       params: ExecutionParams, radius: float) -> list[str]:
+    """Judge one executed primitive with every relative model whose outcome it concerns.
+
+    Only primitive-level models are asked (M(robot → wheels): the learner's own body, whose
+    moves are predicted precisely): a higher model's surprise (a push that went wrong) more often
+    comes from its own errors than from an obstacle. A move that deviates from the model's
+    confident prediction failed: an obstacle point is remembered just beyond where it stopped,
+    towards the change it could not make. A move that went as predicted clears obstacle points
+    on its way.
+
+    Args:
+        models: the models that may judge (the learner passes its good active models).
+        before, after: the normalised states around the primitive.
+        primitive: the normalised primitive.
+        obstacles: the obstacle maps to update (created on demand).
+        params: ``failure_ratio``, ``obstacle_offset`` and ``clear_radius``.
+        radius: the obstacle radius of new maps.
+
+    Returns:
+        The outcome spaces whose move failed.
+    """
+    failed = []
+    for model in models:
+        space = model.spec.outcome
+        moved = after[space] - before[space]
+        if not (model.spec.relative and model.feature_is_primitive):
+            continue
+        verdict = model.check_move(before, primitive, after, params.failure_ratio)
+        if verdict is None:
+            continue
+        if space not in obstacles:
+            obstacles[space] = ObstacleMap(radius)
+        if verdict == "failed":
+            missing = model.predicted_change(before, primitive, after) - moved
+            direction = missing / max(float(np.linalg.norm(missing)), 1e-12)
+            obstacles[space].add(after[space] + params.obstacle_offset * direction)
+            failed.append(space)
+        else:
+            obstacles[space].clear(before[space], after[space], params.clear_radius)
+    return failed
+
+
+@dataclass
+class Plan:
+    """A plan l_f = [o_1, …, o_n]: waypoints in one outcome space, from the start to the goal.
+
+    Attributes:
+        waypoints: ``(n + 1, dim)`` normalised points, the start first.
+        status: ``"reached"`` (the last waypoint is the goal), ``"direct"`` (too few points to
+            plan: one straight step to the goal), ``"partial"`` (the goal was not reached: the
+            path leads to the node nearest it) or ``"failed"`` (no move found at all).
+        iterations: tree extensions tried.
+    """
+
+    waypoints: np.ndarray
+    status: str
+    iterations: int = 0
+
+    @property
+    def success(self) -> bool:
+        """Whether the plan is believed to reach the goal."""
+        return self.status in ("reached", "direct")
+
+    def __len__(self) -> int:
+        return max(0, len(self.waypoints) - 1)
+
+
+class Planner:
+    """RRT-like planner in a model's outcome space (see the module docstring).
+
+    Args:
+        params: the planner's numbers.
+    """
+
+    def __init__(self, params: PlannerParams | None = None) -> None:
+        self.params = params or PlannerParams()
+
+    def plan(self, model: Model, start: np.ndarray, goal: np.ndarray, rng: np.random.Generator,
+             obstacles: ObstacleMap | None = None,
+             discs: tuple[tuple[np.ndarray, float], ...] = ()) -> Plan:
+        """Plan from ``start`` to ``goal`` (normalised points of the model's outcome space)."""
+        start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+        obstacles = obstacles or ObstacleMap(self.params.obstacle_radius)
+        if not model.spec.relative or len(model) < self.params.min_points:
+            return Plan(np.vstack([start, goal]), "direct")
+        step = max(model.step_size * self.params.step_fraction, 1e-6)
+
+        def free(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            """Which moves a[i] → b[i] are one reachable step and hit no obstacle."""
+            ok = np.linalg.norm(b - a, axis=1) <= step * (1 + 1e-9)
+            ok &= ~obstacles.blocked_many(a, b, discs)
+            if ok.any():
+                ok[ok] = model.reachable(b[ok] - a[ok])
+            return ok
+
+        if free(start[None, :], goal[None, :])[0]:
+            return Plan(np.vstack([start, goal]), "reached")
+        detour = self._detour(start, goal, step, free)
+        if detour is not None:
+            return Plan(np.vstack([start, detour, goal]), "reached")
+        return self._grow(start, goal, step, free, rng)
+
+    def _detour(self, start: np.ndarray, goal: np.ndarray, step: float,
+                free: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray | None:
+        """A one-waypoint plan around a small obstacle, tried before growing a tree: waypoints
+        one step from the start, turned ±30°, ±60°, ±90° from the goal direction (planar
+        outcome spaces only; the first that connects both ways)."""
+        if start.size != 2 or np.linalg.norm(goal - start) > 2 * step:
+            return None
+        heading = np.arctan2(*(goal - start)[::-1])
+        turns = np.radians([30, -30, 60, -60, 90, -90])
+        points = start + step * np.stack([np.cos(heading + turns), np.sin(heading + turns)], 1)
+        points = np.clip(points, 0.0, 1.0)
+        ok = free(np.broadcast_to(start, points.shape), points)
+        if ok.any():
+            ok[ok] = free(points[ok], np.broadcast_to(goal, (int(ok.sum()), 2)))
+        return points[int(np.flatnonzero(ok)[0])].copy() if ok.any() else None
+
+    def _grow(self, start: np.ndarray, goal: np.ndarray, step: float,
+              free: Callable[[np.ndarray, np.ndarray], np.ndarray],
+              rng: np.random.Generator) -> Plan:
+        """Grow the tree in rounds of ``batch`` samples (one vectorised check per round)."""
+        p = self.params
+        nodes = np.empty((p.max_iterations + 2, start.size))
+        parents = np.full(p.max_iterations + 2, -1)
+        nodes[0], n = start, 1
+        length = float(np.linalg.norm(goal - start))
+        sigma = p.segment_spread * max(length, step)
+        tried = 0
+        while tried < p.max_iterations:
+            m = min(p.batch, p.max_iterations - tried)
+            tried += m
+            along = rng.random((m, 1))
+            samples = start + along * (goal - start) + sigma * rng.standard_normal((m, start.size))
+            samples[rng.random(m) < p.goal_bias] = goal
+            samples = np.clip(samples, 0.0, 1.0)
+            d = np.linalg.norm(nodes[:n][None, :, :] - samples[:, None, :], axis=2)
+            near = np.argmin(d, axis=1)
+            dist = d[np.arange(m), near]
+            keep = dist > 1e-9
+            near, dist, samples = near[keep], dist[keep], samples[keep]
+            new = nodes[near] + (samples - nodes[near]) * np.minimum(1.0, step / dist)[:, None]
+            ok = free(nodes[near], new)
+            first = n
+            for i in np.flatnonzero(ok):
+                nodes[n], parents[n], n = new[i], near[i], n + 1
+            added = np.arange(first, n)
+            if len(added):
+                reach = free(nodes[added], np.broadcast_to(goal, (len(added), goal.size)))
+                if reach.any():
+                    last = int(added[np.flatnonzero(reach)[0]])
+                    nodes[n], parents[n], n = goal, last, n + 1
+                    path = self._shortcut(self._path(nodes, parents, n - 1), free)
+                    return Plan(path, "reached", tried)
+        nearest = int(np.argmin(np.linalg.norm(nodes[:n] - goal, axis=1)))
+        if nearest == 0:
+            return Plan(start[None, :].copy(), "failed", tried)
+        path = self._shortcut(self._path(nodes, parents, nearest), free)
+        return Plan(path, "partial", tried)
+
+    @staticmethod
+    def _path(nodes: np.ndarray, parents: np.ndarray, last: int) -> np.ndarray:
+        chain = [last]
+        while parents[chain[-1]] >= 0:
+            chain.append(int(parents[chain[-1]]))
+        return nodes[chain[::-1]].copy()
+
+    @staticmethod
+    def _shortcut(path: np.ndarray,
+                  free: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+        """Skip waypoints greedily: from each one, go to the farthest one reachable directly."""
+        kept, i = [0], 0
+        while i < len(path) - 1:
+            later = np.arange(i + 2, len(path))
+            ok = free(np.broadcast_to(path[i], (len(later), path.shape[1])), path[later])
+            j = int(later[np.flatnonzero(ok)[-1]]) if ok.any() else i + 1
+            kept.append(j)
+            i = j
+        return path[kept]
+
+
+@dataclass
+class Executor:
+    """Closed-loop execution of goals through the model hierarchy H (CHIME's sequence execution).
+
+    Args:
+        hierarchy: H.
+        planner: the planner.
+        act: executes one raw primitive on the environment and returns the new observed state
+            (normalised, every observable).
+        state: the current observed state (normalised).
+        obstacles: the obstacle map of each outcome space (created on demand).
+        rng: randomness of planning and of exploration noise.
+        budget: most primitives this executor may run.
+        noise: Gaussian noise added to each primitive, as a fraction of each dimension's range
+            (learning episodes; 0 in evaluation).
+        params: the execution's numbers.
+    """
+
+    hierarchy: ModelHierarchy
+    planner: Planner
+    act: Callable[[np.ndarray], dict[str, np.ndarray]]
+    state: dict[str, np.ndarray]
+    obstacles: dict[str, ObstacleMap]
+    rng: np.random.Generator
+    budget: int
+    noise: float = 0.0
+    params: ExecutionParams = field(default_factory=ExecutionParams)
+    plans: list[Plan] = field(default_factory=list)
+    used: int = 0
+    _discs: dict[str, tuple[tuple[np.ndarray, float], ...]] = field(default_factory=dict)
+
+    @property
+    def exhausted(self) -> bool:
+        """Whether the primitive budget is used up."""
+        return self.used >= self.budget
+
+    def obstacle_map(self, space: str) -> ObstacleMap:
+        """The obstacle map of ``space``."""
+        if space not in self.obstacles:
+            self.obstacles[space] = ObstacleMap(self.planner.params.obstacle_radius)
+        return self.obstacles[space]
+
+    def run_primitive(self, primitive: np.ndarray) -> None:
+        """Execute one raw primitive (plus exploration noise) and observe the new state."""
+        space = self.hierarchy.log.policy_space
+        if self.noise > 0:
+            primitive = primitive + self.noise * space.range * self.rng.standard_normal(space.dim)
+        self.state = self.act(space.clip(primitive))
+        self.used += 1
+
+    def reach(self, space: str, goal: np.ndarray, record: ModelRecord | None = None,
+              controlled: frozenset[str] = frozenset()) -> bool:
+        """Bring observable ``space`` to the normalised ``goal``, planning and re-planning.
+
+        Args:
+            space: the outcome space to control.
+            goal: its wanted value (normalised).
+            record: the model to control it with (default: the best active controller).
+            controlled: spaces already being controlled higher up in this recursion.
+
+        Returns:
+            Whether the goal was reached (within ``goal_tolerance``).
+        """
+        tolerance = self.params.goal_tolerance
+        options = [record] if record is not None else self.hierarchy.controllers(space, controlled)
+        for attempt in range(self.params.max_replans + 1):
+            if self._close(space, goal, tolerance) or self.exhausted or not options:
+                break
+            chosen = options[attempt % len(options)]  # after a failure, try the next model
+            if chosen.spec.feature in controlled:
+                return False
+            used = self.used
+            plan = self.planner.plan(chosen.model, self.state[space], goal, self.rng,
+                                     self.obstacle_map(space), self._discs.get(space, ()))
+            self.plans.append(plan)
+            if plan.status == "failed":
+                return False
+            completed = all(self._step(chosen, w, controlled | {space})
+                            for w in plan.waypoints[1:])
+            if completed and not plan.success:
+                break  # the tree could not get closer: stop here
+            if self.used == used and len(options) == 1:
+                break  # nothing could be done: trying again would change nothing
+        return self._close(space, goal, tolerance)
+
+    def _close(self, space: str, goal: np.ndarray, tolerance: float) -> bool:
+        return float(np.linalg.norm(self.state[space] - goal)) <= tolerance
+
+    def _step(self, record: ModelRecord, target: np.ndarray, controlled: frozenset[str]) -> bool:
+        """One planned move of the model's outcome space to ``target``; False if it failed."""
+        if self.exhausted:
+            return False
+        model, spec = record.model, record.spec
+        inverse = self._inverse(model, target, controlled)
+        if inverse is None:
+            return False
+        start = self.state[spec.outcome].copy()
+        produced = self._produce(model, inverse.feature, controlled)
+        after = self.state[spec.outcome]
+        wanted = float(np.linalg.norm(target - start))
+        miss = float(np.linalg.norm(target - after))
+        if not produced:
+            return False
+        if spec.relative and wanted > 1e-9:
+            progress = float(np.dot(after - start, target - start)) / wanted
+            if progress < self.params.failure_ratio * wanted:
+                return False
+        return miss <= max(self.params.goal_tolerance, (1 - self.params.failure_ratio) * wanted)
+
+    def _wanted(self, model: Model, target: np.ndarray) -> np.ndarray:
+        """The outcome y the model must produce to bring its space to ``target`` from now."""
+        return target - self.state[model.spec.outcome] if model.spec.relative else target
+
+    def _inverse(self, model: Model, target: np.ndarray, controlled: frozenset[str]):
+        """The inverse model's solution for ``target``, first setting the contexts it needs
+        when they are controllable (e.g. move the robot behind the object it must push)."""
+        spec = model.spec
+        context = model.context_of(self.state)
+        free = bool(spec.contexts) and all(
+            self.hierarchy.controllable(c, controlled | {spec.outcome}) for c in spec.contexts)
+        if not free:
+            return model.inverse(self._wanted(model, target), context)
+        wanted = model.inverse(self._wanted(model, target), context, free_context=True)
+        if wanted is None:
+            return None
+        if float(np.linalg.norm(wanted.contexts - context)) <= self.params.context_tolerance:
+            return wanted  # the current context will do
+        if not self._set_contexts(model, wanted.contexts, controlled | {spec.outcome}):
+            return None
+        return model.inverse(self._wanted(model, target), model.context_of(self.state))
+
+    def _set_contexts(self, model: Model, contexts: np.ndarray, controlled: frozenset[str]) -> bool:
+        """Reach the context values ``contexts`` (model coding), one context space at a time."""
+        spec = model.spec
+        offset = 0
+        for name, relative in zip(spec.contexts, model.relative_context, strict=True):
+            dim = self.hierarchy.spaces[name].dim
+            part = contexts[offset: offset + dim]
+            offset += dim
+            origin = self.state[spec.outcome]
+            target = np.clip(origin + part if relative else part, 0.0, 1.0)
+            discs = self._discs.get(name, ())
+            if relative:
+                keep_away = self.params.clearance * float(np.linalg.norm(part))
+                self._discs[name] = (*discs, (origin.copy(), keep_away))
+            try:
+                ok = self.reach(name, target, controlled=controlled)
+            finally:
+                self._discs[name] = discs
+            if not ok and not self._close(name, target, 2 * self.params.context_tolerance):
+                return False
+        return True
+
+    def _produce(self, model: Model, feature: np.ndarray, controlled: frozenset[str]) -> bool:
+        """Produce the inverse model's feature: run the primitive or reach the lower outcome."""
+        spec = model.spec
+        if model.feature_is_primitive:
+            self.run_primitive(model.feature_space.denormalize(feature))
+            return True
+        current = self.state[spec.feature]
+        target = np.clip(current + feature if spec.relative else feature, 0.0, 1.0)
+        return self.reach(spec.feature, target, controlled=controlled | {spec.outcome})
