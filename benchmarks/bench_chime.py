@@ -9,10 +9,14 @@ seconds of every block of episodes, the total, the models created and the primit
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
-import saht
-from saht.learners import make_learner
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")  # one core: no BLAS threads
+
+import saht  # noqa: E402 - after the thread settings
+from saht.learners import make_learner  # noqa: E402
 
 
 def main() -> None:

@@ -50,7 +50,7 @@ class PlannerParams:
 
     goal_bias: float = 0.2
     segment_spread: float = 0.5
-    max_iterations: int = 240
+    max_iterations: int = 160
     batch: int = 24
     min_points: int = 20
     step_fraction: float = 0.9
@@ -74,7 +74,7 @@ class ExecutionParams:
     """
 
     goal_tolerance: float = 0.02
-    max_replans: int = 4
+    max_replans: int = 3
     failure_ratio: float = 0.5
     obstacle_offset: float = 0.015
     clear_radius: float = 0.008
@@ -200,13 +200,13 @@ def monitor_transition(models, before: dict[str, np.ndarray], primitive: np.ndar
         moved = after[space] - before[space]
         if not (model.spec.relative and model.feature_is_primitive):
             continue
-        verdict = model.check_move(before, primitive, after, params.failure_ratio)
+        verdict, predicted = model.check_move(before, primitive, after, params.failure_ratio)
         if verdict is None:
             continue
         if space not in obstacles:
             obstacles[space] = ObstacleMap(radius)
         if verdict == "failed":
-            missing = model.predicted_change(before, primitive, after) - moved
+            missing = predicted - moved
             direction = missing / max(float(np.linalg.norm(missing)), 1e-12)
             obstacles[space].add(after[space] + params.obstacle_offset * direction)
             failed.append(space)

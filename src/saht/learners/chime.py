@@ -23,7 +23,7 @@ import numpy as np
 
 from saht.envs.base import Environment, Outcomes
 from saht.envs.checker import validate_outcomes
-from saht.errors import EnvironmentFailure
+from saht.errors import CheckpointError, EnvironmentFailure
 from saht.interest import InterestMap, Selection
 from saht.learners.base import Learner, LearnerParams
 from saht.learners.registry import LearnerSpec, register_learner
@@ -228,6 +228,21 @@ class ChimeLearner(Learner):
             return float("nan")
         return self.hierarchy.records[index].model.local_competence(selection.goal_normalized)
 
+    # -- checkpoints ---------------------------------------------------------------------------
+    def state(self) -> dict:
+        """Not supported: CHIME's transition log, models and obstacle maps are not part of the
+        checkpoint format, and a resume without them would silently differ.
+
+        Raises:
+            CheckpointError: always.
+        """
+        raise CheckpointError("chime does not support checkpoints (its transition log, models "
+                              "and obstacles are not saved); run it without --checkpoint-every")
+
+    def load_state(self, state: dict) -> None:
+        """Not supported (see :meth:`state`)."""
+        self.state()
+
     # -- evaluation ----------------------------------------------------------------------------
     def attempt(self, env: Environment, subspace: str, goal: np.ndarray) -> Outcomes:
         """Try to reach ``goal`` in ``subspace`` on ``env`` (already reset) with the models and
@@ -316,7 +331,7 @@ register_learner(LearnerSpec(
     "chime", build_chime,
     "CHIME: models M(Ω_i → O_j) created online, per-model interest maps, planning (random "
     "primitives + autonomous exploration with planning)",
-    defaults={"max_policy_length": 15},
+    defaults={"max_policy_length": 12},
     parameters=CHIME_PARAMETERS,
     requires=("observe",),
 ))

@@ -13,12 +13,11 @@ remove one when that raises it by ``remove_gain``) and disable models whose comp
 
 *Ours*, documented in ``docs/chime.md``: the coding of a model is set by the kinds of its spaces
 (:func:`default_coding`); a candidate's initial contexts are chosen greedily with the add rule;
-contexts are judged on how well the model explains the changes of Ω_i
-(:meth:`~saht.models.model.Model.event_competence`); a candidate M(Ω_i → O_j) is redundant, and
-not created, when H already links Ω_i to O_j through other models (a *shortcut*) or when O_j is
-itself controlled through a space that already controls Ω_i (a *detour*); creating a model
-disables the models it makes redundant; a disabled pair is created again only if its competence
-reaches ``disable_threshold``.
+contexts are judged on the weaker of competence and event competence (how well the model explains
+the changes of Ω_i, :meth:`~saht.models.model.Model.event_competence`); features must already be
+controllable; a candidate is only created if it is more competent than its *rivals* (models of
+Ω_i on one route with it: shortcuts and detours, :meth:`ModelHierarchy.rivals`), which it then
+disables; a disabled pair is created again only if its competence reaches ``disable_threshold``.
 """
 
 from __future__ import annotations
@@ -229,40 +228,51 @@ class ModelHierarchy:
         return [pairs[i] for i in order]
 
     def _allowed(self, outcome: str, feature: str) -> bool:
-        """Not existing, no cycle, neither a shortcut nor a detour of models already in H."""
+        """Not existing yet, and closing no cycle in H."""
         if (outcome, feature) in self.edges():
             return False
-        if feature != self.policy_name and self.linked(feature, outcome):
-            return False  # would close a cycle
-        return not (self.linked(outcome, feature) or self._detour(outcome, feature))
+        return feature == self.policy_name or not self.linked(feature, outcome)
 
-    def _detour(self, outcome: str, feature: str) -> bool:
-        """Whether ``feature`` is itself controlled through a space that already controls
-        ``outcome`` directly (e.g. object1 → object2 when object1 → robot and object2 → robot
-        exist): the new model would only be a detour to the same lower space."""
-        direct = {f for o, f in self.edges() if o == outcome}
-        return any(self.linked(feature, f) for f in direct)
+    def rivals(self, outcome: str, feature: str) -> list[ModelRecord]:
+        """Active models of ``outcome`` whose feature lies on one route of H with ``feature``:
+        M(Ω_i → O_j) would be a *shortcut* of them (object1 → wheels beside object1 → robot →
+        wheels) or they would be one of it (object2 → wheels beside a new object2 → robot), or
+        it would be a *detour* (object1 → object2 beside object1 → robot, object2 → robot). H
+        keeps the most competent of rivals, so each space has one route down to the primitives
+        (two objects may both explain the reward)."""
+        return [r for r in self.active if r.spec.outcome == outcome and r.spec.feature != feature
+                and (self.linked(r.spec.feature, feature) or self.linked(feature, r.spec.feature))]
 
     def _create(self, episode: int, start: int, rng: np.random.Generator) -> list[ModelRecord]:
-        """Correlation test: for each changed outcome, the best candidate that passes it."""
+        """Correlation test: for each changed outcome, the best candidate that passes it, if
+        it beats its rivals."""
         best: dict[str, tuple[float, Model]] = {}
         for outcome, feature in self._candidates(start, rng):
             model = self._best_candidate(outcome, feature)
-            score = model.event_competence()
+            score = self.score(model)
             if score > best.get(outcome, (-1.0, None))[0] and self._passes(model):
                 best[outcome] = (score, model)
         created = []
-        for outcome, (_, candidate) in best.items():
-            if not self._allowed(outcome, candidate.spec.feature):
+        window = self.params.candidate_window
+        for outcome, (score, candidate) in best.items():
+            feature = candidate.spec.feature
+            if not self._allowed(outcome, feature):
                 continue
-            model = self._fit(candidate.spec, None)
-            if model.feature_is_primitive and model.spec.relative:
-                model = self._without_failed_moves(model)
-            record = ModelRecord(model, episode, history=[(episode, model.competence())])
-            self.records.append(record)
-            created.append(record)
-            self._disable_redundant(record, episode)
+            rivals = self.rivals(outcome, feature)
+            if all(self.score(self._fit(r.spec, window)) < score for r in rivals):
+                created.append(self.add(candidate.spec, episode))
         return created
+
+    def add(self, spec: ModelSpec, episode: int) -> ModelRecord:
+        """Create M(spec) on all the data and put it in H (disabling its rivals); the
+        correlation test calls this, and so may a user seeding H."""
+        model = self._fit(spec, None)
+        if model.feature_is_primitive and model.spec.relative:
+            model = self._without_failed_moves(model)
+        record = ModelRecord(model, episode, history=[(episode, model.competence())])
+        self.records.append(record)
+        self._disable_redundant(record, episode)
+        return record
 
     def _passes(self, model: Model) -> bool:
         """Competence ≥ ``creation_threshold`` (≥ ``disable_threshold`` for a pair disabled
@@ -322,17 +332,10 @@ class ModelHierarchy:
                 and (n != spec.outcome or not spec.relative)]
 
     def _disable_redundant(self, new: ModelRecord, episode: int) -> None:
-        """Disable the models of the same outcome that the new one makes a shortcut or a detour
-        (when it is at least as competent): H keeps the most direct explanation."""
-        competence = new.history[-1][1]
-        for record in self.active:
-            if record is new or record.spec.outcome != new.spec.outcome:
-                continue
-            old = record.history[-1][1] if record.history else 0.0
-            shortcut = self.linked(new.spec.feature, record.spec.feature)
-            detour = self.linked(record.spec.feature, new.spec.feature)
-            if (shortcut and competence >= old) or detour:
-                record.disabled_episode = episode
+        """Disable the new model's rivals (the correlation test only creates a model that
+        beats them)."""
+        for record in self.rivals(new.spec.outcome, new.spec.feature):
+            record.disabled_episode = episode
 
     @staticmethod
     def score(model: Model) -> float:

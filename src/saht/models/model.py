@@ -33,7 +33,7 @@ import numpy as np
 from saht.memory import GrowingArray
 from saht.models.index import BatchIndex, OccupancyGrid
 from saht.models.observation import TransitionLog
-from saht.models.regression import fit_local
+from saht.models.regression import LocalFit, fit_local
 from saht.spaces import Box
 
 __all__ = ["ModelParams", "ModelSpec", "Model", "InverseResult", "quality", "same_kind"]
@@ -178,6 +178,11 @@ class Model:
             self._support = OccupancyGrid(np.full(self.dy, low), np.ones(self.dy),
                                           self.params.reach_tolerance / 1.5)
         self._step, self._step_n = 0.0, 0
+        self._cache_n = np.zeros(0)  # fits around data points, for the inverse model
+        self._cache_b = np.zeros((0, self.dy))
+        self._cache_a = np.zeros((0, self.dy, self.dx + self.dc))
+        self._cache_r = np.zeros(0)
+        self._cache_t = np.zeros(0)
         self._z_scale = np.ones(self.dx + self.dc)
         self._y_scale = np.ones(self.dy)
         self.sync(window)
@@ -262,33 +267,28 @@ class Model:
         return y, np.concatenate([x, self.context_of(before)])
 
     def check_move(self, before: dict[str, np.ndarray], primitive: np.ndarray,
-                   after: dict[str, np.ndarray], failure_ratio: float = 0.5) -> str | None:
+                   after: dict[str, np.ndarray],
+                   failure_ratio: float = 0.5) -> tuple[str | None, np.ndarray]:
         """Judge a transition against the forward model (relative coding).
 
         Returns:
-            ``"failed"`` when the outcome change deviates from a confident prediction by more
-            than ``failure_ratio`` of it (an obstacle stopped or deflected the move), ``"ok"``
-            when it went as predicted, None when the model cannot tell (no confident
-            prediction of a sizeable change).
+            ``(verdict, predicted change)``: the verdict is ``"failed"`` when the outcome change
+            deviates from a confident prediction by more than ``failure_ratio`` of it (an
+            obstacle stopped or deflected the move), ``"ok"`` when it went as predicted, None
+            when the model cannot tell (no confident prediction of a sizeable change).
         """
         if not self.spec.relative or len(self) <= self.params.forward_neighbours:
-            return None
+            return None, np.zeros(self.dy)
         y, z = self.encode_transition(before, primitive, after)
         fit = self._neighbour_fits((z / self._z_scale)[None, :])
         predicted = fit.intercept[0]
         size = float(np.linalg.norm(predicted))
         if size < self.params.min_move or fit.residual[0] > self.params.confidence * size:
-            return None
+            return None, predicted
         deviation = float(np.linalg.norm(predicted - y))
         if deviation > failure_ratio * size:
-            return "failed"
-        return "ok" if deviation < 0.2 * size else None
-
-    def predicted_change(self, before: dict[str, np.ndarray], primitive: np.ndarray,
-                         after: dict[str, np.ndarray]) -> np.ndarray:
-        """The forward model's prediction of the outcome change of a transition."""
-        _, z = self.encode_transition(before, primitive, after)
-        return self._neighbour_fits((z / self._z_scale)[None, :]).intercept[0]
+            return "failed", predicted
+        return ("ok" if deviation < 0.2 * size else None), predicted
 
     def context_of(self, state: dict[str, np.ndarray]) -> np.ndarray:
         """c for a normalised state (the model's coding of the current context)."""
@@ -320,6 +320,33 @@ class Model:
         points = self._z.points
         fits = fit_local(points[idx], self._y.points[idx], z, self.params.ridge)
         return (fits, dist[:, -1]) if radius else fits
+
+    def _fits_at(self, idx: np.ndarray) -> tuple[LocalFit, np.ndarray]:
+        """The local fits around data points ``idx`` and their trust radii, cached: a fit is
+        refreshed once the data have grown by 10% since it was computed."""
+        n = len(self)
+        if len(self._cache_n) < n:
+            self._grow_cache(n)
+        stale = idx[n > 1.1 * self._cache_n[idx]]
+        if len(stale):
+            stale = np.unique(stale)
+            fits, trust = self._neighbour_fits(self._z.points[stale], radius=True)
+            self._cache_b[stale], self._cache_a[stale] = fits.intercept, fits.slope
+            self._cache_r[stale], self._cache_t[stale] = fits.residual, trust
+            self._cache_n[stale] = n
+        fit = LocalFit(self._z.points[idx], self._cache_b[idx], self._cache_a[idx],
+                       self._cache_r[idx])
+        return fit, self._cache_t[idx]
+
+    def _grow_cache(self, n: int) -> None:
+        size = max(n, 2 * len(self._cache_n), 64)
+        old = len(self._cache_n)
+        for name, shape in (("_cache_n", ()), ("_cache_b", (self.dy,)),
+                            ("_cache_a", (self.dy, self.dx + self.dc)), ("_cache_r", ()),
+                            ("_cache_t", ())):
+            bigger = np.zeros((size, *shape))
+            bigger[:old] = getattr(self, name)
+            setattr(self, name, bigger)
 
     def forward(self, x: np.ndarray, c: np.ndarray | None = None) -> np.ndarray:
         """Predicted outcomes y for features x in contexts c (batched, normalised)."""
@@ -427,7 +454,7 @@ class Model:
             _, idx = self._yc.query(query[None, :], p.inverse_neighbours)
         idx = idx[0]
         z0 = self._z.points[idx]  # scaled inputs: the fits' slopes are per scaled unit
-        fits, trust = self._neighbour_fits(z0, radius=True)
+        fits, trust = self._fits_at(idx)
         scale_x, scale_c = self._z_scale[: self.dx], self._z_scale[self.dx:]
         c_now = np.broadcast_to(context / scale_c, (len(idx), self.dc))
         target = y_goal - fits.intercept  # (m, dy)
