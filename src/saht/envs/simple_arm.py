@@ -49,6 +49,29 @@ def arm_lengths(n_joints: int, length_ratio: float) -> np.ndarray:
     return lengths / lengths.sum()
 
 
+_MASK64 = (1 << 64) - 1
+_PCG_INCREMENT = 0xDA3E39CB94B95BDB_5851F42D4C957F2D  # any odd 128-bit constant
+
+
+def _splitmix64(x: int) -> int:
+    x = (x + 0x9E3779B97F4A7C15) & _MASK64
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return x ^ (x >> 31)
+
+
+def _pcg64_state(seed: int) -> dict:
+    """A PCG64 state derived from ``seed`` by SplitMix64 (distinct seeds, distinct streams)."""
+    high = _splitmix64(seed & _MASK64)
+    low = _splitmix64(high ^ (seed >> 64))
+    return {
+        "bit_generator": "PCG64",
+        "state": {"state": (high << 64) | low, "inc": _PCG_INCREMENT},
+        "has_uint32": 0,
+        "uinteger": 0,
+    }
+
+
 class SimpleArm(Environment):
     """Planar n-joint arm: Π = joint angles in [−m, m]^n, one outcome subspace ``hand`` (x, y).
 
@@ -97,12 +120,16 @@ class SimpleArm(Environment):
         limits = np.full(self.n_joints, self.joint_limit)
         self.policy_space = Box("joints", -limits, limits)
         self.outcome_spaces = {"hand": Box("hand", self.hand_low, self.hand_high, ("x", "y"))}
-        self._rng = np.random.default_rng()
+        self._rng = np.random.Generator(np.random.PCG64())
 
     def reset(self, seed: int | None = None) -> None:
-        """The arm has no state; a seed reseeds the hand noise."""
+        """The arm has no state; a seed restarts the hand noise's generator.
+
+        Reseeding sets the PCG64 state directly from the seed (about 1 µs, against ~10 µs for a
+        new ``default_rng``): learners reseed at every reset, so this is on the hot path.
+        """
         if seed is not None:
-            self._rng = np.random.default_rng(seed)
+            self._rng.bit_generator.state = _pcg64_state(int(seed))
 
     def forward(self, angles: np.ndarray) -> np.ndarray:
         """Noise-free hand position(s) for joint angles of shape ``(n_joints,)`` or ``(m, n)``."""
