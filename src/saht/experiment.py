@@ -332,6 +332,11 @@ def _build(config: RunConfig):
         )
     eval_env = make(config.env, config.env_config, **config.env_params)
     learner = make_learner(config.learner, env, config.seed, config.learner_params)
+    if config.checkpoint_every:
+        try:
+            learner.state()  # fail up front, not at the first checkpoint
+        except CheckpointError as err:
+            raise ConfigError(f"checkpoint_every={config.checkpoint_every}: {err}") from None
     return env, eval_env, learner
 
 
