@@ -35,6 +35,9 @@ class Evaluator:
 
     Every goal i is attempted with the learner's best policy (no exploration noise) after
     ``env.reset(seed=seed + i)``, so every learner and evaluation round meets the same noise.
+    A learner that acts closed loop (CHIME's plans) defines ``attempt(env, subspace, goal)``:
+    it is then called on the reset environment instead, and returns the outcomes of everything
+    it executed there.
 
     Args:
         env: an environment instance used only for evaluation.

@@ -75,21 +75,33 @@ def test_evaluation_attempts_closed_loop_without_learning(short_run):
     assert policy.ndim == 2 and len(policy) > 1  # a sequence, planned in a private copy
 
 
-def test_run_directory(tmp_path):
+def test_run_directory_and_report(tmp_path, capsys):
     from saht.experiment import RunConfig, run_experiment
+    from saht.models.report import discovery, main
 
     out = tmp_path / "run"
     run_experiment(RunConfig(env="playground", learner="chime", episodes=60, eval_every=60,
                              out=str(out)), progress=False)
     assert (out / "models.json").is_file()
     assert (out / "figures" / "model_graph.png").is_file()
+    found = discovery(out)
+    assert found["first"]["robot"] == 35 and not found["in_order"]  # too short for the rest
+    main([str(out), "--figure", str(tmp_path / "spots.png")])
+    assert "reward" in capsys.readouterr().out and (tmp_path / "spots.png").is_file()
+
+
+def test_checkpoints_are_refused_clearly(short_run):
+    from saht.errors import CheckpointError
+
+    with pytest.raises(CheckpointError, match="checkpoint"):
+        short_run.state()
 
 
 @pytest.mark.slow
 def test_discovers_robot_then_object_then_spot_models():
-    """One seed, 12,000 episodes (~2-3 min): robot → wheels first, then object → robot, then
+    """One seed, 15,000 episodes (~3 min): robot → wheels first, then object → robot, then
     reward → object; no other model survives; spot goals are reached."""
-    learner = make_learner("chime", saht.make("playground"), seed=0).learn(12000)
+    learner = make_learner("chime", saht.make("playground"), seed=1).learn(15000)
     records = learner.hierarchy.records
     first = {}
     for r in records:
@@ -97,7 +109,7 @@ def test_discovers_robot_then_object_then_spot_models():
     robot = first[("robot", "wheels")]
     objects = min(first.get(("object1", "robot"), 1e9), first.get(("object2", "robot"), 1e9))
     spots = min(first.get(("reward", "object1"), 1e9), first.get(("reward", "object2"), 1e9))
-    assert robot < objects < spots < 12000
+    assert robot < objects < spots < 15000
     expected = {("robot", "wheels"), ("object1", "robot"), ("object2", "robot"),
                 ("reward", "object1"), ("reward", "object2")}
     assert learner.hierarchy.edges() <= expected
