@@ -43,8 +43,7 @@ def _busy_seconds() -> float:
 
 
 def _own_seconds() -> float:
-    me, children = (resource.getrusage(w) for w in (resource.RUSAGE_SELF,
-                                                     resource.RUSAGE_CHILDREN))
+    me, children = (resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
     return me.ru_utime + me.ru_stime + children.ru_utime + children.ru_stime
 
 
@@ -75,18 +74,29 @@ def main() -> None:
     parser.add_argument("--learner", default="sagg-riac")
     parser.add_argument("--episodes", type=int, default=2000)
     parser.add_argument("--repeat", type=int, default=1, help="measure each setting this often")
-    parser.add_argument("--dask-defaults", action="store_true",
-                        help="also measure 2 workers with Dask's MALLOC_TRIM_THRESHOLD_=65536")
+    parser.add_argument(
+        "--dask-defaults",
+        action="store_true",
+        help="also measure 2 workers with Dask's MALLOC_TRIM_THRESHOLD_=65536",
+    )
     args = parser.parse_args()
-    spec = SweepSpec.from_dict({
-        "env": args.env, "env_config": args.env_config, "learners": [args.learner],
-        "seeds": f"0-{args.runs - 1}", "episodes": args.episodes,
-        "eval_every": max(1, args.episodes // 2)}).validate()
+    spec = SweepSpec.from_dict(
+        {
+            "env": args.env,
+            "env_config": args.env_config,
+            "learners": [args.learner],
+            "seeds": f"0-{args.runs - 1}",
+            "episodes": args.episodes,
+            "eval_every": max(1, args.episodes // 2),
+        }
+    ).validate()
     settings = [("1 worker", 1, False), ("2 workers", 2, False)]
     if args.dask_defaults:
         settings.append(("2 workers, Dask default MALLOC_TRIM_THRESHOLD_", 2, True))
-    print(f"{args.runs} runs of {args.learner} on {args.env}, {args.episodes} episodes each; "
-          f"load average before: {os.getloadavg()[0]:.2f}")
+    print(
+        f"{args.runs} runs of {args.learner} on {args.env}, {args.episodes} episodes each; "
+        f"load average before: {os.getloadavg()[0]:.2f}"
+    )
     times: dict[str, list[tuple[float, float]]] = {}
     for attempt in range(args.repeat):  # interleaved, so that a change of load hits all alike
         for label, workers, defaults in settings:
@@ -94,12 +104,16 @@ def main() -> None:
             sweep, total = measure(spec, workers, defaults)
             others = (_busy_seconds() - busy) - (_own_seconds() - own)
             times.setdefault(label, []).append((sweep, total))
-            print(f"{label:48s} sweep {sweep:6.2f} s   total {total:6.2f} s   "
-                  f"(#{attempt + 1}; other processes used {max(0.0, others):5.1f} CPU-s)",
-                  flush=True)
+            print(
+                f"{label:48s} sweep {sweep:6.2f} s   total {total:6.2f} s   "
+                f"(#{attempt + 1}; other processes used {max(0.0, others):5.1f} CPU-s)",
+                flush=True,
+            )
     one, two = min(times["1 worker"]), min(times["2 workers"])
-    print(f"ratio 2 workers / 1 worker (best of {args.repeat}): sweep {two[0] / one[0]:.3f}, "
-          f"total {two[1] / one[1]:.3f}")
+    print(
+        f"ratio 2 workers / 1 worker (best of {args.repeat}): sweep {two[0] / one[0]:.3f}, "
+        f"total {two[1] / one[1]:.3f}"
+    )
 
 
 if __name__ == "__main__":

@@ -25,9 +25,16 @@ SEEDS = (0, 1, 2)
 def sweep_dir(tmp_path_factory):
     """A sweep directory: 2 environments × 2 learners × 3 seeds, and one failed run."""
     root = tmp_path_factory.mktemp("sweep")
-    spec = SweepSpec.from_dict({
-        "env": ["simple-arm", "yumi-table"], "env_config": {"simple-arm": "low_dimensional"},
-        "learners": list(LEARNERS), "seeds": list(SEEDS), "episodes": 300, "eval_every": 100})
+    spec = SweepSpec.from_dict(
+        {
+            "env": ["simple-arm", "yumi-table"],
+            "env_config": {"simple-arm": "low_dimensional"},
+            "learners": list(LEARNERS),
+            "seeds": list(SEEDS),
+            "episodes": 300,
+            "eval_every": 100,
+        }
+    )
     for config in spec.run_configs(root):
         run_experiment(config, progress=False)
     failed = root / "runs" / "yumi-table__random__9"
@@ -50,7 +57,9 @@ def _samples(sweep_dir, env):
     samples = {}
     for learner in LEARNERS:
         for seed in SEEDS:
-            for sub, value in _final_errors(sweep_dir / "runs" / f"{env}__{learner}__{seed}").items():
+            for sub, value in _final_errors(
+                sweep_dir / "runs" / f"{env}__{learner}__{seed}"
+            ).items():
                 samples.setdefault((learner, sub), []).append(value)
     return samples
 
@@ -59,7 +68,7 @@ def _section_tables(markdown, env):
     """The Markdown tables of an environment's section, as lists of rows of cells."""
     section = markdown.split(f"## {env}\n", 1)[1].split("\n## ", 1)[0]
     tables, current = [], []
-    for line in section.splitlines() + [""]:
+    for line in [*section.splitlines(), ""]:
         if line.startswith("|"):
             current.append([c.strip() for c in line.strip("|").split("|")])
         elif current:
@@ -77,10 +86,16 @@ def test_tidy_table_has_every_evaluation_row(sweep_dir):
             expected += sum(1 for _ in fh) - 1
     assert len(table) == expected == 3 * 2 * 4 * (1 + 5)  # seeds × learners × evals × subspaces
     runs = set(table[["env", "learner", "seed"]].itertuples(index=False, name=None))
-    assert runs == {(e, lr, s) for e in ("simple-arm", "yumi-table") for lr in LEARNERS
-                    for s in SEEDS}
+    assert runs == {
+        (e, lr, s) for e in ("simple-arm", "yumi-table") for lr in LEARNERS for s in SEEDS
+    }
     assert set(table.loc[table["env"] == "yumi-table", "subspace"]) == {
-        "touch", "object1", "object2", "sound1", "sound2"}
+        "touch",
+        "object1",
+        "object2",
+        "sound1",
+        "sound2",
+    }
     from_csv = pd.read_csv(sweep_dir / "report" / "evaluation.csv")
     assert tuple(from_csv.columns) == TIDY_COLUMNS and len(from_csv) == len(table)
     np.testing.assert_allclose(from_csv["mean_error"], table["mean_error"], rtol=1e-12)
@@ -130,8 +145,9 @@ def test_confidence_band_is_the_student_t_interval():
     mean, low, high = confidence_band(values)
     for column in range(2):
         sample = values[:, column]
-        interval = stats.t.interval(0.95, len(sample) - 1, loc=sample.mean(),
-                                    scale=stats.sem(sample))
+        interval = stats.t.interval(
+            0.95, len(sample) - 1, loc=sample.mean(), scale=stats.sem(sample)
+        )
         np.testing.assert_allclose([low[column], high[column]], interval)
     np.testing.assert_allclose(mean, values.mean(axis=0))
     single = confidence_band(values[:1])
@@ -155,4 +171,5 @@ def test_final_errors_csv_equals_each_runs_summary(sweep_dir):
         run_dir = sweep_dir / "runs" / f"{env}__{learner}__{seed}"
         summary = json.loads((run_dir / "summary.json").read_text())
         assert dict(zip(rows["subspace"], rows["mean_error"], strict=True)) == pytest.approx(
-            summary["final_error"], rel=1e-7)
+            summary["final_error"], rel=1e-7
+        )

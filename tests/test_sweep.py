@@ -16,7 +16,7 @@ from saht.sweep import SweepSpec, is_finished, local_cluster, parse_seeds, run_s
 #: ``dying-arm`` (the 3-joint arm, whose first construction in a Dask worker kills that worker
 #: process with SIGKILL, once, marked by the file named in SAHT_TEST_DIE_ONCE) and ``broken-env``
 #: (raises when built), ``doomed-arm`` (kills every worker that builds it).
-PLUGIN = textwrap.dedent('''
+PLUGIN = textwrap.dedent("""
     import inspect, os, signal
     from saht.envs import register
     from saht.envs.simple_arm import PRESETS, SimpleArm
@@ -54,7 +54,7 @@ PLUGIN = textwrap.dedent('''
     register("dying-arm", dying_arm, "dies once", presets=PRESETS, default_preset="low_dimensional")
     register("broken-env", broken_env, "raises when built")
     register("doomed-arm", doomed_arm, "kills its worker every time", presets=PRESETS)
-''')
+""")
 
 SMALL = {"env_config": "low_dimensional", "episodes": 1500, "eval_every": 500}
 
@@ -82,8 +82,16 @@ def client(plugin):
 
 
 def _spec(env="simple-arm", **extra):
-    return SweepSpec.from_dict({"env": env, "learners": ["random", "sagg-riac"], "seeds": "0-3",
-                                "imports": ["saht_test_plugins"], **SMALL, **extra})
+    return SweepSpec.from_dict(
+        {
+            "env": env,
+            "learners": ["random", "sagg-riac"],
+            "seeds": "0-3",
+            "imports": ["saht_test_plugins"],
+            **SMALL,
+            **extra,
+        }
+    )
 
 
 def test_workers_keep_the_malloc_default_and_one_thread(client):
@@ -110,10 +118,17 @@ def test_sweep_survives_a_killed_worker_and_a_rerun_does_nothing(client, plugin,
 
 
 def test_a_run_that_raises_is_failed_and_the_others_finish(client, tmp_path):
-    spec = SweepSpec.from_dict({
-        "env": ["simple-arm", "broken-env"], "env_config": {"simple-arm": "low_dimensional"},
-        "learners": "random", "seeds": [0, 1], "episodes": 300, "eval_every": 100,
-        "imports": ["saht_test_plugins"]})
+    spec = SweepSpec.from_dict(
+        {
+            "env": ["simple-arm", "broken-env"],
+            "env_config": {"simple-arm": "low_dimensional"},
+            "learners": "random",
+            "seeds": [0, 1],
+            "episodes": 300,
+            "eval_every": 100,
+            "imports": ["saht_test_plugins"],
+        }
+    )
     record = run_sweep(spec, tmp_path, client=client, progress=False)
     status = {r["name"]: r for r in record["runs"]}
     assert record["counts"] == {"done": 2, "failed": 2}
@@ -131,10 +146,17 @@ def test_a_run_that_raises_is_failed_and_the_others_finish(client, tmp_path):
 def test_a_run_that_keeps_killing_its_worker_is_failed(plugin, tmp_path):
     from distributed import Client
 
-    spec = SweepSpec.from_dict({
-        "env": ["simple-arm", "doomed-arm"], "env_config": "low_dimensional",
-        "learners": "random", "seeds": [0], "episodes": 300, "eval_every": 100,
-        "imports": ["saht_test_plugins"]})
+    spec = SweepSpec.from_dict(
+        {
+            "env": ["simple-arm", "doomed-arm"],
+            "env_config": "low_dimensional",
+            "learners": "random",
+            "seeds": [0],
+            "episodes": 300,
+            "eval_every": 100,
+            "imports": ["saht_test_plugins"],
+        }
+    )
     with local_cluster(1, allowed_failures=1) as cluster, Client(cluster) as client:
         record = run_sweep(spec, tmp_path, client=client, progress=False)
     status = {r["name"]: r for r in record["runs"]}
@@ -146,8 +168,12 @@ def test_a_run_that_keeps_killing_its_worker_is_failed(plugin, tmp_path):
 
 def test_a_finished_run_of_another_config_is_run_again(client, tmp_path):
     run_sweep(_spec(seeds=[0], learners=["random"]), tmp_path, client=client, progress=False)
-    record = run_sweep(_spec(seeds=[0], learners=["random"], episodes=1000), tmp_path,
-                       client=client, progress=False)
+    record = run_sweep(
+        _spec(seeds=[0], learners=["random"], episodes=1000),
+        tmp_path,
+        client=client,
+        progress=False,
+    )
     assert record["counts"] == {"done": 1}
 
 
@@ -161,18 +187,25 @@ def test_a_retried_run_resumes_from_its_checkpoint(plugin, tmp_path, monkeypatch
     (config.run_dir / "summary.json").unlink()  # as if the worker died after its last checkpoint
     resumed = []
     original = saht.experiment.resume_experiment
-    monkeypatch.setattr(saht.experiment, "resume_experiment",
-                        lambda *a, **k: resumed.append(1) or original(*a, **k))
+    monkeypatch.setattr(
+        saht.experiment, "resume_experiment", lambda *a, **k: resumed.append(1) or original(*a, **k)
+    )
     assert not is_finished(config)
     assert run_task(config.to_dict(), [])["status"] == "done"
     assert resumed and is_finished(config)
     assert (config.run_dir / "evaluation.csv").read_bytes() == reference
 
 
-@pytest.mark.parametrize("text, seeds", [
-    ("0-3", [0, 1, 2, 3]), ("0-2,7,9-10", [0, 1, 2, 7, 9, 10]), ("5", [5]), (4, [4]),
-    ([3, 1], [3, 1]),
-])
+@pytest.mark.parametrize(
+    "text, seeds",
+    [
+        ("0-3", [0, 1, 2, 3]),
+        ("0-2,7,9-10", [0, 1, 2, 7, 9, 10]),
+        ("5", [5]),
+        (4, [4]),
+        ([3, 1], [3, 1]),
+    ],
+)
 def test_parse_seeds(text, seeds):
     assert parse_seeds(text) == seeds
 
@@ -184,11 +217,14 @@ def test_bad_seeds(text):
 
 
 def test_spec_defaults_with_several_envs():
-    spec = SweepSpec.from_dict({"env": "simple-arm,yumi-table", "learners": "random",
-                                "seeds": 0}).validate()
+    spec = SweepSpec.from_dict(
+        {"env": "simple-arm,yumi-table", "learners": "random", "seeds": 0}
+    ).validate()
     configs = spec.run_configs("out")
     assert [(c.env, c.env_config, c.env_params, c.episodes) for c in configs] == [
-        ("simple-arm", None, {}, 2000), ("yumi-table", None, {}, 2000)]
+        ("simple-arm", None, {}, 2000),
+        ("yumi-table", None, {}, 2000),
+    ]
     assert configs[1].out == "out/runs/yumi-table__random__0"
 
 
@@ -197,20 +233,23 @@ def test_spec_round_trips_through_json():
     assert SweepSpec.from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
 
 
-@pytest.mark.parametrize("change, words", [
-    ({"env": "nowhere"}, ["unknown environment", "simple-arm"]),
-    ({"learners": "random,nobody"}, ["unknown learner", "sagg-riac"]),
-    ({"colour": "red"}, ["unknown sweep key", "learners"]),
-    ({"seeds": "9-0"}, ["seed range"]),
-    ({"env_config": "huge"}, ["high_dimensional"]),
-    ({"env_params": {"n_jionts": 3}}, ["n_joints"]),
-    ({"learner_params": {"sgim-pb": {}}}, ["sgim-pb", "not in the sweep"]),
-    ({"learner_params": {"random": {"nope": 1}}}, ["nope", "valid"]),
-    ({"learners": "sgim-pb"}, ["teachers"]),
-    ({"episodes": 0}, ["episodes"]),
-    ({"imports": ["no_such_module_here"]}, ["no_such_module_here"]),
-    ({"learners": None}, ["learners"]),
-])
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        ({"env": "nowhere"}, ["unknown environment", "simple-arm"]),
+        ({"learners": "random,nobody"}, ["unknown learner", "sagg-riac"]),
+        ({"colour": "red"}, ["unknown sweep key", "learners"]),
+        ({"seeds": "9-0"}, ["seed range"]),
+        ({"env_config": "huge"}, ["high_dimensional"]),
+        ({"env_params": {"n_jionts": 3}}, ["n_joints"]),
+        ({"learner_params": {"sgim-pb": {}}}, ["sgim-pb", "not in the sweep"]),
+        ({"learner_params": {"random": {"nope": 1}}}, ["nope", "valid"]),
+        ({"learners": "sgim-pb"}, ["teachers"]),
+        ({"episodes": 0}, ["episodes"]),
+        ({"imports": ["no_such_module_here"]}, ["no_such_module_here"]),
+        ({"learners": None}, ["learners"]),
+    ],
+)
 def test_bad_specs_are_config_errors(change, words, tmp_path):
     data = {"env": "simple-arm", "learners": "random", "seeds": "0-1", **SMALL, **change}
     with pytest.raises(ConfigError) as info:
@@ -220,8 +259,18 @@ def test_bad_specs_are_config_errors(change, words, tmp_path):
 
 
 def test_cli_bad_sweep_exits_2_with_one_line(tmp_path, capsys):
-    argv = ["sweep", "--env", "simple-arm", "--learners", "random", "--seeds", "3-1",
-            "--out", str(tmp_path / "s"), "--no-progress"]
+    argv = [
+        "sweep",
+        "--env",
+        "simple-arm",
+        "--learners",
+        "random",
+        "--seeds",
+        "3-1",
+        "--out",
+        str(tmp_path / "s"),
+        "--no-progress",
+    ]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "seed range" in err
@@ -229,15 +278,33 @@ def test_cli_bad_sweep_exits_2_with_one_line(tmp_path, capsys):
 
 
 def test_cli_sweep_from_a_file_with_options_overriding_it(tmp_path, capsys):
-    spec = {"env": "simple-arm", "env_config": "low_dimensional", "learners": ["random"],
-            "seeds": "0-5", "episodes": 300, "eval_every": 100}
+    spec = {
+        "env": "simple-arm",
+        "env_config": "low_dimensional",
+        "learners": ["random"],
+        "seeds": "0-5",
+        "episodes": 300,
+        "eval_every": 100,
+    }
     (tmp_path / "sweep.json").write_text(json.dumps(spec))
     out = tmp_path / "s"
-    argv = ["sweep", "--file", str(tmp_path / "sweep.json"), "--seeds", "0-1", "--out", str(out),
-            "--workers", "1", "--no-progress"]
+    argv = [
+        "sweep",
+        "--file",
+        str(tmp_path / "sweep.json"),
+        "--seeds",
+        "0-1",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     assert main(argv) == 0
     assert "2 done" in capsys.readouterr().out
     record = json.loads((out / "sweep.json").read_text())
     assert record["spec"]["seeds"] == [0, 1] and record["cluster"]["workers"] == 1
     assert sorted(p.name for p in (out / "runs").iterdir()) == [
-        "simple-arm__random__0", "simple-arm__random__1"]
+        "simple-arm__random__0",
+        "simple-arm__random__1",
+    ]

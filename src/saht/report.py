@@ -30,8 +30,16 @@ from scipy import stats
 
 from saht.errors import ConfigError
 
-__all__ = ["TIDY_COLUMNS", "confidence_band", "error_summary", "final_errors",
-           "load_evaluations", "plot_environment", "welch_tests", "write_report"]
+__all__ = [
+    "TIDY_COLUMNS",
+    "confidence_band",
+    "error_summary",
+    "final_errors",
+    "load_evaluations",
+    "plot_environment",
+    "welch_tests",
+    "write_report",
+]
 
 TIDY_COLUMNS = ("env", "learner", "seed", "episode", "subspace", "mean_error", "mean_raw_error")
 RUN_KEYS = ["env", "learner", "seed"]
@@ -79,9 +87,10 @@ def load_evaluations(sweep_dir: str | Path) -> pd.DataFrame:
     if not finished:
         raise ConfigError(f"{sweep_dir} has no finished run (no runs/*/summary.json)")
     table = pd.concat([_read_run(d) for d in finished], ignore_index=True)
-    table = table[list(TIDY_COLUMNS)].astype({"episode": "int64", "seed": "int64",
-                                              "mean_error": "float64", "mean_raw_error": "float64"})
-    return table.sort_values(RUN_KEYS + ["episode"], kind="stable", ignore_index=True)
+    table = table[list(TIDY_COLUMNS)].astype(
+        {"episode": "int64", "seed": "int64", "mean_error": "float64", "mean_raw_error": "float64"}
+    )
+    return table.sort_values([*RUN_KEYS, "episode"], kind="stable", ignore_index=True)
 
 
 def final_errors(table: pd.DataFrame) -> pd.DataFrame:
@@ -118,14 +127,25 @@ def welch_tests(final: pd.DataFrame) -> pd.DataFrame:
         samples = {k: g["mean_error"].to_numpy() for k, g in group.groupby("learner", sort=False)}
         for a, b in itertools.combinations(samples, 2):
             t, p = _welch(samples[a], samples[b])
-            rows.append({"env": env, "subspace": subspace, "learner_a": a, "learner_b": b,
-                         "n_a": len(samples[a]), "n_b": len(samples[b]), "t": t, "p": p})
+            rows.append(
+                {
+                    "env": env,
+                    "subspace": subspace,
+                    "learner_a": a,
+                    "learner_b": b,
+                    "n_a": len(samples[a]),
+                    "n_b": len(samples[b]),
+                    "t": t,
+                    "p": p,
+                }
+            )
     columns = ["env", "subspace", "learner_a", "learner_b", "n_a", "n_b", "t", "p"]
     return pd.DataFrame(rows, columns=columns)
 
 
-def confidence_band(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray,
-                                                                      np.ndarray]:
+def confidence_band(
+    values: np.ndarray, level: float = 0.95
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean over seeds (rows) and its Student-t confidence interval, per column.
 
     Returns:
@@ -191,8 +211,10 @@ def _table(header: list[str], body: list[list[str]]) -> list[str]:
 
 
 def _summary_table(summary: pd.DataFrame, subspaces: list[str]) -> list[str]:
-    cells = {(r.learner, r.subspace): f"{_number(r.mean)} ± {_number(r.sd)} (n={r.n})"
-             for r in summary.itertuples()}
+    cells = {
+        (r.learner, r.subspace): f"{_number(r.mean)} ± {_number(r.sd)} (n={r.n})"
+        for r in summary.itertuples()
+    }
     learners = list(dict.fromkeys(summary["learner"]))
     body = [[lr, *(cells.get((lr, s), "–") for s in subspaces)] for lr in learners]
     return _table(["learner", *subspaces], body)
@@ -209,27 +231,43 @@ def _env_section(env: str, final: pd.DataFrame) -> list[str]:
     rows = final[final["env"] == env]
     subspaces = list(dict.fromkeys(rows["subspace"]))
     episodes = sorted(rows["episode"].unique())
-    lines = [f"## {env}", "", f"![{env}]({env}.png)", "",
-             f"### Final error (episode {', '.join(map(str, episodes))}): mean ± sd over seeds",
-             "", *_summary_table(error_summary(rows), subspaces), ""]
+    lines = [
+        f"## {env}",
+        "",
+        f"![{env}]({env}.png)",
+        "",
+        f"### Final error (episode {', '.join(map(str, episodes))}): mean ± sd over seeds",
+        "",
+        *_summary_table(error_summary(rows), subspaces),
+        "",
+    ]
     tests = welch_tests(rows)
     if len(tests):
-        lines += ["### Welch's t-test p-values between learners (final error)", "",
-                  *_welch_table(tests, subspaces), ""]
+        lines += [
+            "### Welch's t-test p-values between learners (final error)",
+            "",
+            *_welch_table(tests, subspaces),
+            "",
+        ]
     return lines
 
 
-def _markdown(sweep_dir: Path, table: pd.DataFrame, final: pd.DataFrame,
-              missing: list[str]) -> str:
+def _markdown(sweep_dir: Path, table: pd.DataFrame, final: pd.DataFrame, missing: list[str]) -> str:
     n_runs = len(final[RUN_KEYS].drop_duplicates())
-    lines = [f"# Sweep report: {sweep_dir.resolve().name}", "",
-             (f"{n_runs} finished runs; learners: {', '.join(dict.fromkeys(table['learner']))}. "
-             "Errors are the normalised mean distances to the test goals (lower is better). "
-             "Figures: mean over seeds with its 95 % Student-t confidence interval "
-             "(mean ± t₀.₉₇₅,ₙ₋₁·sd/√n). Tables: final error, mean ± sample sd (ddof 1) over "
-             "seeds; p-values of Welch's unequal-variance t-test "
-             "(`scipy.stats.ttest_ind(equal_var=False)`), not corrected for multiple tests; "
-             "– where the test is undefined (fewer than two seeds or constant samples)."), ""]
+    lines = [
+        f"# Sweep report: {sweep_dir.resolve().name}",
+        "",
+        (
+            f"{n_runs} finished runs; learners: {', '.join(dict.fromkeys(table['learner']))}. "
+            "Errors are the normalised mean distances to the test goals (lower is better). "
+            "Figures: mean over seeds with its 95 % Student-t confidence interval "
+            "(mean ± t₀.₉₇₅,ₙ₋₁·sd/√n). Tables: final error, mean ± sample sd (ddof 1) over "
+            "seeds; p-values of Welch's unequal-variance t-test "
+            "(`scipy.stats.ttest_ind(equal_var=False)`), not corrected for multiple tests; "
+            "– where the test is undefined (fewer than two seeds or constant samples)."
+        ),
+        "",
+    ]
     for env in dict.fromkeys(table["env"]):
         lines += _env_section(env, final)
     if missing:

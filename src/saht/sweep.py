@@ -37,12 +37,32 @@ from saht.errors import ConfigError
 from saht.experiment import RunConfig, run_experiment, run_name, write_json
 from saht.learners.registry import make_learner
 
-__all__ = ["SCHEDULER_CONFIG", "SWEEP_FORMAT_VERSION", "WORKER_CONFIG", "SweepSpec", "is_finished", "load_spec",
-           "local_cluster", "parse_seeds", "run_sweep", "spec_from_options"]
+__all__ = [
+    "SCHEDULER_CONFIG",
+    "SWEEP_FORMAT_VERSION",
+    "WORKER_CONFIG",
+    "SweepSpec",
+    "is_finished",
+    "load_spec",
+    "local_cluster",
+    "parse_seeds",
+    "run_sweep",
+    "spec_from_options",
+]
 
 SWEEP_FORMAT_VERSION = 1
-SPEC_KEYS = ("env", "env_config", "env_params", "learners", "learner_params", "seeds",
-             "episodes", "eval_every", "checkpoint_every", "imports")
+SPEC_KEYS = (
+    "env",
+    "env_config",
+    "env_params",
+    "learners",
+    "learner_params",
+    "seeds",
+    "episodes",
+    "eval_every",
+    "checkpoint_every",
+    "imports",
+)
 
 #: Dask configuration of the workers saht starts: keep glibc's own malloc trim threshold (Dask's
 #: nanny otherwise sets ``MALLOC_TRIM_THRESHOLD_=65536``, which made numpy-heavy runs 1.8× slower).
@@ -63,16 +83,21 @@ def parse_seeds(value: Any) -> list[int]:
         ConfigError: a malformed or decreasing range, a negative or repeated seed, or no seed.
     """
     if isinstance(value, bool):
-        raise ConfigError(f"seeds must be a range such as '0-9' or a list of integers, got {value!r}")
+        raise ConfigError(
+            f"seeds must be a range such as '0-9' or a list of integers, got {value!r}"
+        )
     if isinstance(value, int):
         seeds = [value]
     elif isinstance(value, str):
         seeds = [s for part in value.split(",") for s in _seed_range(part.strip(), value)]
-    elif isinstance(value, list) and all(isinstance(s, int) and not isinstance(s, bool)
-                                         for s in value):
+    elif isinstance(value, list) and all(
+        isinstance(s, int) and not isinstance(s, bool) for s in value
+    ):
         seeds = list(value)
     else:
-        raise ConfigError(f"seeds must be a range such as '0-9' or a list of integers, got {value!r}")
+        raise ConfigError(
+            f"seeds must be a range such as '0-9' or a list of integers, got {value!r}"
+        )
     return _check_seeds(seeds, value)
 
 
@@ -81,7 +106,9 @@ def _seed_range(part: str, whole: str) -> list[int]:
     try:
         first, last = int(low), int(high if sep else low)
     except ValueError:
-        raise ConfigError(f"bad seed range {part!r} in {whole!r}; write e.g. '0-9' or '0,3,5-7'") from None
+        raise ConfigError(
+            f"bad seed range {part!r} in {whole!r}; write e.g. '0-9' or '0,3,5-7'"
+        ) from None
     if last < first:
         raise ConfigError(f"bad seed range {part!r}: the end is smaller than the start")
     return list(range(first, last + 1))
@@ -100,12 +127,15 @@ def _check_seeds(seeds: list[int], value: Any) -> list[int]:
 def _names(value: Any, key: str) -> list[str]:
     """A non-empty list of distinct names from ``"a,b"`` or ``["a", "b"]``."""
     names = value.split(",") if isinstance(value, str) else value
-    if not isinstance(names, list) or not names or not all(isinstance(n, str) and n.strip()
-                                                           for n in names):
+    if (
+        not isinstance(names, list)
+        or not names
+        or not all(isinstance(n, str) and n.strip() for n in names)
+    ):
         raise ConfigError(f"{key} must be a name, a comma-separated list or a list of names")
     names = [n.strip() for n in names]
     if len(set(names)) != len(names):
-        raise ConfigError(f"{key} {value!r} name one twice")
+        raise ConfigError(f"{key} {value!r} repeats a name")
     return names
 
 
@@ -115,13 +145,14 @@ def _per_name(value: Any, names: list[str], key: str, flat: bool) -> dict[str, A
     if value is None:
         return {}
     if flat:
-        return {n: value for n in names}
+        return dict.fromkeys(names, value)
     if not isinstance(value, dict):
         raise ConfigError(f"{key} must map each of {', '.join(names)} to its value")
     unknown = [k for k in value if k not in names]
     if unknown:
-        raise ConfigError(f"{key} names {unknown[0]!r}, which is not in the sweep "
-                          f"({', '.join(names)})")
+        raise ConfigError(
+            f"{key} names {unknown[0]!r}, which is not in the sweep ({', '.join(names)})"
+        )
     return dict(value)
 
 
@@ -178,7 +209,9 @@ class SweepSpec:
         envs, learners = _names(data["env"], "env"), _names(data["learners"], "learners")
         config = data.get("env_config")
         return cls(
-            envs=envs, learners=learners, seeds=parse_seeds(data["seeds"]),
+            envs=envs,
+            learners=learners,
+            seeds=parse_seeds(data["seeds"]),
             env_config=_per_name(config, envs, "env_config", not isinstance(config, dict)),
             env_params=_per_name(data.get("env_params"), envs, "env_params", one_env),
             learner_params=_per_name(data.get("learner_params"), learners, "learner_params", False),
@@ -202,11 +235,16 @@ class SweepSpec:
             for env in self.envs:
                 for learner in self.learners:
                     config = RunConfig(
-                        env=env, env_config=self.env_config.get(env),
-                        env_params=dict(self.env_params.get(env, {})), learner=learner,
+                        env=env,
+                        env_config=self.env_config.get(env),
+                        env_params=dict(self.env_params.get(env, {})),
+                        learner=learner,
                         learner_params=dict(self.learner_params.get(learner, {})),
-                        episodes=self.episodes, seed=seed, eval_every=self.eval_every,
-                        checkpoint_every=self.checkpoint_every)
+                        episodes=self.episodes,
+                        seed=seed,
+                        eval_every=self.eval_every,
+                        checkpoint_every=self.checkpoint_every,
+                    )
                     config.out = str(Path(out) / "runs" / run_name(config))
                     configs.append(config)
         return configs
@@ -300,8 +338,11 @@ def local_cluster(workers: int | None = None, allowed_failures: int = 3, **kwarg
     n = workers if workers is not None else _cores()
     if n < 1:
         raise ConfigError(f"workers must be >= 1, got {n}")
-    settings = {**WORKER_CONFIG, **SCHEDULER_CONFIG,
-                "distributed.scheduler.allowed-failures": allowed_failures}
+    settings = {
+        **WORKER_CONFIG,
+        **SCHEDULER_CONFIG,
+        "distributed.scheduler.allowed-failures": allowed_failures,
+    }
     kwargs.setdefault("dashboard_address", ":0")  # any free port: no clash with other clusters
     with dask_config.set(settings):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, **kwargs)
@@ -322,8 +363,12 @@ def is_finished(config: RunConfig) -> bool:
         summary = json.loads((config.run_dir / "summary.json").read_text())
     except (OSError, ValueError):
         return False
-    return (isinstance(summary, dict) and "final_error" in summary
-            and summary.get("episodes") == config.episodes and _same_run(config))
+    return (
+        isinstance(summary, dict)
+        and "final_error" in summary
+        and summary.get("episodes") == config.episodes
+        and _same_run(config)
+    )
 
 
 def _same_run(config: RunConfig) -> bool:
@@ -349,8 +394,11 @@ def _worker_name() -> str | None:
 
 
 def _error(err: BaseException) -> dict[str, str]:
-    return {"type": type(err).__name__, "message": str(err),
-            "traceback": "".join(traceback.format_exception(err))}
+    return {
+        "type": type(err).__name__,
+        "message": str(err),
+        "traceback": "".join(traceback.format_exception(err)),
+    }
 
 
 def _one_line(error: dict[str, str]) -> str:
@@ -370,8 +418,11 @@ def _execute(config: RunConfig) -> None:
 
     out = config.run_dir
     (out / "summary.json").unlink(missing_ok=True)
-    if (config.checkpoint_every and _same_run(config)
-            and latest_checkpoint(out / "checkpoints") is not None):
+    if (
+        config.checkpoint_every
+        and _same_run(config)
+        and latest_checkpoint(out / "checkpoints") is not None
+    ):
         resume_experiment(out, progress=False)
     else:
         run_experiment(config, progress=False)
@@ -392,7 +443,7 @@ def run_task(run: dict[str, Any], imports: list[str]) -> dict[str, Any]:
         if is_finished(config):
             return {**record, "status": "skipped", "wall_seconds": 0.0}
         _execute(config)
-    except Exception as err:  # noqa: BLE001 - a failing run is recorded, the others go on
+    except Exception as err:  # a failing run is recorded, the others go on
         return _fail(config, _error(err), {**record, "wall_seconds": time.perf_counter() - start})
     (config.run_dir / "error.json").unlink(missing_ok=True)
     return {**record, "wall_seconds": time.perf_counter() - start}
@@ -424,18 +475,26 @@ def _check_workers(client: Any) -> None:
     """Warn about workers with several threads or Dask's forced malloc trim threshold."""
     threads = client.nthreads()
     if any(n > 1 for n in threads.values()):
-        log.warning("saht sweep: some Dask workers have several threads; runs are CPU-bound, "
-                    "start workers with --nthreads 1")
+        log.warning(
+            "saht sweep: some Dask workers have several threads; runs are CPU-bound, "
+            "start workers with --nthreads 1"
+        )
     trim = client.run(_worker_environment)
     if any(v is not None for v in trim.values()):
-        log.warning("saht sweep: Dask workers run with MALLOC_TRIM_THRESHOLD_=%s, which slows "
-                    "numpy-heavy runs; see docs/sweeps.md", next(v for v in trim.values() if v))
+        log.warning(
+            "saht sweep: Dask workers run with MALLOC_TRIM_THRESHOLD_=%s, which slows "
+            "numpy-heavy runs; see docs/sweeps.md",
+            next(v for v in trim.values() if v),
+        )
 
 
 def _cluster_info(client: Any) -> dict[str, Any]:
     info = client.scheduler_info()
-    return {"scheduler": info.get("address"), "workers": len(info.get("workers", {})),
-            "threads": sum(client.nthreads().values())}
+    return {
+        "scheduler": info.get("address"),
+        "workers": len(info.get("workers", {})),
+        "threads": sum(client.nthreads().values()),
+    }
 
 
 def _now() -> str:
@@ -443,9 +502,17 @@ def _now() -> str:
 
 
 def _entry(config: RunConfig, out: Path) -> dict[str, Any]:
-    return {"name": run_name(config), "env": config.env, "learner": config.learner,
-            "seed": config.seed, "dir": str(Path(config.run_dir).relative_to(out)),
-            "status": "pending", "wall_seconds": None, "error": None, "worker": None}
+    return {
+        "name": run_name(config),
+        "env": config.env,
+        "learner": config.learner,
+        "seed": config.seed,
+        "dir": str(Path(config.run_dir).relative_to(out)),
+        "status": "pending",
+        "wall_seconds": None,
+        "error": None,
+        "worker": None,
+    }
 
 
 class _Status:
@@ -454,15 +521,23 @@ class _Status:
     def __init__(self, spec: SweepSpec, out: Path, configs: list[RunConfig]) -> None:
         self.out, self.start = out, time.perf_counter()
         self.data: dict[str, Any] = {
-            "format_version": SWEEP_FORMAT_VERSION, "saht_version": saht.__version__,
-            "spec": spec.to_dict(), "started": _now(), "finished": None, "wall_seconds": None,
-            "cluster": None, "counts": {}, "runs": [_entry(c, out) for c in configs]}
+            "format_version": SWEEP_FORMAT_VERSION,
+            "saht_version": saht.__version__,
+            "spec": spec.to_dict(),
+            "started": _now(),
+            "finished": None,
+            "wall_seconds": None,
+            "cluster": None,
+            "counts": {},
+            "runs": [_entry(c, out) for c in configs],
+        }
         self.index = {run["name"]: run for run in self.data["runs"]}
 
     def update(self, name: str, record: dict[str, Any]) -> None:
         """Record one run's outcome and rewrite the file."""
-        self.index[name].update({k: record.get(k) for k in ("status", "wall_seconds", "error",
-                                                            "worker")})
+        self.index[name].update(
+            {k: record.get(k) for k in ("status", "wall_seconds", "error", "worker")}
+        )
         self.write()
 
     def write(self, finished: bool = False) -> None:
@@ -525,16 +600,31 @@ def _skip(config: RunConfig, status: _Status) -> bool:
     return True
 
 
-def _run_all(client: Any, todo: list[RunConfig], imports: list[str], status: _Status,
-             progress: bool, total: int) -> None:
+def _run_all(
+    client: Any,
+    todo: list[RunConfig],
+    imports: list[str],
+    status: _Status,
+    progress: bool,
+    total: int,
+) -> None:
     """Submit the runs, record each as it finishes, with a progress bar over finished runs."""
     from distributed import as_completed
     from tqdm.auto import tqdm
 
-    futures = {client.submit(run_task, c.to_dict(), imports, pure=False,
-                             key=f"saht-run-{run_name(c)}-{os.urandom(4).hex()}"): c for c in todo}
-    bar = tqdm(total=total, initial=total - len(todo), unit="run", desc="sweep",
-               disable=not progress)
+    futures = {
+        client.submit(
+            run_task,
+            c.to_dict(),
+            imports,
+            pure=False,
+            key=f"saht-run-{run_name(c)}-{os.urandom(4).hex()}",
+        ): c
+        for c in todo
+    }
+    bar = tqdm(
+        total=total, initial=total - len(todo), unit="run", desc="sweep", disable=not progress
+    )
     failed = 0
     try:
         for future in as_completed(futures):
@@ -559,7 +649,7 @@ def _result(future: Any, config: RunConfig) -> dict[str, Any]:
     """
     try:
         record = future.result()
-    except Exception as err:  # noqa: BLE001 - e.g. distributed.KilledWorker
+    except Exception as err:  # e.g. distributed.KilledWorker
         return _fail(config, _error(err), {"wall_seconds": None, "worker": None})
     if record["status"] == "skipped":
         record = {**record, "status": "done", "wall_seconds": _summary_wall(config)}
