@@ -27,7 +27,7 @@ from saht.sweep import SweepSpec, local_cluster, run_sweep
 
 def _import_saht() -> int:
     import saht.experiment
-    import saht.plots  # noqa: F401 - warm the worker up (a run imports saht.plots lazily)
+    import saht.plots  # noqa: F401 (warms the workers up)
 
     return os.getpid()
 

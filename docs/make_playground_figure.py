@@ -25,15 +25,22 @@ from saht.envs.playground import (
 )
 
 OUT = Path(__file__).parent / "images" / "playground.png"
-MARKERS = {"robot": ("o", "tab:gray"), "robot-behind-obstacle": ("x", "tab:red"),
-           "object1": ("^", "tab:blue")}
+MARKERS = {
+    "robot": ("o", "tab:gray"),
+    "robot-behind-obstacle": ("x", "tab:red"),
+    "object1": ("^", "tab:blue"),
+}
 
 
 def draw_walls(ax: plt.Axes) -> None:
     """The outer walls (inner faces at ±1) and the inner wall capsule."""
     edge, t = ARENA_HALF_WIDTH, WALL_THICKNESS
-    for xy, w, h in [((-edge - t, -edge - t), 2 * (edge + t), t), ((-edge - t, edge), 2 * (edge + t), t),
-                     ((-edge - t, -edge), t, 2 * edge), ((edge, -edge), t, 2 * edge)]:
+    for xy, w, h in [
+        ((-edge - t, -edge - t), 2 * (edge + t), t),
+        ((-edge - t, edge), 2 * (edge + t), t),
+        ((-edge - t, -edge), t, 2 * edge),
+        ((edge, -edge), t, 2 * edge),
+    ]:
         ax.add_patch(Rectangle(xy, w, h, color="black"))
     (x0, y0), (_, y1) = INNER_WALL
     ax.add_patch(Rectangle((x0 - t / 2, y0), t, y1 - y0, color="black"))
@@ -44,18 +51,43 @@ def draw_walls(ax: plt.Axes) -> None:
 def draw_world(ax: plt.Axes, env: Playground) -> None:
     """Spots, objects, the robot with its heading and one primitive's reach."""
     for k, spot in enumerate(env.spots, start=1):
-        ax.add_patch(Circle(spot, SPOT_RADIUS, fill=False, ls="--", lw=1.5, color="goldenrod",
-                            label="spots" if k == 1 else None))
-        ax.annotate(f"spot {k}", spot, xytext=(0, -16), textcoords="offset points",
-                    ha="center", fontsize=8, color="goldenrod")
-    for k, (start, colour) in enumerate([(env.object1_start, "tab:blue"),
-                                         (env.object2_start, "tab:green")], start=1):
+        ax.add_patch(
+            Circle(
+                spot,
+                SPOT_RADIUS,
+                fill=False,
+                ls="--",
+                lw=1.5,
+                color="goldenrod",
+                label="spots" if k == 1 else None,
+            )
+        )
+        ax.annotate(
+            f"spot {k}",
+            spot,
+            xytext=(0, -16),
+            textcoords="offset points",
+            ha="center",
+            fontsize=8,
+            color="goldenrod",
+        )
+    for k, (start, colour) in enumerate(
+        [(env.object1_start, "tab:blue"), (env.object2_start, "tab:green")], start=1
+    ):
         ax.add_patch(Circle(start, OBJECT_RADIUS, color=colour, label=f"object {k}"))
     x, y = env.robot_start
     ax.add_patch(Circle((x, y), ROBOT_RADIUS, color="tab:orange", label="robot", zorder=3))
     ax.add_patch(FancyArrow(x, y, 0.1, 0.0, width=0.01, color="black", zorder=4))
-    ax.add_patch(Circle((x, y), MAX_TRANSLATION, fill=False, ls=":", color="tab:orange",
-                        label="one primitive's reach"))
+    ax.add_patch(
+        Circle(
+            (x, y),
+            MAX_TRANSLATION,
+            fill=False,
+            ls=":",
+            color="tab:orange",
+            label="one primitive's reach",
+        )
+    )
 
 
 def draw_goals(ax: plt.Axes, env: Playground) -> None:
@@ -63,8 +95,15 @@ def draw_goals(ax: plt.Axes, env: Playground) -> None:
     for name, goals in env.test_goals().items():
         if name in MARKERS:
             marker, colour = MARKERS[name]
-            ax.scatter(goals[:, 0], goals[:, 1], marker=marker, s=18, color=colour,
-                       label=f"test set {name}", zorder=2)
+            ax.scatter(
+                goals[:, 0],
+                goals[:, 1],
+                marker=marker,
+                s=18,
+                color=colour,
+                label=f"test set {name}",
+                zorder=2,
+            )
 
 
 def main() -> None:
@@ -75,9 +114,15 @@ def main() -> None:
     draw_world(ax, env)
     draw_goals(ax, env)
     lim = ARENA_HALF_WIDTH + WALL_THICKNESS
-    ax.set(xlim=(-lim, lim), ylim=(-lim, lim), aspect="equal", xlabel="x", ylabel="y",
-           title="playground: arena, start state and test sets\n"
-                 "(test set reward: v = 0.5 and v = 1.0 = fraction of spots covered)")
+    ax.set(
+        xlim=(-lim, lim),
+        ylim=(-lim, lim),
+        aspect="equal",
+        xlabel="x",
+        ylabel="y",
+        title="playground: arena, start state and test sets\n"
+        "(test set reward: v = 0.5 and v = 1.0 = fraction of spots covered)",
+    )
     ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8)
     fig.tight_layout()
     OUT.parent.mkdir(parents=True, exist_ok=True)

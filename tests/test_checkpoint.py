@@ -83,14 +83,10 @@ def test_killed_before_first_checkpoint_starts_again(tmp_path):
         out=str(tmp_path / "a"),
         checkpoint_every=400,
     )
-    reference = run_experiment(
-        RunConfig(**{**config.to_dict(), "out": str(tmp_path / "b")}), progress=False
-    )
+    reference = run_experiment(RunConfig(**{**config.to_dict(), "out": str(tmp_path / "b")}), progress=False)
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "config.json").write_text(
-        (tmp_path / "b" / "config.json")
-        .read_text()
-        .replace(str(tmp_path / "b"), str(tmp_path / "a"))
+        (tmp_path / "b" / "config.json").read_text().replace(str(tmp_path / "b"), str(tmp_path / "a"))
     )
     summary = resume_experiment(tmp_path / "a", progress=False)
     assert summary["final_error"] == reference["final_error"]
@@ -99,9 +95,7 @@ def test_killed_before_first_checkpoint_starts_again(tmp_path):
     ).read_bytes()
 
 
-@pytest.mark.parametrize(
-    "name", ["random", "random-goal", "sagg-riac", "sgim-acts", "im-pb", "sgim-pb"]
-)
+@pytest.mark.parametrize("name", ["random", "random-goal", "sagg-riac", "sgim-acts", "im-pb", "sgim-pb"])
 def test_state_round_trip_continues_identically(name, tmp_path):
     env_name = "yumi-table" if name.startswith(("sgim", "im")) else "simple-arm"
     params = {"n_demonstrations": 10} if name in ("sgim-acts", "sgim-pb") else {}

@@ -57,9 +57,7 @@ def _samples(sweep_dir, env):
     samples = {}
     for learner in LEARNERS:
         for seed in SEEDS:
-            for sub, value in _final_errors(
-                sweep_dir / "runs" / f"{env}__{learner}__{seed}"
-            ).items():
+            for sub, value in _final_errors(sweep_dir / "runs" / f"{env}__{learner}__{seed}").items():
                 samples.setdefault((learner, sub), []).append(value)
     return samples
 
@@ -86,9 +84,7 @@ def test_tidy_table_has_every_evaluation_row(sweep_dir):
             expected += sum(1 for _ in fh) - 1
     assert len(table) == expected == 3 * 2 * 4 * (1 + 5)  # seeds × learners × evals × subspaces
     runs = set(table[["env", "learner", "seed"]].itertuples(index=False, name=None))
-    assert runs == {
-        (e, lr, s) for e in ("simple-arm", "yumi-table") for lr in LEARNERS for s in SEEDS
-    }
+    assert runs == {(e, lr, s) for e in ("simple-arm", "yumi-table") for lr in LEARNERS for s in SEEDS}
     assert set(table.loc[table["env"] == "yumi-table", "subspace"]) == {
         "touch",
         "object1",
@@ -145,9 +141,7 @@ def test_confidence_band_is_the_student_t_interval():
     mean, low, high = confidence_band(values)
     for column in range(2):
         sample = values[:, column]
-        interval = stats.t.interval(
-            0.95, len(sample) - 1, loc=sample.mean(), scale=stats.sem(sample)
-        )
+        interval = stats.t.interval(0.95, len(sample) - 1, loc=sample.mean(), scale=stats.sem(sample))
         np.testing.assert_allclose([low[column], high[column]], interval)
     np.testing.assert_allclose(mean, values.mean(axis=0))
     single = confidence_band(values[:1])

@@ -217,9 +217,7 @@ def test_bad_seeds(text):
 
 
 def test_spec_defaults_with_several_envs():
-    spec = SweepSpec.from_dict(
-        {"env": "simple-arm,yumi-table", "learners": "random", "seeds": 0}
-    ).validate()
+    spec = SweepSpec.from_dict({"env": "simple-arm,yumi-table", "learners": "random", "seeds": 0}).validate()
     configs = spec.run_configs("out")
     assert [(c.env, c.env_config, c.env_params, c.episodes) for c in configs] == [
         ("simple-arm", None, {}, 2000),

@@ -15,7 +15,12 @@ __all__ = ["main", "DEFAULT_RUN"]
 
 #: What ``saht run`` with no options does: a short run of the flagship setup.
 DEFAULT_RUN: dict[str, Any] = dict(
-    env="yumi-table", env_config=None, learner="sgim-pb", episodes=2000, eval_every=500, seed=0,
+    env="yumi-table",
+    env_config=None,
+    learner="sgim-pb",
+    episodes=2000,
+    eval_every=500,
+    seed=0,
 )
 
 
@@ -34,17 +39,32 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="JSON file with run configuration keys")
     parser.add_argument("--env", help=f"environment name (default {DEFAULT_RUN['env']})")
     parser.add_argument("--env-config", help="named environment configuration (preset)")
-    parser.add_argument("--env-param", type=_key_value, action="append", default=[],
-                        metavar="KEY=VALUE", help="environment parameter (repeatable)")
+    parser.add_argument(
+        "--env-param",
+        type=_key_value,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="environment parameter (repeatable)",
+    )
     parser.add_argument("--learner", help=f"learner name (default {DEFAULT_RUN['learner']})")
-    parser.add_argument("--learner-param", type=_key_value, action="append", default=[],
-                        metavar="KEY=VALUE", help="learner parameter (repeatable)")
+    parser.add_argument(
+        "--learner-param",
+        type=_key_value,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="learner parameter (repeatable)",
+    )
     parser.add_argument("--episodes", type=int, help="number of episodes")
     parser.add_argument("--seed", type=int, help="the run's seed")
     parser.add_argument("--eval-every", type=int, help="evaluation period in episodes")
     parser.add_argument("--out", help="run directory (default runs/ENV__LEARNER__SEED)")
-    parser.add_argument("--checkpoint-every", type=int,
-                        help="save the full state every N episodes (0: never); see `saht resume`")
+    parser.add_argument(
+        "--checkpoint-every",
+        type=int,
+        help="save the full state every N episodes (0: never); see `saht resume`",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -75,26 +95,40 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--file", type=Path, help="JSON sweep specification (options override it)")
     sweep.add_argument("--env", help="environment name, or several separated by commas")
     sweep.add_argument("--env-config", help="named environment configuration (preset)")
-    sweep.add_argument("--env-param", type=_key_value, action="append", default=[],
-                       metavar="KEY=VALUE", help="environment parameter (repeatable)")
+    sweep.add_argument(
+        "--env-param",
+        type=_key_value,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="environment parameter (repeatable)",
+    )
     sweep.add_argument("--learners", help="learner names separated by commas")
     sweep.add_argument("--seeds", help="seeds, e.g. 0-9 or 0,3,5-7")
     sweep.add_argument("--episodes", type=int, help="episodes per run")
     sweep.add_argument("--eval-every", type=int, help="evaluation period in episodes")
     sweep.add_argument("--checkpoint-every", type=int, help="checkpoint period in episodes")
-    sweep.add_argument("--import", dest="imports", action="append", metavar="MODULE",
-                       help="module registering user environments or learners (repeatable)")
+    sweep.add_argument(
+        "--import",
+        dest="imports",
+        action="append",
+        metavar="MODULE",
+        help="module registering user environments or learners (repeatable)",
+    )
     sweep.add_argument("--out", type=Path, required=True, help="sweep directory")
     where = sweep.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="address or scheduler file of an existing Dask cluster")
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="address or scheduler file of an existing Dask cluster",
+    )
     sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     report = sub.add_parser("report", help="tables, figures and tests of a sweep's runs")
     report.add_argument("sweep_dir", type=Path, metavar="SWEEP_DIR")
 
 
-def run_config_from_args(args: argparse.Namespace):  # noqa: ANN201
+def run_config_from_args(args: argparse.Namespace):
     """A RunConfig from ``saht run``'s options: defaults, then --config, then options."""
     from saht.experiment import RunConfig
 
@@ -112,8 +146,15 @@ def run_config_from_args(args: argparse.Namespace):  # noqa: ANN201
         values.update(loaded)
     if args.env is not None and args.env != values["env"]:
         values["env"], values["env_config"] = args.env, None
-    for key in ("env_config", "learner", "episodes", "seed", "eval_every", "out",
-                "checkpoint_every"):
+    for key in (
+        "env_config",
+        "learner",
+        "episodes",
+        "seed",
+        "eval_every",
+        "out",
+        "checkpoint_every",
+    ):
         value = getattr(args, key)
         if value is not None:
             values[key] = value
@@ -128,8 +169,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     config = run_config_from_args(args)
     summary = run_experiment(config, progress=not args.no_progress)
     errors = ", ".join(f"{k} {v:.4f}" for k, v in summary["final_error"].items())
-    print(f"{config.run_dir}: {summary['episodes']} episodes in {summary['wall_seconds']:.1f} s "
-          f"({summary['episodes_per_second']:.0f}/s); final error: {errors}")
+    print(
+        f"{config.run_dir}: {summary['episodes']} episodes in {summary['wall_seconds']:.1f} s "
+        f"({summary['episodes_per_second']:.0f}/s); final error: {errors}"
+    )
     return 0
 
 
@@ -137,8 +180,10 @@ def _cmd_resume(args: argparse.Namespace) -> int:
     from saht.experiment import resume_experiment
 
     summary = resume_experiment(args.run_dir, progress=not args.no_progress)
-    print(f"{args.run_dir}: finished at {summary['episodes']} episodes; "
-          f"mean final error {summary['mean_final_error']:.4f}")
+    print(
+        f"{args.run_dir}: finished at {summary['episodes']} episodes; "
+        f"mean final error {summary['mean_final_error']:.4f}"
+    )
     return 0
 
 
@@ -170,14 +215,29 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from saht.sweep import run_sweep, spec_from_options
 
     spec = spec_from_options(
-        args.file, env=args.env, env_config=args.env_config, env_params=dict(args.env_param),
-        learners=args.learners, seeds=args.seeds, episodes=args.episodes,
-        eval_every=args.eval_every, checkpoint_every=args.checkpoint_every, imports=args.imports)
-    record = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                       progress=not args.no_progress)
+        args.file,
+        env=args.env,
+        env_config=args.env_config,
+        env_params=dict(args.env_param),
+        learners=args.learners,
+        seeds=args.seeds,
+        episodes=args.episodes,
+        eval_every=args.eval_every,
+        checkpoint_every=args.checkpoint_every,
+        imports=args.imports,
+    )
+    record = run_sweep(
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
     counts = ", ".join(f"{n} {s}" for s, n in sorted(record["counts"].items()))
-    print(f"{args.out}: {len(record['runs'])} runs ({counts}) in {record['wall_seconds']:.1f} s; "
-          f"status in {args.out / 'sweep.json'}")
+    print(
+        f"{args.out}: {len(record['runs'])} runs ({counts}) in {record['wall_seconds']:.1f} s; "
+        f"status in {args.out / 'sweep.json'}"
+    )
     return 1 if record["counts"].get("failed") else 0
 
 

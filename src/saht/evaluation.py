@@ -50,21 +50,21 @@ class Evaluator:
         self.test_goals = {k: np.asarray(v, dtype=float) for k, v in test_goals.items()}
         self.seed = int(seed)
 
-    def evaluate(self, learner, episode: int | None = None) -> list[EvaluationResult]:  # noqa: ANN001
+    def evaluate(self, learner, episode: int | None = None) -> list[EvaluationResult]:
         """Mean error per test set for ``learner`` now."""
         episode = learner.episode if episode is None else episode
         results = []
         offset = 0
         for name, goals in self.test_goals.items():
             subspace = self.env.test_set_subspace(name)
-            errors = np.array([self._error(learner, subspace, g, offset + i)
-                               for i, g in enumerate(goals)])
+            errors = np.array([self._error(learner, subspace, g, offset + i) for i, g in enumerate(goals)])
             offset += len(goals)
-            results.append(EvaluationResult(episode, name, float(errors[:, 0].mean()),
-                                            float(errors[:, 1].mean())))
+            results.append(
+                EvaluationResult(episode, name, float(errors[:, 0].mean()), float(errors[:, 1].mean()))
+            )
         return results
 
-    def _error(self, learner, subspace: str, goal: np.ndarray, index: int) -> tuple[float, float]:  # noqa: ANN001
+    def _error(self, learner, subspace: str, goal: np.ndarray, index: int) -> tuple[float, float]:
         space = self.env.outcome_spaces[subspace]
         absent = (1.0, float(np.linalg.norm(space.range)))
         if hasattr(learner, "attempt"):  # closed-loop learners (CHIME): act with feedback
@@ -78,7 +78,7 @@ class Evaluator:
             return absent
         return float(space.distance(goal, reached)), float(np.linalg.norm(goal - reached))
 
-    def _attempt(self, learner, subspace: str, goal: np.ndarray, index: int) -> np.ndarray | None:  # noqa: ANN001
+    def _attempt(self, learner, subspace: str, goal: np.ndarray, index: int) -> np.ndarray | None:
         """Let the learner act on the freshly reset environment with feedback.
 
         ``learner.attempt(env, subspace, goal)`` runs primitives on ``env`` (observing it after
@@ -89,7 +89,7 @@ class Evaluator:
         env.begin_episode()
         try:
             outcomes = learner.attempt(env, subspace, goal) or {}
-        except Exception:  # noqa: BLE001 - a failing attempt counts as not reaching the goal
+        except Exception:
             return None
         return self._reached(outcomes, subspace)
 
@@ -101,7 +101,7 @@ class Evaluator:
         try:
             for primitive in policy:
                 outcomes = env.execute(primitive)
-        except Exception:  # noqa: BLE001 - a failing attempt counts as not reaching the goal
+        except Exception:
             return None
         return self._reached(outcomes, subspace)
 
@@ -116,12 +116,12 @@ class Evaluator:
         return reached
 
 
-def save_test_goals(path, test_goals: dict[str, np.ndarray]) -> None:  # noqa: ANN001
+def save_test_goals(path, test_goals: dict[str, np.ndarray]) -> None:
     """Save the test sets with the run (``.npz``, one array per test set)."""
     np.savez(path, **test_goals)
 
 
-def load_test_goals(path) -> dict[str, np.ndarray]:  # noqa: ANN001
+def load_test_goals(path) -> dict[str, np.ndarray]:
     """Load test sets saved by :func:`save_test_goals`."""
     try:
         with np.load(path) as data:

@@ -124,9 +124,7 @@ class RunConfig:
         valid = [f.name for f in dataclasses.fields(cls)]
         unknown = [k for k in data if k not in valid]
         if unknown:
-            raise ConfigError(
-                f"unknown run configuration key {unknown[0]!r}; valid: {', '.join(valid)}"
-            )
+            raise ConfigError(f"unknown run configuration key {unknown[0]!r}; valid: {', '.join(valid)}")
         return cls(**data)
 
 
@@ -158,9 +156,7 @@ def _json_default(value: Any) -> Any:
 
 
 def _fmt(value: float) -> str:
-    return (
-        "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.8g}"
-    )
+    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.8g}"
 
 
 def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
@@ -245,9 +241,7 @@ def summarise(
 class CheckpointCallback(Callback):
     """Saves the run's full state every ``every`` episodes (learner, evaluation so far, timing)."""
 
-    def __init__(
-        self, every: int, run_dir: Path, evaluation: EvaluationCallback, clock: _Clock
-    ) -> None:
+    def __init__(self, every: int, run_dir: Path, evaluation: EvaluationCallback, clock: _Clock) -> None:
         super().__init__(every)
         self.directory = Path(run_dir) / "checkpoints"
         self.evaluation = evaluation

@@ -48,9 +48,7 @@ class InterestConfig:
 
     def __post_init__(self) -> None:
         if self.window < 2 or self.max_points < 2 or self.n_cuts < 1 or self.top_regions < 1:
-            raise ConfigError(
-                "interest map: window and max_points must be >= 2, n_cuts and top_regions >= 1"
-            )
+            raise ConfigError("interest map: window and max_points must be >= 2, n_cuts and top_regions >= 1")
         if not 0.0 <= self.min_width < 0.5:
             raise ConfigError(f"interest map: min_width must be in [0, 0.5), got {self.min_width}")
         probs = tuple(float(p) for p in self.mode_probabilities)
@@ -99,9 +97,7 @@ class Region:
         self.competences: list[float] = []
         self.strategies: list[int] = []
         self.lengths: list[int] = []
-        self.per_strategy: list[tuple[list[float], list[int]]] = [
-            ([], []) for _ in range(n_strategies)
-        ]
+        self.per_strategy: list[tuple[list[float], list[int]]] = [([], []) for _ in range(n_strategies)]
         self.split_dim = -1
         self.split_value = 0.0
         self.children: tuple[Region, Region] | None = None
@@ -276,10 +272,7 @@ class InterestMap:
         best: tuple[float, float, int, float] | None = None
         for dim in range(goals.shape[1]):
             for value in np.unique(np.quantile(goals[:, dim], quantiles)):
-                if (
-                    value - region.low[dim] < cfg.min_width
-                    or region.high[dim] - value < cfg.min_width
-                ):
+                if value - region.low[dim] < cfg.min_width or region.high[dim] - value < cfg.min_width:
                     continue
                 mask = goals[:, dim] < value
                 n_left = int(mask.sum())
@@ -405,9 +398,7 @@ class InterestMap:
         noisy = worst + self.config.mode3_noise * rng.standard_normal(worst.size)
         return np.clip(noisy, 0.0, 1.0)
 
-    def _selection(
-        self, subspace_index: int, strategy: int, goal: np.ndarray, mode: int
-    ) -> Selection:
+    def _selection(self, subspace_index: int, strategy: int, goal: np.ndarray, mode: int) -> Selection:
         name = self._subspace_names[subspace_index]
         return Selection(
             subspace=name,

@@ -11,13 +11,19 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from saht.errors import ConfigError  # noqa: E402
+from saht.errors import ConfigError
 
-__all__ = ["write_run_figures", "plot_runs", "read_evaluation", "plot_strategy_choice",
-           "plot_policy_lengths", "plot_procedure_matrix"]
+__all__ = [
+    "write_run_figures",
+    "plot_runs",
+    "read_evaluation",
+    "plot_strategy_choice",
+    "plot_policy_lengths",
+    "plot_procedure_matrix",
+]
 
 
 def read_evaluation(run_dir: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -41,7 +47,7 @@ def _grid(n: int) -> tuple[plt.Figure, np.ndarray]:
     return fig, axes.ravel()
 
 
-def plot_evaluation(results, path: Path, title: str) -> None:  # noqa: ANN001
+def plot_evaluation(results, path: Path, title: str) -> None:
     """Mean error per test set vs episodes for one run."""
     curves: dict[str, list[tuple[int, float]]] = defaultdict(list)
     for r in results:
@@ -59,7 +65,7 @@ def plot_evaluation(results, path: Path, title: str) -> None:  # noqa: ANN001
     plt.close(fig)
 
 
-def plot_strategy_choice(learner, path: Path, bins: int = 20) -> None:  # noqa: ANN001
+def plot_strategy_choice(learner, path: Path, bins: int = 20) -> None:
     """Share of each strategy over time, per goal subspace (which strategy for which task)."""
     log = learner.log
     sub, strat = log.goal_subspace.data, log.strategy.data
@@ -88,7 +94,7 @@ def plot_strategy_choice(learner, path: Path, bins: int = 20) -> None:  # noqa: 
     plt.close(fig)
 
 
-def plot_policy_lengths(learner, path: Path) -> None:  # noqa: ANN001
+def plot_policy_lengths(learner, path: Path) -> None:
     """Histogram of the policy length chosen per goal subspace (the paper's Fig. 7)."""
     log = learner.log
     sub, length = log.goal_subspace.data, log.policy_length.data
@@ -110,7 +116,7 @@ def plot_policy_lengths(learner, path: Path) -> None:  # noqa: ANN001
     plt.close(fig)
 
 
-def procedure_matrix(learner) -> tuple[list[str], list[str], np.ndarray]:  # noqa: ANN001
+def procedure_matrix(learner) -> tuple[list[str], list[str], np.ndarray]:
     """Counts of procedure types (rows, e.g. ``object1+object2``) used per goal subspace (columns)."""
     log = learner.log
     proc, sub = log.procedure.data, log.goal_subspace.data
@@ -120,7 +126,7 @@ def procedure_matrix(learner) -> tuple[list[str], list[str], np.ndarray]:  # noq
     return list(log.procedures), list(log.subspaces), counts
 
 
-def plot_procedure_matrix(learner, path: Path) -> None:  # noqa: ANN001
+def plot_procedure_matrix(learner, path: Path) -> None:
     """The procedure-use matrix: which subspace pairs are used to reach which subspace."""
     rows, cols, counts = procedure_matrix(learner)
     if not rows:
@@ -138,12 +144,15 @@ def plot_procedure_matrix(learner, path: Path) -> None:  # noqa: ANN001
     plt.close(fig)
 
 
-def write_run_figures(run_dir: Path, learner, results) -> None:  # noqa: ANN001
+def write_run_figures(run_dir: Path, learner, results) -> None:
     """All figures of one run into ``run_dir/figures``."""
     figures = Path(run_dir) / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    plot_evaluation(results, figures / "evaluation.png",
-                    f"{learner.name} on {type(learner.env).__name__}, seed {learner.seed}")
+    plot_evaluation(
+        results,
+        figures / "evaluation.png",
+        f"{learner.name} on {type(learner.env).__name__}, seed {learner.seed}",
+    )
     if len(learner.log.strategies) > 1:
         plot_strategy_choice(learner, figures / "strategies.png")
     if learner.params.max_policy_length > 1:
@@ -181,8 +190,9 @@ def plot_runs(run_dirs: list[Path], out: Path, test_sets: tuple[str, ...] | None
             values = np.array([c[1][:n] for c in curves])
             mean = values.mean(axis=0)
             (line,) = ax.plot(episodes, mean, label=f"{label} (n={len(curves)})")
-            ax.fill_between(episodes, values.min(axis=0), values.max(axis=0),
-                            color=line.get_color(), alpha=0.2)
+            ax.fill_between(
+                episodes, values.min(axis=0), values.max(axis=0), color=line.get_color(), alpha=0.2
+            )
         ax.set_title(name)
         ax.set_xlabel("episodes")
         ax.grid(alpha=0.3)

@@ -81,9 +81,7 @@ class ProcedureMemory:
             "first": self._padded([p[0][1] for p in self._stored]),
             "second": self._padded([p[1][1] for p in self._stored]),
             "index": {name: index.state() for name, index in self._index.items()},
-            "rows": {
-                name: np.array(rows, dtype=np.int64) for name, rows in self._procedures.items()
-            },
+            "rows": {name: np.array(rows, dtype=np.int64) for name, rows in self._procedures.items()},
         }
 
     def _padded(self, vectors: list[np.ndarray]) -> np.ndarray:
@@ -96,9 +94,7 @@ class ProcedureMemory:
     def load_state(self, state: dict) -> None:
         """Restore :meth:`state`."""
         self._stored = []
-        for (a, b), first, second in zip(
-            state["parts"], state["first"], state["second"], strict=True
-        ):
+        for (a, b), first, second in zip(state["parts"], state["first"], state["second"], strict=True):
             dim_a, dim_b = self.spaces[a].dim, self.spaces[b].dim
             self._stored.append(
                 (
@@ -110,9 +106,7 @@ class ProcedureMemory:
             index.load_state(state["index"][name])
             self._procedures[name] = [int(r) for r in state["rows"][name]]
 
-    def nearest(
-        self, subspace: str, goal: np.ndarray, k: int = 1
-    ) -> tuple[np.ndarray, list[Procedure]]:
+    def nearest(self, subspace: str, goal: np.ndarray, k: int = 1) -> tuple[np.ndarray, list[Procedure]]:
         """The procedures whose outcomes in ``subspace`` are nearest ``goal``, with the normalised
         distances (÷√dim) of those outcomes."""
         space = self.spaces[subspace]

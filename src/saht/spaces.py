@@ -59,9 +59,7 @@ class Box:
         self.low = low_arr
         self.high = high_arr
         self.labels = (
-            tuple(labels)
-            if labels is not None
-            else tuple(f"{name}[{i}]" for i in range(low_arr.size))
+            tuple(labels) if labels is not None else tuple(f"{name}[{i}]" for i in range(low_arr.size))
         )
         self._range = high_arr - low_arr
         self._sqrt_dim = float(np.sqrt(low_arr.size))
@@ -111,9 +109,7 @@ class Box:
         except (TypeError, ValueError) as err:
             raise SpaceError(f"{what} for space {self.name!r} is not numeric: {x!r}") from err
         if arr.shape != (self.dim,):
-            raise SpaceError(
-                f"{what} for space {self.name!r} has shape {arr.shape}, expected ({self.dim},)"
-            )
+            raise SpaceError(f"{what} for space {self.name!r} has shape {arr.shape}, expected ({self.dim},)")
         if not np.all(np.isfinite(arr)):
             raise SpaceError(f"{what} for space {self.name!r} contains NaN or infinity")
         return arr

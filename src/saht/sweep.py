@@ -83,21 +83,15 @@ def parse_seeds(value: Any) -> list[int]:
         ConfigError: a malformed or decreasing range, a negative or repeated seed, or no seed.
     """
     if isinstance(value, bool):
-        raise ConfigError(
-            f"seeds must be a range such as '0-9' or a list of integers, got {value!r}"
-        )
+        raise ConfigError(f"seeds must be a range such as '0-9' or a list of integers, got {value!r}")
     if isinstance(value, int):
         seeds = [value]
     elif isinstance(value, str):
         seeds = [s for part in value.split(",") for s in _seed_range(part.strip(), value)]
-    elif isinstance(value, list) and all(
-        isinstance(s, int) and not isinstance(s, bool) for s in value
-    ):
+    elif isinstance(value, list) and all(isinstance(s, int) and not isinstance(s, bool) for s in value):
         seeds = list(value)
     else:
-        raise ConfigError(
-            f"seeds must be a range such as '0-9' or a list of integers, got {value!r}"
-        )
+        raise ConfigError(f"seeds must be a range such as '0-9' or a list of integers, got {value!r}")
     return _check_seeds(seeds, value)
 
 
@@ -106,9 +100,7 @@ def _seed_range(part: str, whole: str) -> list[int]:
     try:
         first, last = int(low), int(high if sep else low)
     except ValueError:
-        raise ConfigError(
-            f"bad seed range {part!r} in {whole!r}; write e.g. '0-9' or '0,3,5-7'"
-        ) from None
+        raise ConfigError(f"bad seed range {part!r} in {whole!r}; write e.g. '0-9' or '0,3,5-7'") from None
     if last < first:
         raise ConfigError(f"bad seed range {part!r}: the end is smaller than the start")
     return list(range(first, last + 1))
@@ -127,11 +119,7 @@ def _check_seeds(seeds: list[int], value: Any) -> list[int]:
 def _names(value: Any, key: str) -> list[str]:
     """A non-empty list of distinct names from ``"a,b"`` or ``["a", "b"]``."""
     names = value.split(",") if isinstance(value, str) else value
-    if (
-        not isinstance(names, list)
-        or not names
-        or not all(isinstance(n, str) and n.strip() for n in names)
-    ):
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) and n.strip() for n in names):
         raise ConfigError(f"{key} must be a name, a comma-separated list or a list of names")
     names = [n.strip() for n in names]
     if len(set(names)) != len(names):
@@ -150,9 +138,7 @@ def _per_name(value: Any, names: list[str], key: str, flat: bool) -> dict[str, A
         raise ConfigError(f"{key} must map each of {', '.join(names)} to its value")
     unknown = [k for k in value if k not in names]
     if unknown:
-        raise ConfigError(
-            f"{key} names {unknown[0]!r}, which is not in the sweep ({', '.join(names)})"
-        )
+        raise ConfigError(f"{key} names {unknown[0]!r}, which is not in the sweep ({', '.join(names)})")
     return dict(value)
 
 
@@ -418,11 +404,7 @@ def _execute(config: RunConfig) -> None:
 
     out = config.run_dir
     (out / "summary.json").unlink(missing_ok=True)
-    if (
-        config.checkpoint_every
-        and _same_run(config)
-        and latest_checkpoint(out / "checkpoints") is not None
-    ):
+    if config.checkpoint_every and _same_run(config) and latest_checkpoint(out / "checkpoints") is not None:
         resume_experiment(out, progress=False)
     else:
         run_experiment(config, progress=False)
@@ -535,9 +517,7 @@ class _Status:
 
     def update(self, name: str, record: dict[str, Any]) -> None:
         """Record one run's outcome and rewrite the file."""
-        self.index[name].update(
-            {k: record.get(k) for k in ("status", "wall_seconds", "error", "worker")}
-        )
+        self.index[name].update({k: record.get(k) for k in ("status", "wall_seconds", "error", "worker")})
         self.write()
 
     def write(self, finished: bool = False) -> None:
@@ -622,9 +602,7 @@ def _run_all(
         ): c
         for c in todo
     }
-    bar = tqdm(
-        total=total, initial=total - len(todo), unit="run", desc="sweep", disable=not progress
-    )
+    bar = tqdm(total=total, initial=total - len(todo), unit="run", desc="sweep", disable=not progress)
     failed = 0
     try:
         for future in as_completed(futures):

@@ -77,9 +77,7 @@ def test_license_ships_with_the_numbers():
 def test_forward_kinematics_matches_independent_chain():
     arm = load_right_arm()
     rng = np.random.default_rng(3)
-    poses = np.vstack(
-        [np.zeros(7), arm.lower, arm.upper, rng.uniform(arm.lower, arm.upper, (20, 7))]
-    )
+    poses = np.vstack([np.zeros(7), arm.lower, arm.upper, rng.uniform(arm.lower, arm.upper, (20, 7))])
     batched = arm.forward_kinematics(poses)
     for q, tip in zip(poses, batched, strict=True):
         np.testing.assert_allclose(tip, reference_tip(q), atol=1e-12)
@@ -90,9 +88,7 @@ def test_jacobian_matches_finite_differences(env: YumiTable):
     q = np.random.default_rng(4).uniform(env.arm.lower, env.arm.upper, 7)
     jac, tip = env.jacobian(q)
     eps = 1e-6
-    numeric = np.stack(
-        [(env.forward_kinematics(q + eps * e) - tip) / eps for e in np.eye(7)], axis=1
-    )
+    numeric = np.stack([(env.forward_kinematics(q + eps * e) - tip) / eps for e in np.eye(7)], axis=1)
     np.testing.assert_allclose(jac, numeric, atol=1e-5)
 
 

@@ -48,9 +48,10 @@ def test_procedure_executes_as_concatenation_of_its_parts():
     procedure = (("a", np.array([0.21, 0.2])), ("b", np.array([0.8, 0.79])))
     policy = procedure_policy(memory, procedure, gamma=1.2, candidates=10, max_part=2)
     assert policy.tolist() == [[0.1], [0.2], [0.7]]
-    assert procedure_policy(
-        memory, (("b", np.zeros(2)), ("b", np.ones(2))), 1.2, 10, 2
-    ).tolist() == [[0.7], [0.7]]
+    assert procedure_policy(memory, (("b", np.zeros(2)), ("b", np.ones(2))), 1.2, 10, 2).tolist() == [
+        [0.7],
+        [0.7],
+    ]
     empty = EpisodicMemory(Box("p", [0], [1]), spaces, max_policy_length=4)
     assert procedure_policy(empty, procedure, 1.2, 10, 2) is None
 
@@ -68,9 +69,7 @@ def test_procedure_memory_finds_procedures_by_reached_outcome():
 
 
 def test_policy_teacher_demonstration_reproduces_its_outcome(yumi):
-    learner = make_learner(
-        "sgim-acts", yumi, seed=0, params={"teacher_noise": 0.0, "n_demonstrations": 10}
-    )
+    learner = make_learner("sgim-acts", yumi, seed=0, params={"teacher_noise": 0.0, "n_demonstrations": 10})
     teacher = learner.strategies["policy-teacher"]
     assert isinstance(teacher, PolicyTeacher) and teacher.available_for("sound2")
     demos, _ = teacher.demonstrations("object1")

@@ -72,7 +72,7 @@ class Environment(ABC):
         """
         return test_set
 
-    def begin_episode(self) -> None:  # noqa: B027 - an optional hook, deliberately empty
+    def begin_episode(self) -> None:  # noqa: B027 (an optional hook, empty on purpose)
         """Mark the start of an episode (outcomes are measured from here). Default: nothing."""
 
     def observe(self) -> Outcomes:

@@ -18,9 +18,7 @@ def validate_outcomes(env: Environment, outcomes: object) -> Outcomes:
         EnvironmentFailure: naming the subspace and what is wrong with it.
     """
     if not isinstance(outcomes, dict):
-        raise EnvironmentFailure(
-            f"execute() must return a dict of outcomes, got {type(outcomes).__name__}"
-        )
+        raise EnvironmentFailure(f"execute() must return a dict of outcomes, got {type(outcomes).__name__}")
     spaces = env.outcome_spaces
     for name, value in outcomes.items():
         space = spaces.get(name)
@@ -33,9 +31,7 @@ def validate_outcomes(env: Environment, outcomes: object) -> Outcomes:
         except (TypeError, ValueError):
             raise EnvironmentFailure(f"outcome {name!r} is not numeric: {value!r:.80}") from None
         if arr.shape != (space.dim,):
-            raise EnvironmentFailure(
-                f"outcome {name!r} has shape {arr.shape}, expected ({space.dim},)"
-            )
+            raise EnvironmentFailure(f"outcome {name!r} has shape {arr.shape}, expected ({space.dim},)")
         if not np.isfinite(arr).all():
             raise EnvironmentFailure(f"outcome {name!r} contains NaN or infinity: {arr.tolist()}")
     return outcomes
@@ -64,9 +60,7 @@ def _check_test_goals(env: Environment) -> None:
         if space is None:
             raise EnvironmentFailure(f"test set {name!r} names no known outcome subspace")
         if arr.ndim != 2 or arr.shape[1] != space.dim or arr.shape[0] == 0:
-            raise EnvironmentFailure(
-                f"test goals for {name!r} have shape {arr.shape}, want (n, {space.dim})"
-            )
+            raise EnvironmentFailure(f"test goals for {name!r} have shape {arr.shape}, want (n, {space.dim})")
         if not np.isfinite(arr).all():
             raise EnvironmentFailure(f"test goals for {name!r} contain NaN or infinity")
     if not _same_goals(goals, env.test_goals()):

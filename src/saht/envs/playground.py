@@ -98,18 +98,22 @@ def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) 
     return d1 * d2 < 0 and d3 * d4 < 0
 
 
-def segment_distance(a: Sequence[float], b: Sequence[float],
-                     c: Sequence[float], d: Sequence[float]) -> float:
+def segment_distance(a: Sequence[float], b: Sequence[float], c: Sequence[float], d: Sequence[float]) -> float:
     """Euclidean distance between the segments [a, b] and [c, d] (0 if they cross)."""
     a, b, c, d = (np.asarray(v, dtype=float) for v in (a, b, c, d))
     if _segments_cross(a, b, c, d):
         return 0.0
-    return min(_point_segment_distance(a, c, d), _point_segment_distance(b, c, d),
-               _point_segment_distance(c, a, b), _point_segment_distance(d, a, b))
+    return min(
+        _point_segment_distance(a, c, d),
+        _point_segment_distance(b, c, d),
+        _point_segment_distance(c, a, b),
+        _point_segment_distance(d, a, b),
+    )
 
 
-def drive_policy(position: Sequence[float], heading: float,
-                 target: Sequence[float]) -> tuple[np.ndarray, float]:
+def drive_policy(
+    position: Sequence[float], heading: float, target: Sequence[float]
+) -> tuple[np.ndarray, float]:
     """A complex policy driving the robot straight from ``position`` to ``target``.
 
     The first primitive turns towards the target (or away from it, to drive backwards, when that
@@ -199,8 +203,9 @@ class Playground(Environment):
         self.object_mass = _positive("object_mass", object_mass)
         self.floor_friction = _positive("floor_friction", floor_friction)
         self.move_threshold = _positive("move_threshold", move_threshold)
-        self.robot_start_heading = _number("robot_start_heading", robot_start_heading,
-                                           -math.inf, strict=False)
+        self.robot_start_heading = _number(
+            "robot_start_heading", robot_start_heading, -math.inf, strict=False
+        )
         self.robot_start = self._free_start("robot_start", robot_start, ROBOT_RADIUS)
         self.object1_start = self._free_start("object1_start", object1_start, OBJECT_RADIUS)
         self.object2_start = self._free_start("object2_start", object2_start, OBJECT_RADIUS)
@@ -208,8 +213,7 @@ class Playground(Environment):
         self._check_no_overlap()
         self.policy_space = Box("wheels", [-1.0, -1.0], [1.0, 1.0], ("w_r", "w_t"))
         self.outcome_spaces = {
-            name: Box(name, [-1.0, -1.0], [1.0, 1.0], ("x", "y"))
-            for name in ("robot", "object1", "object2")
+            name: Box(name, [-1.0, -1.0], [1.0, 1.0], ("x", "y")) for name in ("robot", "object1", "object2")
         }
         self.outcome_spaces["reward"] = Box("reward", [0.0], [1.0], ("v",))
         self._rng = np.random.default_rng()
@@ -235,19 +239,20 @@ class Playground(Environment):
         return points
 
     def _check_no_overlap(self) -> None:
-        bodies = {"robot_start": (self.robot_start, ROBOT_RADIUS),
-                  "object1_start": (self.object1_start, OBJECT_RADIUS),
-                  "object2_start": (self.object2_start, OBJECT_RADIUS)}
+        bodies = {
+            "robot_start": (self.robot_start, ROBOT_RADIUS),
+            "object1_start": (self.object1_start, OBJECT_RADIUS),
+            "object2_start": (self.object2_start, OBJECT_RADIUS),
+        }
         names = list(bodies)
         for i, first in enumerate(names):
-            for second in names[i + 1:]:
+            for second in names[i + 1 :]:
                 (p, r), (q, s) = bodies[first], bodies[second]
                 if math.dist(p, q) < r + s - _TOLERANCE:
                     raise ValueError(f"{first} {p} and {second} {q} overlap")
 
     # ------------------------------------------------------------------- geometry
-    def is_free(self, point: Sequence[float], radius: float = ROBOT_RADIUS,
-                margin: float = 0.0) -> bool:
+    def is_free(self, point: Sequence[float], radius: float = ROBOT_RADIUS, margin: float = 0.0) -> bool:
         """Whether a disc of ``radius`` centred at ``point`` fits between the walls (+ margin)."""
         x, y = float(point[0]), float(point[1])
         limit = ARENA_HALF_WIDTH - radius - margin
@@ -256,8 +261,7 @@ class Playground(Environment):
         wall_distance = _point_segment_distance(np.array([x, y]), *_INNER_WALL_ARRAYS)
         return wall_distance >= WALL_THICKNESS / 2 + radius + margin
 
-    def segment_blocked(self, a: Sequence[float], b: Sequence[float],
-                        radius: float = ROBOT_RADIUS) -> bool:
+    def segment_blocked(self, a: Sequence[float], b: Sequence[float], radius: float = ROBOT_RADIUS) -> bool:
         """Whether a disc of ``radius`` moving straight from ``a`` to ``b`` hits a wall.
 
         Purely geometric (no physics, objects ignored): the move is blocked when its end points
@@ -298,8 +302,7 @@ class Playground(Environment):
     def _add_walls(space: pymunk.Space) -> None:
         half, edge = WALL_THICKNESS / 2, ARENA_HALF_WIDTH + WALL_THICKNESS / 2
         corners = [(-edge, -edge), (edge, -edge), (edge, edge), (-edge, edge)]
-        walls = [pymunk.Segment(space.static_body, corners[i - 1], corners[i], half)
-                 for i in range(4)]
+        walls = [pymunk.Segment(space.static_body, corners[i - 1], corners[i], half) for i in range(4)]
         walls.append(pymunk.Segment(space.static_body, *INNER_WALL, half))
         for wall in walls:
             wall.friction = _WALL_FRICTION
@@ -327,8 +330,7 @@ class Playground(Environment):
         """
         self.robot_heading = wrap_angle(self.robot_heading + float(wheels[0]) * MAX_ROTATION)
         speed = float(wheels[1]) * MAX_TRANSLATION / PRIMITIVE_DURATION
-        self._command = (speed * math.cos(self.robot_heading),
-                         speed * math.sin(self.robot_heading))
+        self._command = (speed * math.cos(self.robot_heading), speed * math.sin(self.robot_heading))
         self._robot.velocity = self._command
         dt = PRIMITIVE_DURATION / self.physics_steps
         for _ in range(self.physics_steps):
@@ -410,16 +412,20 @@ class Playground(Environment):
         return {
             "robot": self._sample(rng, ROBOT_RADIUS, 0.02, lambda p: True),
             "robot-behind-obstacle": self._sample(
-                rng, ROBOT_RADIUS, 0.02,
-                lambda p: p[0] * far > 0 and math.dist(p, start) > MAX_TRANSLATION
-                and self.segment_blocked(start, p)),
-            "object1": self._sample(rng, OBJECT_RADIUS, 2 * ROBOT_RADIUS,
-                                    lambda p: p[0] * side > 0),
+                rng,
+                ROBOT_RADIUS,
+                0.02,
+                lambda p: (
+                    p[0] * far > 0
+                    and math.dist(p, start) > MAX_TRANSLATION
+                    and self.segment_blocked(start, p)
+                ),
+            ),
+            "object1": self._sample(rng, OBJECT_RADIUS, 2 * ROBOT_RADIUS, lambda p: p[0] * side > 0),
             "reward": reward,
         }
 
-    def _sample(self, rng: np.random.Generator, radius: float, margin: float,
-                accept) -> np.ndarray:
+    def _sample(self, rng: np.random.Generator, radius: float, margin: float, accept) -> np.ndarray:
         """``n_test_goals`` points uniform in the free arena (for ``radius`` + ``margin``)."""
         goals: list[np.ndarray] = []
         while len(goals) < self.n_test_goals:
@@ -459,8 +465,9 @@ class Playground(Environment):
         return np.concatenate(policies)
 
 
-def _circle_waypoints(start: np.ndarray, centre: np.ndarray, direction: np.ndarray,
-                      radius: float) -> list[np.ndarray]:
+def _circle_waypoints(
+    start: np.ndarray, centre: np.ndarray, direction: np.ndarray, radius: float
+) -> list[np.ndarray]:
     """Points around a circle (chords of ≤ 45°) from ``start``'s side to the ``direction`` side."""
     begin = math.atan2(*(start - centre)[::-1])
     end = math.atan2(direction[1], direction[0])

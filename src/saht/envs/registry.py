@@ -61,8 +61,7 @@ def env_spec(name: str) -> EnvSpec:
     """The spec of a registered environment, or a ConfigError listing valid names."""
     if not isinstance(name, str):
         raise ConfigError(
-            f"an environment name must be a string, got {name!r}; "
-            f"valid: {', '.join(sorted(_REGISTRY))}"
+            f"an environment name must be a string, got {name!r}; valid: {', '.join(sorted(_REGISTRY))}"
         )
     if name not in _REGISTRY:
         raise _unknown("environment", name, sorted(_REGISTRY))

@@ -134,9 +134,7 @@ class SimpleArm(Environment):
     def forward(self, angles: np.ndarray) -> np.ndarray:
         """Noise-free hand position(s) for joint angles of shape ``(n_joints,)`` or ``(m, n)``."""
         cumulative = np.cumsum(angles, axis=-1)
-        return np.stack(
-            [np.cos(cumulative) @ self.lengths, np.sin(cumulative) @ self.lengths], axis=-1
-        )
+        return np.stack([np.cos(cumulative) @ self.lengths, np.sin(cumulative) @ self.lengths], axis=-1)
 
     def execute(self, primitive: np.ndarray) -> Outcomes:
         """Move to the posture ``primitive`` and observe the noisy hand position."""

@@ -82,9 +82,7 @@ class WorldState:
 def _reach_map(
     start_joints: tuple[float, ...], low: tuple[float, ...], high: tuple[float, ...], spacing: float
 ) -> ReachMap:
-    return build_reach_map(
-        load_right_arm(), np.array(start_joints), np.array(low), np.array(high), spacing
-    )
+    return build_reach_map(load_right_arm(), np.array(start_joints), np.array(low), np.array(high), spacing)
 
 
 def _pair(value: tuple[float, float], name: str) -> tuple[float, ...]:
@@ -328,9 +326,7 @@ class YumiTable(Environment):
         return self._state.objects.copy()
 
     # ----------------------------------------------------------------- dynamics
-    def tip_path(
-        self, state: WorldState, primitive: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray | None]:
+    def tip_path(self, state: WorldState, primitive: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """The tip path ``(n_steps, 3)`` (and joints, with DLS tracking) of a primitive from ``state``.
 
         The DMP path is kept in the workspace box and above the table, then tracked: the tip goes
@@ -360,9 +356,7 @@ class YumiTable(Environment):
         space = self.policy_space
         primitive = np.asarray(primitive, dtype=float)
         if primitive.shape != (space.dim,) or not np.isfinite(primitive).all():
-            raise ValueError(
-                f"a primitive must be {space.dim} finite numbers, got shape {primitive.shape}"
-            )
+            raise ValueError(f"a primitive must be {space.dim} finite numbers, got shape {primitive.shape}")
         primitive = np.clip(primitive, space.low, space.high)
         if rng is not None and self.noise > 0:
             primitive = primitive.copy()
@@ -407,9 +401,7 @@ class YumiTable(Environment):
             out["sound2"] = self.sounds.sound2(state.objects[0], state.objects[1])
         return out
 
-    def run(
-        self, policy: np.ndarray, state: WorldState | None = None
-    ) -> tuple[WorldState, list[Outcomes]]:
+    def run(self, policy: np.ndarray, state: WorldState | None = None) -> tuple[WorldState, list[Outcomes]]:
         """Run a complex policy ``(n, 12)`` noise-free from ``state`` (default: a fresh reset).
 
         Does not touch the environment's own state.
@@ -460,10 +452,7 @@ class YumiTable(Environment):
             rng = np.random.default_rng(self.test_set_seed)
             self._test_goals = {
                 name: np.array(
-                    [
-                        outcome
-                        for _, outcome in self.solver.policy_solutions(name, self.n_test_goals, rng)
-                    ]
+                    [outcome for _, outcome in self.solver.policy_solutions(name, self.n_test_goals, rng)]
                 )
                 for name in SUBSPACES
             }
@@ -475,9 +464,7 @@ class YumiTable(Environment):
         """Subspaces for which the environment can build policy and procedural teachers."""
         return {"policy": SUBSPACES, "procedure": ("object1", "object2", "sound1", "sound2")}
 
-    def policy_demonstrations(
-        self, subspace: str, n: int, seed: int
-    ) -> list[tuple[np.ndarray, np.ndarray]]:
+    def policy_demonstrations(self, subspace: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
         """A policy teacher's demonstrations: ``n`` pairs (policy ``(k, 12)``, reached outcome).
 
         Goals are drawn uniformly in the subspace (seeded by ``seed``); the solver's policy for a
@@ -508,9 +495,7 @@ class YumiTable(Environment):
     def _check_subspace(self, subspace: str, kind: str) -> None:
         valid = self.teacher_subspaces[kind]
         if subspace not in valid:
-            raise ValueError(
-                f"no {kind} teacher for subspace {subspace!r}; valid: {', '.join(valid)}"
-            )
+            raise ValueError(f"no {kind} teacher for subspace {subspace!r}; valid: {', '.join(valid)}")
 
 
 register(

@@ -1,8 +1,8 @@
 """Learners: the SGIM-SAHT episode loop and its named configurations (SPEC §6)."""
 
-from saht.learners import configurations as _configurations  # noqa: F401 - registers learners
-from saht.learners import chime as _chime  # noqa: F401 - registers chime
-from saht.learners import sgim as _sgim  # noqa: F401 - registers sgim-acts, im-pb, sgim-pb
+from saht.learners import configurations as _configurations  # noqa: F401 (registers learners)
+from saht.learners import chime as _chime  # noqa: F401 (registers chime)
+from saht.learners import sgim as _sgim  # noqa: F401 (registers the SGIM family)
 from saht.learners.base import EpisodeLog, Learner, LearnerParams, NoGoals, UniformGoals
 from saht.learners.registry import (
     LearnerSpec,

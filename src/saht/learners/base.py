@@ -180,13 +180,22 @@ class EpisodeLog:
             self.procedures.append(label)
         return self._procedure_ids[label]
 
-    _COLUMNS = ("goal_subspace", "strategy", "policy_length", "procedure", "competence", "mode",
-                "failed")
+    _COLUMNS = (
+        "goal_subspace",
+        "strategy",
+        "policy_length",
+        "procedure",
+        "competence",
+        "mode",
+        "failed",
+    )
 
     def state(self) -> dict:
         """Every column and the procedure labels (for checkpoints)."""
-        return {"procedures": list(self.procedures),
-                **{name: getattr(self, name).state() for name in self._COLUMNS}}
+        return {
+            "procedures": list(self.procedures),
+            **{name: getattr(self, name).state() for name in self._COLUMNS},
+        }
 
     def load_state(self, state: dict) -> None:
         """Restore :meth:`state`."""
@@ -197,8 +206,9 @@ class EpisodeLog:
         for name in self._COLUMNS:
             getattr(self, name).load_state(state[name])
 
-    def append(self, selection: Selection, length: int, procedure: str | None, comp: float,
-               failed: bool) -> None:
+    def append(
+        self, selection: Selection, length: int, procedure: str | None, comp: float, failed: bool
+    ) -> None:
         """Record one episode."""
         self.goal_subspace.append(-1 if selection.subspace is None else self._sub_ids[selection.subspace])
         self.strategy.append(self._strat_ids[selection.strategy])
@@ -225,7 +235,7 @@ class Learner:
         self,
         env: Environment,
         strategies: Sequence[Strategy],
-        goals,  # noqa: ANN001 - Callable[[Learner], GoalSource]
+        goals,
         params: LearnerParams | None = None,
         seed: int = 0,
         name: str = "learner",
@@ -243,9 +253,7 @@ class Learner:
         self.strategies = {s.name: s for s in strategies}
         for strategy in strategies:
             strategy.bind(self)
-        self.memory = EpisodicMemory(
-            env.policy_space, env.outcome_spaces, self.longest_policy()
-        )
+        self.memory = EpisodicMemory(env.policy_space, env.outcome_spaces, self.longest_policy())
         self.goals: GoalSource = goals(self)
         self.log = EpisodeLog(env.subspace_names, list(self.strategies))
         self.episode = 0
@@ -305,7 +313,7 @@ class Learner:
             return [validate_outcomes(env, env.execute(primitive)) for primitive in policy]
         except EnvironmentFailure:
             raise
-        except Exception as err:  # noqa: BLE001 - a user's environment may raise anything
+        except Exception as err:
             raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
 
     def execute_sequence(self, sequence: FeatureSequence) -> list[Outcomes]:
@@ -322,8 +330,9 @@ class Learner:
         a run resumed at a reset gives the same bits as an uninterrupted one."""
         return (self._env_seed + episode) % 2**63
 
-    def _record_failure(self, selection: Selection, sequence: FeatureSequence,
-                        failure: EnvironmentFailure) -> None:
+    def _record_failure(
+        self, selection: Selection, sequence: FeatureSequence, failure: EnvironmentFailure
+    ) -> None:
         self.failed_episodes += 1
         self.last_failure = str(failure)
         self._needs_reset = True
@@ -366,11 +375,11 @@ class Learner:
         if selection.subspace is None:
             return float("nan")
         space = self.env.outcome_spaces[selection.subspace]
-        return competence(space, selection.goal, outcomes.get(selection.subspace), length,
-                          self.params.gamma)
+        return competence(space, selection.goal, outcomes.get(selection.subspace), length, self.params.gamma)
 
-    def after_store(self, selection: Selection, sequence: FeatureSequence,
-                    prefix_outcomes: list[Outcomes]) -> None:
+    def after_store(
+        self, selection: Selection, sequence: FeatureSequence, prefix_outcomes: list[Outcomes]
+    ) -> None:
         """Called after an episode is stored (e.g. to store procedures). Default: nothing."""
 
     @staticmethod

@@ -35,8 +35,7 @@ def interest_map_over(learner: Learner) -> InterestMap:
     """An interest map R over the environment's outcome subspaces and the learner's strategies."""
     strategies = [s for s in learner.strategies.values() if s.needs_goal]
     available = {
-        name: [s.name for s in strategies if s.available_for(name)]
-        for name in learner.env.outcome_spaces
+        name: [s.name for s in strategies if s.available_for(name)] for name in learner.env.outcome_spaces
     }
     return InterestMap(
         learner.env.outcome_spaces,
@@ -49,9 +48,7 @@ def interest_map_over(learner: Learner) -> InterestMap:
 
 def build_random(env: Environment, params: LearnerParams, seed: int) -> Learner:
     """``random``: motor babbling, random policies only."""
-    return Learner(
-        env, [RandomPolicyExploration()], lambda _: NoGoals("random"), params, seed, name="random"
-    )
+    return Learner(env, [RandomPolicyExploration()], lambda _: NoGoals("random"), params, seed, name="random")
 
 
 def build_random_goal(env: Environment, params: LearnerParams, seed: int) -> Learner:
@@ -68,9 +65,7 @@ def build_random_goal(env: Environment, params: LearnerParams, seed: int) -> Lea
 
 def build_sagg_riac(env: Environment, params: LearnerParams, seed: int) -> Learner:
     """``sagg-riac``: autonomous policy exploration with goals chosen by an interest map."""
-    return Learner(
-        env, [AutonomousPolicyExploration()], interest_map_over, params, seed, name="sagg-riac"
-    )
+    return Learner(env, [AutonomousPolicyExploration()], interest_map_over, params, seed, name="sagg-riac")
 
 
 register_learner(

@@ -113,16 +113,13 @@ def resolve_params(name: str, overrides: dict[str, Any] | None = None) -> Learne
     for key, value in (overrides or {}).items():
         if not isinstance(key, str) or key not in spec.parameters:
             raise ConfigError(
-                f"unknown parameter {key!r} for learner {name!r}; "
-                f"valid: {', '.join(spec.parameters)}"
+                f"unknown parameter {key!r} for learner {name!r}; valid: {', '.join(spec.parameters)}"
             )
         values[key] = _coerce(key, value, getattr(base, key))
     return LearnerParams(**values)
 
 
-def make_learner(
-    name: str, env: Environment, seed: int = 0, params: dict[str, Any] | None = None
-) -> Learner:
+def make_learner(name: str, env: Environment, seed: int = 0, params: dict[str, Any] | None = None) -> Learner:
     """Build the registered learner ``name`` on ``env`` with the given seed and parameters.
 
     Raises:
@@ -134,8 +131,7 @@ def make_learner(
     for capability in spec.requires:
         if not _env_has(env, capability):
             raise ConfigError(
-                f"learner {name!r} needs an environment with {capability}; "
-                f"{type(env).__name__} has none"
+                f"learner {name!r} needs an environment with {capability}; {type(env).__name__} has none"
             )
     return spec.build(env, resolved, int(seed))
 

@@ -106,8 +106,7 @@ register_learner(
     LearnerSpec(
         "im-pb",
         build_im_pb,
-        "IM-PB: intrinsically motivated procedure babbling, autonomous policy and procedural "
-        "exploration",
+        "IM-PB: intrinsically motivated procedure babbling, autonomous policy and procedural exploration",
         defaults=SGIM_PB_DEFAULTS,
         parameters=POLICY_EXPLORATION + INTEREST + PROCEDURES,
     )

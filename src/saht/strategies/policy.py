@@ -61,9 +61,7 @@ class AutonomousPolicyExploration(Strategy):
         if len(dist) == 0:
             return self._random()
         mean_distance = float(dist[: params.random_neighbours].mean())
-        if learner.rng.random() < random_probability(
-            mean_distance, params.random_error, params.random_scale
-        ):
+        if learner.rng.random() < random_probability(mean_distance, params.random_error, params.random_scale):
             return self._random()
         n = params.candidates if params.gamma != 1.0 else 1
         point, _ = memory.choose_point(subspace, dist[:n], idx[:n], params.gamma)

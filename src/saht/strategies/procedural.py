@@ -64,7 +64,5 @@ class AutonomousProcedureExploration(Strategy):
         parts = []
         for name, outcome in procedure:
             space = spaces[name]
-            parts.append(
-                (name, space.clip(outcome + noise * space.range * rng.standard_normal(space.dim)))
-            )
+            parts.append((name, space.clip(outcome + noise * space.range * rng.standard_normal(space.dim))))
         return (parts[0], parts[1])

@@ -107,8 +107,6 @@ def build_reach_map(
         low, coarse_nodes[-1, -1, -1], 2 * spacing, tip.reshape(*shape, 3), q.reshape(*shape, -1)
     )
     flat = nodes.reshape(-1, 3)
-    q, tip = chain.solve_ik(
-        flat, coarse.joints_at(flat), iterations=fine_iterations, damping=damping
-    )
+    q, tip = chain.solve_ik(flat, coarse.joints_at(flat), iterations=fine_iterations, damping=damping)
     shape = nodes.shape[:3]
     return ReachMap(low, nodes[-1, -1, -1], spacing, tip.reshape(*shape, 3), q.reshape(*shape, -1))

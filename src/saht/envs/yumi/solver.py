@@ -138,14 +138,10 @@ class YumiSolver:
     def touch(self, xy: np.ndarray, state: WorldState | None = None) -> Solution | None:
         """1-primitive policy touching the table at ``xy`` from ``state`` (default: reset)."""
         state = self.env.start_state() if state is None else state
-        best = self._corrected(
-            self.touch_primitive, np.asarray(xy, float), state, lambda s: s.last_touch
-        )
+        best = self._corrected(self.touch_primitive, np.asarray(xy, float), state, lambda s: s.last_touch)
         return None if best is None else self._finish([best[1]], state)
 
-    def move_object(
-        self, index: int, target: np.ndarray, state: WorldState | None = None
-    ) -> Solution | None:
+    def move_object(self, index: int, target: np.ndarray, state: WorldState | None = None) -> Solution | None:
         """2-primitive policy (press, drag) putting object ``index`` (0 or 1) on ``target``."""
         state = self.env.start_state() if state is None else state
         target = np.asarray(target, dtype=float)
@@ -227,9 +223,7 @@ class YumiSolver:
         end, history = self.env.run(policy, state)
         return policy, end, history[-1]
 
-    def solve(
-        self, subspace: str, goal: np.ndarray, state: WorldState | None = None
-    ) -> Solution | None:
+    def solve(self, subspace: str, goal: np.ndarray, state: WorldState | None = None) -> Solution | None:
         """The solver's policy for ``goal`` in ``subspace``, run and measured, or ``None``."""
         goal = np.asarray(goal, dtype=float)
         if subspace == "touch":
@@ -293,9 +287,7 @@ class YumiSolver:
         return out
 
     # ----------------------------------------------------------------- procedures
-    def touch_touch(
-        self, index: int, target: np.ndarray
-    ) -> tuple[Procedure, np.ndarray, WorldState] | None:
+    def touch_touch(self, index: int, target: np.ndarray) -> tuple[Procedure, np.ndarray, WorldState] | None:
         """Procedure (touch the object, touch where its drag ends) moving object ``index``.
 
         Both touch policies are the solver's from a fresh reset; run one after the other, the

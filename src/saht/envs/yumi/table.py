@@ -107,9 +107,7 @@ def drag_objects(
         end = t + int(lifted.argmax()) if lifted.any() else n
         if state >= 0:
             other = objects[1 - state]
-            objects[state], blocked = _follow(
-                xy[t:end], offset, objects[state], other, radius, low, high
-            )
+            objects[state], blocked = _follow(xy[t:end], offset, objects[state], other, radius, low, high)
             state = SLIPPING if blocked else state
         if end == n:
             return objects, Holding(state, offset)
