@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from saht.models.hierarchy import ModelHierarchy, ModelRecord
-from saht.models.model import Model
+from saht.models.model import InverseResult, Model
 
 __all__ = ["PlannerParams", "ExecutionParams", "ObstacleMap", "Plan", "Planner", "Executor",
            "monitor_transition"]
@@ -451,23 +451,23 @@ class Executor:
         if inverse is None:
             return False
         start = self.state[spec.outcome].copy()
-        produced = self._produce(model, inverse.feature, controlled)
+        if not self._produce(model, inverse.feature, controlled):
+            return False
         after = self.state[spec.outcome]
         wanted = float(np.linalg.norm(target - start))
-        miss = float(np.linalg.norm(target - after))
-        if not produced:
-            return False
-        if spec.relative and wanted > 1e-9:
+        if spec.relative and wanted > 1e-9:  # at least failure_ratio of the way
             progress = float(np.dot(after - start, target - start)) / wanted
             if progress < self.params.failure_ratio * wanted:
                 return False
+        miss = float(np.linalg.norm(target - after))
         return miss <= max(self.params.goal_tolerance, (1 - self.params.failure_ratio) * wanted)
 
     def _wanted(self, model: Model, target: np.ndarray) -> np.ndarray:
         """The outcome y the model must produce to bring its space to ``target`` from now."""
         return target - self.state[model.spec.outcome] if model.spec.relative else target
 
-    def _inverse(self, model: Model, target: np.ndarray, controlled: frozenset[str]):
+    def _inverse(self, model: Model, target: np.ndarray,
+                 controlled: frozenset[str]) -> InverseResult | None:
         """The inverse model's solution for ``target``, first setting the contexts it needs
         when they are controllable (e.g. move the robot behind the object it must push)."""
         spec = model.spec
