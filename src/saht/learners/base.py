@@ -22,6 +22,7 @@ from saht.envs.checker import validate_outcomes
 from saht.errors import ConfigError, EnvironmentFailure
 from saht.interest import InterestConfig, Selection
 from saht.memory import EpisodicMemory, GrowingArray
+from saht.procedures import procedure_label
 from saht.strategies.base import FeatureSequence, Strategy
 
 if TYPE_CHECKING:
@@ -385,9 +386,7 @@ class Learner:
     @staticmethod
     def procedure_label(sequence: FeatureSequence) -> str | None:
         """``"object1+object2"`` for a procedure over those subspaces, None for none."""
-        if sequence.procedure is None:
-            return None
-        return "+".join(part[0] for part in sequence.procedure)
+        return None if sequence.procedure is None else procedure_label(sequence.procedure)
 
     # -- helpers for strategies and evaluation -------------------------------------------------
     def perturb(self, policy: np.ndarray) -> np.ndarray:
