@@ -370,6 +370,7 @@ class Executor:
         noise: Gaussian noise added to each primitive, as a fraction of each dimension's range
             (learning episodes; 0 in evaluation).
         params: the execution's numbers.
+        learning: False in evaluation: the models' caches are left untouched.
     """
 
     hierarchy: ModelHierarchy
@@ -381,6 +382,7 @@ class Executor:
     budget: int
     noise: float = 0.0
     params: ExecutionParams = field(default_factory=ExecutionParams)
+    learning: bool = True
     plans: list[Plan] = field(default_factory=list)
     used: int = 0
     _discs: dict[str, tuple[tuple[np.ndarray, float], ...]] = field(default_factory=dict)
@@ -474,16 +476,18 @@ class Executor:
         context = model.context_of(self.state)
         free = bool(spec.contexts) and all(
             self.hierarchy.controllable(c, controlled | {spec.outcome}) for c in spec.contexts)
+        learning = self.learning
         if not free:
-            return model.inverse(self._wanted(model, target), context)
-        wanted = model.inverse(self._wanted(model, target), context, free_context=True)
+            return model.inverse(self._wanted(model, target), context, learning=learning)
+        wanted = model.inverse(self._wanted(model, target), context, True, learning)
         if wanted is None:
             return None
         if float(np.linalg.norm(wanted.contexts - context)) <= self.params.context_tolerance:
             return wanted  # the current context will do
         if not self._set_contexts(model, wanted.contexts, controlled | {spec.outcome}):
             return None
-        return model.inverse(self._wanted(model, target), model.context_of(self.state))
+        return model.inverse(self._wanted(model, target), model.context_of(self.state),
+                             learning=learning)
 
     def _set_contexts(self, model: Model, contexts: np.ndarray, controlled: frozenset[str]) -> bool:
         """Reach the context values ``contexts`` (model coding), one context space at a time."""

@@ -75,6 +75,17 @@ def test_evaluation_attempts_closed_loop_without_learning(short_run):
     assert policy.ndim == 2 and len(policy) > 1  # a sequence, planned in a private copy
 
 
+def test_evaluating_does_not_change_learning():
+    def run(evaluate):
+        learner = make_learner("chime", saht.make("playground"), seed=2).learn(300)
+        if evaluate:
+            env = saht.make("playground")
+            Evaluator(env, {"robot": env.test_goals()["robot"][:5]}, seed=0).evaluate(learner)
+        return learner.learn(500).transitions.after["robot"].data.copy()
+
+    assert np.array_equal(run(True), run(False))
+
+
 def test_run_directory_and_report(tmp_path, capsys):
     from saht.experiment import RunConfig, run_experiment
     from saht.models.report import discovery, main

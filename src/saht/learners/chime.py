@@ -274,7 +274,8 @@ class ChimeLearner(Learner):
 
         digest = zlib.crc32(np.asarray(goal, dtype=float).tobytes())
         rng = np.random.default_rng([self.seed, self.episode, digest])
-        executor = strategy.executor(act, state[0], obstacles, rng, self.chime.eval_budget, 0.0)
+        executor = strategy.executor(act, state[0], obstacles, rng, self.chime.eval_budget, 0.0,
+                                     learning=False)
         if self.hierarchy.controllers(subspace):
             strategy.run(executor, subspace, goal)
         if not executed:

@@ -119,6 +119,19 @@ class InverseResult:
     error: float
 
 
+def _next_epoch(size: int) -> int:
+    """The size after ``size`` in the sequence 1, 2, 3, … growing by 10%."""
+    return max(size + 1, math.ceil(1.1 * size))
+
+
+def _epoch(n: int) -> int:
+    """The largest size ≤ n in the sequence 1, 2, 3, … growing by 10%."""
+    size = 1
+    while _next_epoch(size) <= n:
+        size = _next_epoch(size)
+    return size
+
+
 def quality(errors: np.ndarray, spread_weight: float = 0.1, sharpness: float = 20.0) -> float:
     """Model quality from normalised errors: clip((1 − e²)/exp(sharpness·e), 0, 1).
 
@@ -177,7 +190,7 @@ class Model:
             low = -1.0 if spec.relative else 0.0
             self._support = OccupancyGrid(np.full(self.dy, low), np.ones(self.dy),
                                           self.params.reach_tolerance / 1.5)
-        self._step, self._step_n = 0.0, 0
+        self._step, self._step_next = 0.0, 1
         self._cache_n = np.zeros(0)  # fits around data points, for the inverse model
         self._cache_b = np.zeros((0, self.dy))
         self._cache_a = np.zeros((0, self.dy, self.dx + self.dc))
@@ -298,14 +311,16 @@ class Model:
 
     @property
     def step_size(self) -> float:
-        """A typical large outcome step: the 90th percentile of |y| (relative coding),
-        recomputed when the data have grown by 10%."""
+        """A typical large outcome step: the 90th percentile of |y| (relative coding) over the
+        first n' data points, n' the largest of 1, 2, … growing by 10% that is ≤ the data size
+        (a function of the data only, whenever it is asked)."""
         n = len(self)
         if n == 0:
             return 0.0
-        if n >= 1.1 * self._step_n + 1:
-            self._step = float(np.quantile(np.linalg.norm(self._y.points, axis=1), 0.9))
-            self._step_n = n
+        if n >= self._step_next:
+            size = _epoch(n)
+            norms = np.linalg.norm(self._y.points[:size], axis=1)
+            self._step, self._step_next = float(np.quantile(norms, 0.9)), _next_epoch(size)
         return self._step
 
     # -- forward model -----------------------------------------------------------------------
@@ -321,22 +336,27 @@ class Model:
         fits = fit_local(points[idx], self._y.points[idx], z, self.params.ridge)
         return (fits, dist[:, -1]) if radius else fits
 
-    def _fits_at(self, idx: np.ndarray) -> tuple[LocalFit, np.ndarray]:
+    def _fits_at(self, idx: np.ndarray, store: bool = True) -> tuple[LocalFit, np.ndarray]:
         """The local fits around data points ``idx`` and their trust radii, cached: a fit is
-        refreshed once the data have grown by 10% since it was computed."""
+        refreshed once the data have grown by 10% since it was computed. With ``store=False``
+        (evaluation) fresh fits are not kept, so that evaluating never changes learning."""
         n = len(self)
         if len(self._cache_n) < n:
             self._grow_cache(n)
-        stale = idx[n > 1.1 * self._cache_n[idx]]
-        if len(stale):
-            stale = np.unique(stale)
-            fits, trust = self._neighbour_fits(self._z.points[stale], radius=True)
-            self._cache_b[stale], self._cache_a[stale] = fits.intercept, fits.slope
-            self._cache_r[stale], self._cache_t[stale] = fits.residual, trust
-            self._cache_n[stale] = n
-        fit = LocalFit(self._z.points[idx], self._cache_b[idx], self._cache_a[idx],
-                       self._cache_r[idx])
-        return fit, self._cache_t[idx]
+        fresh = n > 1.1 * self._cache_n[idx]
+        b, a = self._cache_b[idx], self._cache_a[idx]
+        r, t = self._cache_r[idx], self._cache_t[idx]
+        if fresh.any():
+            rows = np.unique(idx[fresh])
+            fits, trust = self._neighbour_fits(self._z.points[rows], radius=True)
+            where = np.searchsorted(rows, idx[fresh])
+            b[fresh], a[fresh] = fits.intercept[where], fits.slope[where]
+            r[fresh], t[fresh] = fits.residual[where], trust[where]
+            if store:
+                self._cache_b[rows], self._cache_a[rows] = fits.intercept, fits.slope
+                self._cache_r[rows], self._cache_t[rows] = fits.residual, trust
+                self._cache_n[rows] = n
+        return LocalFit(self._z.points[idx], b, a, r), t
 
     def _grow_cache(self, n: int) -> None:
         size = max(n, 2 * len(self._cache_n), 64)
@@ -425,8 +445,8 @@ class Model:
             return self._support.occupied(y)
         return self.distance_to_data(y) <= self.params.reach_tolerance
 
-    def inverse(self, y_goal: np.ndarray, context: np.ndarray,
-                free_context: bool = False) -> InverseResult | None:
+    def inverse(self, y_goal: np.ndarray, context: np.ndarray, free_context: bool = False,
+                learning: bool = True) -> InverseResult | None:
         """The feature x (and, when the context is free, the context c) that yields ``y_goal``.
 
         Among the ``inverse_neighbours`` data points nearest the wanted outcome (and the current
@@ -436,6 +456,8 @@ class Model:
         smallest fit residual plus remaining mismatch (plus ``context_cost`` × the context
         change, when the context is free). A wanted outcome beyond the reached ones (not
         :meth:`reachable`) is replaced by the nearest reached one.
+
+        ``learning=False`` (evaluation) leaves the model's caches untouched.
 
         Returns:
             None when the model has no data.
@@ -454,7 +476,7 @@ class Model:
             _, idx = self._yc.query(query[None, :], p.inverse_neighbours)
         idx = idx[0]
         z0 = self._z.points[idx]  # scaled inputs: the fits' slopes are per scaled unit
-        fits, trust = self._fits_at(idx)
+        fits, trust = self._fits_at(idx, store=learning)
         scale_x, scale_c = self._z_scale[: self.dx], self._z_scale[self.dx:]
         c_now = np.broadcast_to(context / scale_c, (len(idx), self.dc))
         target = y_goal - fits.intercept  # (m, dy)

@@ -51,11 +51,13 @@ class PlanningExploration(Strategy):
 
     def executor(self, act: Callable[[np.ndarray], dict[str, np.ndarray]],
                  state: dict[str, np.ndarray], obstacles: dict[str, ObstacleMap],
-                 rng: np.random.Generator, budget: int, noise: float) -> Executor:
-        """An executor over the learner's hierarchy and planner."""
+                 rng: np.random.Generator, budget: int, noise: float,
+                 learning: bool = True) -> Executor:
+        """An executor over the learner's hierarchy and planner (``learning=False``: an
+        evaluation attempt, which leaves the models untouched)."""
         learner = self.learner
         return Executor(learner.hierarchy, learner.planner, act, state, obstacles, rng, budget,
-                        noise, params=learner.chime.execution)
+                        noise, params=learner.chime.execution, learning=learning)
 
     def run(self, executor: Executor, subspace: str, goal: np.ndarray,
             record: ModelRecord | None = None) -> bool:
