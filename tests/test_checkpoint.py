@@ -44,6 +44,17 @@ def _saht(args, env=None):
     )
 
 
+def _wait_for_new_checkpoint(proc, directory, timeout=60.0):
+    """Wait until ``proc`` has written a checkpoint newer than the latest one now; False if it exited."""
+    before = latest_checkpoint(directory)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if latest_checkpoint(directory) != before:
+            return True
+        time.sleep(0.005)
+    return False
+
+
 def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
     reference = tmp_path / "reference"
     assert _saht([*RUN, "--out", str(reference)]).wait() == 0
@@ -60,8 +71,10 @@ def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
     kills = 1
     for _ in range(30):
         proc = _saht(["resume", str(run_dir), "--no-progress"])
-        if kills < 5:
-            time.sleep(rng.uniform(0.6, 1.6))
+        if kills < 5 and _wait_for_new_checkpoint(proc, run_dir / "checkpoints"):
+            # a random moment after this attempt has made progress: mid-episode, mid-evaluation or
+            # mid-checkpoint, wherever the process happens to be
+            time.sleep(rng.uniform(0.0, 0.15))
             if proc.poll() is None:
                 proc.send_signal(signal.SIGKILL)
                 kills += 1
