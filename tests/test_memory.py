@@ -89,3 +89,21 @@ def test_lazy_primitive_index_sees_old_and_new_policies():
     assert memory.nearest_primitives(np.array([0.69]), 1).tolist() == [[0.7]]
     memory.add(np.array([[0.5]]), [{}])
     assert memory.nearest_primitives(np.array([0.49]), 1).tolist() == [[0.5]]
+
+
+def test_batched_queries_are_exact_across_tree_and_buffer():
+    rng = np.random.default_rng(1)
+    index = NearestNeighbourIndex(3, min_buffer=64, max_buffer=2048, rebuild_factor=2.0)
+    index.extend(rng.random((500, 3)))
+    for _ in range(40):  # some points stay in the brute-force buffer
+        index.add(rng.random(3))
+    queries = rng.random((7, 3))
+    for k in (1, 10):
+        d, i = index.query_batch(queries, k)
+        full = np.linalg.norm(index.points[None] - queries[:, None], axis=2)
+        assert np.allclose(d, np.sort(full, axis=1)[:, :k])
+        assert np.allclose(np.take_along_axis(full, i, 1), d)
+        _, i1 = index.query_batch(queries[0], k)
+        assert np.array_equal(i1[0], i[0])
+        _, single = index.query(queries[0], k)
+        assert np.array_equal(single, i[0])

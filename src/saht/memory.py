@@ -162,10 +162,75 @@ class NearestNeighbourIndex:
         order = np.lexsort((idx, d2))
         return np.sqrt(d2[order]), idx[order]
 
+    def _query_one(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`query_batch` for a single point (1-D arithmetic, less overhead)."""
+        n, n_tree = len(self._points), self._n_tree
+        parts_d, parts_i = [], []
+        if n_tree:
+            d, i = self._tree.query(q, k=min(k, n_tree))
+            parts_d.append(np.atleast_1d(d))
+            parts_i.append(np.atleast_1d(i))
+        if n > n_tree:
+            diff = self._points._data[n_tree:n] - q
+            d = np.sqrt((diff * diff).sum(axis=1))
+            i = np.arange(n_tree, n)
+            if len(d) > k:
+                keep = np.argpartition(d, k - 1)[:k]
+                d, i = d[keep], i[keep]
+            parts_d.append(d)
+            parts_i.append(i)
+        d = np.concatenate(parts_d) if len(parts_d) > 1 else parts_d[0]
+        i = np.concatenate(parts_i) if len(parts_i) > 1 else parts_i[0]
+        order = np.argsort(d, kind="stable")[:k]
+        return d[order][None, :], i[order][None, :]
+
     def query_batch(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """``query`` for each row of ``queries``: arrays of shape (m, k') with k' = min(k, n)."""
-        results = [self.query(q, k) for q in np.asarray(queries, dtype=float)]
-        return np.array([r[0] for r in results]), np.array([r[1] for r in results])
+        """The ``k`` nearest points of each query row, nearest first (one vectorised pass).
+
+        Args:
+            queries: ``(m, dim)``.
+            k: neighbours wanted (fewer when the index holds fewer points).
+
+        Returns:
+            ``(distances, indices)``, both ``(m, k')`` with k' = min(k, len(self)). Equal
+            distances keep a fixed order (tree first, then the buffer), so results are
+            deterministic.
+        """
+        q = np.asarray(queries, dtype=float)
+        if q.ndim == 1:
+            q = q[None, :]
+        n, n_tree, m = len(self._points), self._n_tree, len(q)
+        k = min(k, n)
+        if k == 0:
+            return np.empty((m, 0)), np.empty((m, 0), dtype=np.intp)
+        if m == 1:
+            return self._query_one(q[0], k)
+        if n_tree:
+            kt = min(k, n_tree)
+            d, i = self._tree.query(q, k=kt)
+            if kt == 1:
+                d, i = d[:, None], i[:, None]
+            if n == n_tree:
+                return d, i
+        buffer = self._points._data[n_tree:n]
+        sq = np.einsum("nd,nd->n", buffer, buffer)
+        d2 = (q * q).sum(axis=1)[:, None] - 2.0 * (q @ buffer.T) + sq[None, :]
+        buffer_d = np.sqrt(np.maximum(d2, 0.0))
+        buffer_i = np.broadcast_to(np.arange(n_tree, n), buffer_d.shape)
+        if n_tree:
+            d, i = np.concatenate((d, buffer_d), axis=1), np.concatenate((i, buffer_i), axis=1)
+        else:
+            d, i = buffer_d, buffer_i
+        if k == 1:
+            j = np.argmin(d, axis=1)
+            rows1 = np.arange(m)
+            return d[rows1, j][:, None], i[rows1, j][:, None]
+        rows = np.arange(m)[:, None]
+        if d.shape[1] > k:
+            part = np.argpartition(d, k - 1, axis=1)[:, :k]
+            d, i = d[rows, part], i[rows, part]
+        order = np.argsort(d, axis=1, kind="stable")
+        return d[rows, order], i[rows, order]
 
 
 class PolicyIndex:

@@ -1,4 +1,4 @@
-"""CHIME's models (SPEC §5): local linear regression, the batched index, model competence, the
+"""CHIME's models (SPEC §5): local linear regression, model competence, the
 forward and inverse models, and the hierarchy H's creation rules."""
 
 from __future__ import annotations
@@ -8,7 +8,6 @@ import pytest
 
 import saht
 from saht.models import (
-    BatchIndex,
     ModelHierarchy,
     ModelSpec,
     Observer,
@@ -52,22 +51,6 @@ def test_local_linear_fit_is_exact_on_linear_data():
     assert np.allclose(fit.intercept, centre @ a.T + b, atol=1e-8)
     assert np.allclose(fit.slope, np.broadcast_to(a, (5, 2, 3)), atol=1e-6)
     assert np.all(fit.residual < 1e-8)
-
-
-def test_batch_index_is_exact_across_tree_and_buffer():
-    rng = np.random.default_rng(1)
-    index = BatchIndex(3)
-    index.extend(rng.random((500, 3)))
-    for _ in range(40):  # some points stay in the brute-force buffer
-        index.add(rng.random(3))
-    queries = rng.random((7, 3))
-    for k in (1, 10):
-        d, i = index.query(queries, k)
-        full = np.linalg.norm(index.points[None] - queries[:, None], axis=2)
-        assert np.allclose(d, np.sort(full, axis=1)[:, :k])
-        assert np.allclose(np.take_along_axis(full, i, 1), d)
-        _, i1 = index.query(queries[0], k)
-        assert np.array_equal(i1[0], i[0])
 
 
 def test_occupancy_grid_marks_neighbourhoods():

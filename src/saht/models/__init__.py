@@ -1,14 +1,12 @@
 """CHIME's models: local linear regression, models M(Ω_i → O_j | C), the hierarchy H (SPEC §5)."""
 
 from saht.models.hierarchy import HierarchyParams, ModelHierarchy, ModelRecord, default_coding
-from saht.models.index import BatchIndex
 from saht.models.model import InverseResult, Model, ModelParams, ModelSpec, quality, same_kind
 from saht.models.observation import HEADING, Observer, TransitionLog
 from saht.models.regression import LocalFit, fit_local, predict_local
 
 __all__ = [
     "HEADING",
-    "BatchIndex",
     "HierarchyParams",
     "InverseResult",
     "LocalFit",

@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from saht.memory import GrowingArray
-from saht.models.index import BatchIndex, OccupancyGrid
+from saht.memory import NearestNeighbourIndex
+from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
 from saht.models.regression import LocalFit, fit_local
 from saht.spaces import Box
@@ -180,10 +181,10 @@ class Model:
         self.dc = sum(spaces[c].dim for c in spec.contexts)
         self.dy = self.outcome_space.dim
         self._n_log = 0
-        self._z = BatchIndex(self.dx + self.dc)
-        self._y = BatchIndex(self.dy)
-        self._yc = BatchIndex(self.dy + self.dc)
-        self._after = BatchIndex(self.dy)
+        self._z = _model_index(self.dx + self.dc)
+        self._y = _model_index(self.dy)
+        self._yc = _model_index(self.dy + self.dc)
+        self._after = _model_index(self.dy)
         self._event = GrowingArray((), dtype=bool)
         self._support = None
         if self.dy <= 2:  # reachability in constant time for low-dimensional outcomes
@@ -329,7 +330,7 @@ class Model:
         """Local linear fits around scaled inputs ``z`` (and, with ``radius``, the distance to
         each one's farthest neighbour: the region where its fit can be trusted)."""
         k = self.params.forward_neighbours + (1 if exclude_self else 0)
-        dist, idx = self._z.query(z, k)
+        dist, idx = self._z.query_batch(z, k)
         if exclude_self and idx.shape[1] > 1:
             dist, idx = dist[:, 1:], idx[:, 1:]
         points = self._z.points
@@ -427,13 +428,13 @@ class Model:
         data points whose outcome ended nearest ``goal`` (so that it follows learning there)."""
         if len(self) < self.params.min_points:
             return 0.0
-        _, idx = self._after.query(goal[None, :], 4 * self.params.local_points)
+        _, idx = self._after.query_batch(goal[None, :], 4 * self.params.local_points)
         return self._quality(np.sort(idx[0])[-self.params.local_points:])
 
     # -- inverse model -----------------------------------------------------------------------
     def distance_to_data(self, y: np.ndarray) -> np.ndarray:
         """Normalised distance from each wanted outcome y to the nearest reached one."""
-        d, _ = self._y.query(np.atleast_2d(y), 1)
+        d, _ = self._y.query_batch(np.atleast_2d(y), 1)
         return d[:, 0] if d.shape[1] else np.full(len(np.atleast_2d(y)), np.inf)
 
     def reachable(self, y: np.ndarray) -> np.ndarray:
@@ -467,13 +468,13 @@ class Model:
         p = self.params
         wanted = y_goal
         if not self.reachable(y_goal[None, :])[0]:  # aim at the nearest outcome ever reached
-            _, nearest = self._y.query(y_goal[None, :], 1)
+            _, nearest = self._y.query_batch(y_goal[None, :], 1)
             y_goal = self._y.points[nearest[0, 0]]
         if free_context or self.dc == 0:
-            _, idx = self._y.query(y_goal[None, :], p.inverse_neighbours)
+            _, idx = self._y.query_batch(y_goal[None, :], p.inverse_neighbours)
         else:
             query = np.concatenate([y_goal / self._y_scale, context / self._z_scale[self.dx:]])
-            _, idx = self._yc.query(query[None, :], p.inverse_neighbours)
+            _, idx = self._yc.query_batch(query[None, :], p.inverse_neighbours)
         idx = idx[0]
         z0 = self._z.points[idx]  # scaled inputs: the fits' slopes are per scaled unit
         fits, trust = self._fits_at(idx, store=learning)
@@ -503,3 +504,8 @@ class Model:
         best = int(np.argmin(score))
         error = float(np.linalg.norm(predicted[best] - wanted) + fits.residual[best])
         return InverseResult(x[best] * scale_x, c[best] * scale_c, error)
+
+
+def _model_index(dim: int) -> NearestNeighbourIndex:
+    """A model's k-NN index: a shorter brute-force buffer than memory's, as its queries come in batches."""
+    return NearestNeighbourIndex(dim, min_buffer=64, max_buffer=2048, rebuild_factor=2.0)
