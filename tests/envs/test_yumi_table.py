@@ -219,6 +219,19 @@ def test_absent_outcomes_are_absent(fresh: YumiTable):
     assert set(out) == {"touch"}
 
 
+@pytest.mark.parametrize("scope, touched_after_hover", [("primitive", False), ("episode", True)])
+def test_touch_is_sensed_in_the_latest_primitive(scope: str, touched_after_hover: bool):
+    env = YumiTable(touch_scope=scope)
+    env.reset(seed=0)
+    env.begin_episode()
+    first = env.execute(primitive(0.25, 0.15, 0.105))
+    env.execute(primitive(0.30, 0.10, 0.30))  # up into the air
+    hover = env.execute(primitive(0.40, -0.10, 0.30))  # a primitive that touches nothing
+    assert ("touch" in hover) == touched_after_hover
+    if touched_after_hover:
+        np.testing.assert_array_equal(hover["touch"], first["touch"])
+
+
 def test_outcomes_are_relative_to_the_episode(fresh: YumiTable):
     fresh.execute(primitive(0.35, -0.25, 0.105, PRESS_LIFT))
     fresh.execute(primitive(0.50, -0.40, 0.09))
@@ -339,6 +352,7 @@ def test_registered_and_configurable():
         ({"noise": -1.0}, "noise"),
         ({"object_radius": 0.0}, "object_radius"),
         ({"tracking": "mujoco"}, "tracking"),
+        ({"touch_scope": "forever"}, "touch_scope"),
         ({"n_steps": 1}, "n_steps"),
         ({"object1_start": (0.9, 0.0)}, "object1_start"),
         ({"start_joints": (0.0,)}, "start_joints"),

@@ -54,7 +54,8 @@ class WorldState:
         objects: ``(2, 2)`` object centres.
         holding: what the tip holds.
         episode_objects: object centres when the episode began.
-        last_touch: where the tip last touched the interactive area in this episode, or ``None``.
+        last_touch: where the tip last touched the interactive area (in the latest primitive, or in
+            this episode: ``touch_scope``), or ``None``.
     """
 
     tip: np.ndarray
@@ -118,6 +119,9 @@ class YumiTable(Environment):
         sound2_max_distance: object distance giving sound2's highest pitch (m).
         tracking: ``"map"`` (fast: the precomputed DLS reach map) or ``"dls"`` (exact sequential
             damped-least-squares tracking from the current posture; milliseconds per primitive).
+        touch_scope: ``"primitive"`` (SPEC §7.1: ``touch`` is where the tip last touched during
+            the prefix's last primitive, absent if that primitive touched nothing) or
+            ``"episode"`` (the last touch anywhere in the prefix).
         map_spacing: grid spacing of the reach map (m).
         workspace_xy_low, workspace_xy_high, workspace_top: the box the tip is kept in (its lower
             face is the table); it contains the arm's reach over the play area.
@@ -150,6 +154,7 @@ class YumiTable(Environment):
         sound1_centre: tuple[float, float] = (0.0, -0.15),
         sound2_max_distance: float = 0.80,
         tracking: str = "map",
+        touch_scope: str = "primitive",
         map_spacing: float = 0.03,
         workspace_xy_low: tuple[float, float] = (-0.05, -0.80),
         workspace_xy_high: tuple[float, float] = (0.85, 0.50),
@@ -178,6 +183,8 @@ class YumiTable(Environment):
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
         if tracking not in ("map", "dls"):
             raise ValueError(f"tracking must be 'map' or 'dls', got {tracking!r}")
+        if touch_scope not in ("primitive", "episode"):
+            raise ValueError(f"touch_scope must be 'primitive' or 'episode', got {touch_scope!r}")
         self.table_height = float(table_height)
         self.contact_margin = float(contact_margin)
         self.object_radius = float(object_radius)
@@ -196,6 +203,7 @@ class YumiTable(Environment):
         self.sound1_centre = _pair(sound1_centre, "sound1_centre")
         self.sound2_max_distance = float(sound2_max_distance)
         self.tracking = tracking
+        self.touch_scope = touch_scope
         self.map_spacing = float(map_spacing)
         self.workspace_xy_low = _pair(workspace_xy_low, "workspace_xy_low")
         self.workspace_xy_high = _pair(workspace_xy_high, "workspace_xy_high")
@@ -362,6 +370,8 @@ class YumiTable(Environment):
             primitive = primitive.copy()
             primitive[:3] += self.noise * rng.standard_normal(3)
         tips, joints = self.tip_path(state, primitive)
+        if self.touch_scope == "primitive":
+            state.last_touch = None
         touching = tips[:, 2] <= self._contact_z
         if touching.any():
             self._record_touch(state, tips[:, :2], touching)
