@@ -14,7 +14,7 @@ from scipy import stats
 
 from saht.cli import main
 from saht.experiment import run_experiment, write_json
-from saht.report import TIDY_COLUMNS, confidence_band, write_report
+from saht.report import TIDY_COLUMNS, behaviour_summary, confidence_band, write_report
 from saht.sweep import SweepSpec
 
 LEARNERS = ("random", "sagg-riac")
@@ -100,7 +100,7 @@ def test_tidy_table_has_every_evaluation_row(sweep_dir):
 @pytest.mark.parametrize("env", ["simple-arm", "yumi-table"])
 def test_markdown_final_errors_match_the_run_directories(sweep_dir, env):
     markdown = (sweep_dir / "report" / "report.md").read_text()
-    summary, _ = _section_tables(markdown, env)
+    summary, *_ = _section_tables(markdown, env)
     header, rows = summary[0], {r[0]: r for r in summary[1:]}
     assert set(rows) == set(LEARNERS)
     for (learner, sub), values in _samples(sweep_dir, env).items():
@@ -112,7 +112,7 @@ def test_markdown_final_errors_match_the_run_directories(sweep_dir, env):
 @pytest.mark.parametrize("env", ["simple-arm", "yumi-table"])
 def test_markdown_p_values_match_scipy(sweep_dir, env):
     markdown = (sweep_dir / "report" / "report.md").read_text()
-    _, welch = _section_tables(markdown, env)
+    _, welch, *_ = _section_tables(markdown, env)
     header, (row,) = welch[0], welch[1:]
     assert row[0] == "random vs sagg-riac"
     samples = _samples(sweep_dir, env)
@@ -167,3 +167,25 @@ def test_final_errors_csv_equals_each_runs_summary(sweep_dir):
         assert dict(zip(rows["subspace"], rows["mean_error"], strict=True)) == pytest.approx(
             summary["final_error"], rel=1e-7
         )
+
+
+def test_behaviour_table_matches_episodes_csv(tmp_path):
+    spec = SweepSpec.from_dict(
+        {"env": "yumi-table", "learners": ["sgim-pb"], "seeds": [0, 1], "episodes": 300, "eval_every": 300}
+    )
+    for config in spec.run_configs(tmp_path):
+        run_experiment(config, progress=False)
+    behaviour = behaviour_summary(tmp_path).set_index("goal_subspace")
+    rows = []
+    for seed in (0, 1):
+        with open(tmp_path / "runs" / f"yumi-table__sgim-pb__{seed}" / "episodes.csv", newline="") as fh:
+            rows += list(csv.DictReader(fh))
+    for sub in ("touch", "sound2"):
+        mine = [r for r in rows if r["goal_subspace"] == sub]
+        assert behaviour.loc[sub, "median_length"] == statistics.median(int(r["policy_length"]) for r in mine)
+        early = [r for r in mine if int(r["episode"]) < 60]
+        share = sum("teacher" in r["strategy"] for r in early) / len(early)
+        assert behaviour.loc[sub, "teacher_early"] == pytest.approx(share)
+    assert (behaviour["teacher_early"] > 0).any()
+    write_report(tmp_path)
+    assert "median policy length" in (tmp_path / "report" / "report.md").read_text()

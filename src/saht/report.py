@@ -8,8 +8,13 @@ environment, and the final-error statistics with Welch's t-tests between learner
 - ``final_errors.csv`` (each run's error at its last evaluation) and ``welch.csv`` (the tests);
 - ``ENV.png``: mean error per subspace vs episodes, one line per learner, the mean over seeds
   and its 95 % Student-t confidence interval (mean ± t₀.₉₇₅,ₙ₋₁ · sd / √n);
-- ``report.md``: the final-error table (mean ± sd over seeds, n) per learner × subspace and the
-  p-values of Welch's t-test (``scipy.stats.ttest_ind(equal_var=False)``) between learners.
+- ``behaviour.csv``: per env × learner × goal subspace, from the runs' ``episodes.csv``: the
+  median policy length over all episodes of all seeds, and the share of episodes spent on teacher
+  strategies in the first and in the last fifth of the runs (SGIM-PB's Fig. 7 and its
+  "teachers are asked early" finding);
+- ``report.md``: the final-error table (mean ± sd over seeds, n) per learner × subspace, the
+  p-values of Welch's t-test (``scipy.stats.ttest_ind(equal_var=False)``) between learners, and
+  the behaviour table.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ from saht.errors import ConfigError
 
 __all__ = [
     "TIDY_COLUMNS",
+    "behaviour_summary",
     "confidence_band",
     "error_summary",
     "final_errors",
@@ -196,6 +202,46 @@ def plot_environment(table: pd.DataFrame, env: str, path: str | Path) -> Path:
     return path
 
 
+def _read_episodes(run_dir: Path) -> pd.DataFrame | None:
+    """One run's episodes.csv (goal subspace, strategy, length) with its env, learner and seed."""
+    path = run_dir / "episodes.csv"
+    if not path.is_file():
+        return None
+    episodes = pd.read_csv(path, dtype={"goal_subspace": str, "strategy": str})
+    if not {"episode", "goal_subspace", "strategy", "policy_length"} <= set(episodes.columns):
+        return None
+    run = json.loads((run_dir / "config.json").read_text())["run"]
+    episodes = episodes[["episode", "goal_subspace", "strategy", "policy_length"]]
+    return episodes.assign(env=run["env"], learner=run["learner"], seed=int(run["seed"]))
+
+
+def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFrame:
+    """What each learner did, from its runs' ``episodes.csv``: per env × learner × goal subspace,
+    ``median_length`` (policy length over all episodes of all seeds) and ``teacher_early`` /
+    ``teacher_late``, the share of episodes with a teacher strategy in the first and last
+    ``fraction`` of each run. Empty when no run has per-episode records."""
+    finished, _ = _finished_runs(Path(sweep_dir))
+    parts = [t for t in (_read_episodes(d) for d in finished) if t is not None and len(t)]
+    if not parts:
+        return pd.DataFrame(columns=["env", "learner", "goal_subspace", "median_length",
+                                     "teacher_early", "teacher_late", "episodes"])
+    episodes = pd.concat(parts, ignore_index=True).dropna(subset=["goal_subspace"])
+    last = episodes.groupby(RUN_KEYS)["episode"].transform("max") + 1
+    teacher = episodes["strategy"].str.contains("teacher", na=False)
+    episodes = episodes.assign(
+        teacher=teacher,
+        early=episodes["episode"] < fraction * last,
+        late=episodes["episode"] >= (1 - fraction) * last,
+    )
+    keys = ["env", "learner", "goal_subspace"]
+    grouped = episodes.groupby(keys, sort=False)
+    summary = grouped.agg(median_length=("policy_length", "median"), episodes=("episode", "size"))
+    summary["teacher_early"] = episodes[episodes["early"]].groupby(keys, sort=False)["teacher"].mean()
+    summary["teacher_late"] = episodes[episodes["late"]].groupby(keys, sort=False)["teacher"].mean()
+    return summary.reset_index()[["env", "learner", "goal_subspace", "median_length",
+                                  "teacher_early", "teacher_late", "episodes"]]
+
+
 def _number(value: float, digits: int = 4) -> str:
     return "–" if value is None or math.isnan(value) else f"{value:.{digits}g}"
 
@@ -225,7 +271,18 @@ def _welch_table(tests: pd.DataFrame, subspaces: list[str]) -> list[str]:
     return _table(["learners", *subspaces], body)
 
 
-def _env_section(env: str, final: pd.DataFrame) -> list[str]:
+def _behaviour_table(rows: pd.DataFrame) -> list[str]:
+    body = [
+        [r.learner, r.goal_subspace, _number(r.median_length, 3), _number(r.teacher_early, 2),
+         _number(r.teacher_late, 2), str(r.episodes)]
+        for r in rows.itertuples()
+    ]
+    header = ["learner", "goal subspace", "median policy length", "teachers, first fifth",
+              "teachers, last fifth", "episodes"]
+    return _table(header, body)
+
+
+def _env_section(env: str, final: pd.DataFrame, behaviour: pd.DataFrame | None = None) -> list[str]:
     rows = final[final["env"] == env]
     subspaces = list(dict.fromkeys(rows["subspace"]))
     episodes = sorted(rows["episode"].unique())
@@ -247,10 +304,23 @@ def _env_section(env: str, final: pd.DataFrame) -> list[str]:
             *_welch_table(tests, subspaces),
             "",
         ]
+    if behaviour is not None and len(behaviour[behaviour["env"] == env]):
+        lines += [
+            "### Behaviour (all seeds' episodes.csv): policy length and teacher use per goal subspace",
+            "",
+            *_behaviour_table(behaviour[behaviour["env"] == env]),
+            "",
+        ]
     return lines
 
 
-def _markdown(sweep_dir: Path, table: pd.DataFrame, final: pd.DataFrame, missing: list[str]) -> str:
+def _markdown(
+    sweep_dir: Path,
+    table: pd.DataFrame,
+    final: pd.DataFrame,
+    missing: list[str],
+    behaviour: pd.DataFrame | None = None,
+) -> str:
     n_runs = len(final[RUN_KEYS].drop_duplicates())
     lines = [
         f"# Sweep report: {sweep_dir.resolve().name}",
@@ -267,7 +337,7 @@ def _markdown(sweep_dir: Path, table: pd.DataFrame, final: pd.DataFrame, missing
         "",
     ]
     for env in dict.fromkeys(table["env"]):
-        lines += _env_section(env, final)
+        lines += _env_section(env, final, behaviour)
     if missing:
         lines += ["## Runs not included", "", *(f"- {m}" for m in missing), ""]
     return "\n".join(lines)
@@ -295,6 +365,8 @@ def write_report(sweep_dir: str | Path, out: str | Path | None = None) -> Path:
     welch_tests(final).to_csv(out / "welch.csv", index=False)
     for env in dict.fromkeys(table["env"]):
         plot_environment(table, env, out / f"{env}.png")
+    behaviour = behaviour_summary(sweep_dir)
+    behaviour.to_csv(out / "behaviour.csv", index=False)
     path = out / "report.md"
-    path.write_text(_markdown(sweep_dir, table, final, missing))
+    path.write_text(_markdown(sweep_dir, table, final, missing, behaviour))
     return path
