@@ -35,10 +35,7 @@ def _key_value(text: str) -> tuple[str, Any]:
     return key.strip(), value
 
 
-def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", type=Path, help="JSON file with run configuration keys")
-    parser.add_argument("--env", help=f"environment name (default {DEFAULT_RUN['env']})")
-    parser.add_argument("--env-config", help="named environment configuration (preset)")
+def _add_env_param_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--env-param",
         type=_key_value,
@@ -47,6 +44,13 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="environment parameter (repeatable)",
     )
+
+
+def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="JSON file with run configuration keys")
+    parser.add_argument("--env", help=f"environment name (default {DEFAULT_RUN['env']})")
+    parser.add_argument("--env-config", help="named environment configuration (preset)")
+    _add_env_param_argument(parser)
     parser.add_argument("--learner", help=f"learner name (default {DEFAULT_RUN['learner']})")
     parser.add_argument(
         "--learner-param",
@@ -95,14 +99,7 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--file", type=Path, help="JSON sweep specification (options override it)")
     sweep.add_argument("--env", help="environment name, or several separated by commas")
     sweep.add_argument("--env-config", help="named environment configuration (preset)")
-    sweep.add_argument(
-        "--env-param",
-        type=_key_value,
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="environment parameter (repeatable)",
-    )
+    _add_env_param_argument(sweep)
     sweep.add_argument("--learners", help="learner names separated by commas")
     sweep.add_argument("--seeds", help="seeds, e.g. 0-9 or 0,3,5-7")
     sweep.add_argument("--episodes", type=int, help="episodes per run")
