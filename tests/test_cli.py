@@ -104,3 +104,5 @@ def test_lists_and_plot(tmp_path, capsys):
     b = _run(tmp_path, "b", "--seed", "2")
     assert main(["plot", str(a), str(b), "--out", str(tmp_path / "fig.png")]) == 0
     assert (tmp_path / "fig.png").stat().st_size > 1000
+    assert main(["plot", str(a), str(b), "--out", str(tmp_path / "log.png"), "--log"]) == 0
+    assert (tmp_path / "log.png").read_bytes() != (tmp_path / "fig.png").read_bytes()

@@ -87,6 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="plot mean error vs episodes for several runs")
     plot.add_argument("run_dirs", nargs="+", type=Path, metavar="RUN_DIR")
     plot.add_argument("--out", type=Path, required=True, help="figure file (e.g. fig.png)")
+    plot.add_argument("--log", action="store_true", help="logarithmic error axis")
     sub.add_parser("envs", help="list registered environments")
     sub.add_parser("learners", help="list registered learners")
     _add_sweep_parsers(sub)
@@ -187,7 +188,7 @@ def _cmd_resume(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from saht.plots import plot_runs
 
-    print(plot_runs(args.run_dirs, args.out))
+    print(plot_runs(args.run_dirs, args.out, log_scale=args.log))
     return 0
 
 

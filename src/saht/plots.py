@@ -171,9 +171,12 @@ def _run_label(run_dir: Path) -> str:
         return Path(run_dir).name
 
 
-def plot_runs(run_dirs: list[Path], out: Path, test_sets: tuple[str, ...] | None = None) -> Path:
+def plot_runs(
+    run_dirs: list[Path], out: Path, test_sets: tuple[str, ...] | None = None, log_scale: bool = False
+) -> Path:
     """Mean error per test set vs episodes, one line per learner with a min–max band over seeds
-    (the paper's Fig. 5-6); only the named ``test_sets`` when given."""
+    (the paper's Fig. 5-6); only the named ``test_sets`` when given; a logarithmic error axis
+    with ``log_scale`` (errors that fall from 1 to 10⁻³ stay readable)."""
     groups: dict[str, list[dict]] = defaultdict(list)
     for run_dir in run_dirs:
         groups[_run_label(run_dir)].append(read_evaluation(run_dir))
@@ -195,6 +198,8 @@ def plot_runs(run_dirs: list[Path], out: Path, test_sets: tuple[str, ...] | None
             )
         ax.set_title(name)
         ax.set_xlabel("episodes")
+        if log_scale:
+            ax.set_yscale("log")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("mean error (normalised)")
     axes[0].legend(fontsize=7)
