@@ -98,7 +98,12 @@ def test_run_directory_and_report(tmp_path, capsys):
     found = discovery(out)
     assert found["first"]["robot"] == 35 and not found["in_order"]  # too short for the rest
     main([str(out), "--figure", str(tmp_path / "spots.png")])
-    assert "reward" in capsys.readouterr().out and (tmp_path / "spots.png").is_file()
+    printed = capsys.readouterr().out
+    assert "reward" in printed and (tmp_path / "spots.png").is_file()
+    assert "first robot model: episodes 35-35 (1 of 1 runs)" in printed
+    with pytest.raises(SystemExit) as exit_info:  # an unfinished run: a one-line error, status 2
+        main([str(tmp_path)])
+    assert exit_info.value.code == 2 and "no models.json" in capsys.readouterr().err
 
 
 def test_checkpoints_are_refused_clearly(short_run):

@@ -66,16 +66,29 @@ def main(argv: Sequence[str] | None = None) -> None:
                         help="run directories of another learner (e.g. sagg-riac)")
     parser.add_argument("--figure", type=Path, help="draw the error on spot goals here")
     args = parser.parse_args(argv)
+    for run in args.runs:
+        if not (run / "models.json").is_file():
+            parser.error(f"{run} has no models.json (not a finished CHIME run)")
+    for run in [*args.runs, *args.compare]:
+        if not (run / "summary.json").is_file():
+            parser.error(f"{run} has no summary.json (not a finished run)")
     ok = 0
+    firsts = []
     print("| run | models (created–disabled) | in order | spurious survivors |")
     print("|---|---|---|---|")
     for run in args.runs:
         found = discovery(run)
         ok += found["in_order"] and not found["spurious"]
+        firsts.append(found["first"])
         print(f"| {run.name} | {'; '.join(_label(m) for m in found['models'])} | "
               f"{'yes' if found['in_order'] else 'no'} | "
               f"{', '.join(_label(m) for m in found['spurious']) or 'none'} |")
-    print(f"\nhierarchy found in order with no spurious survivor: {ok} of {len(args.runs)} runs\n")
+    print(f"\nhierarchy found in order with no spurious survivor: {ok} of {len(args.runs)} runs")
+    for level in ("robot", "objects", "spots"):
+        episodes = [f[level] for f in firsts if np.isfinite(f[level])]
+        span = f"episodes {min(episodes)}-{max(episodes)}" if episodes else "never"
+        print(f"first {level} model: {span} ({len(episodes)} of {len(firsts)} runs)")
+    print()
     table = final_errors([*args.runs, *args.compare])
     learners = list(table)
     sets = sorted({s for t in table.values() for s in t})
@@ -86,7 +99,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         for learner in learners:
             values = np.array(table[learner].get(name, [np.nan]))
             means.append(values.mean())
-            cells.append(f"{values.mean():.3f} ± {values.std():.3f} ({len(values)})")
+            sd = values.std(ddof=1) if len(values) > 1 else float("nan")
+            cells.append(f"{values.mean():.3f} ± {sd:.3f} ({len(values)})")
         ratio = means[0] / means[1] if len(means) > 1 and means[1] > 0 else float("nan")
         print(f"| {name} | " + " | ".join(cells) + f" | {ratio:.2f} |")
     if args.figure:
