@@ -326,15 +326,16 @@ class Model:
 
     # -- forward model -----------------------------------------------------------------------
     def _neighbour_fits(self, z: np.ndarray, exclude_self: bool = False,
-                        radius: bool = False):
+                        radius: bool = False, residual: bool = True):
         """Local linear fits around scaled inputs ``z`` (and, with ``radius``, the distance to
-        each one's farthest neighbour: the region where its fit can be trusted)."""
+        each one's farthest neighbour: the region where its fit can be trusted); without
+        ``residual`` the fits' residuals are not computed (predictions need only the intercept)."""
         k = self.params.forward_neighbours + (1 if exclude_self else 0)
         dist, idx = self._z.query_batch(z, k)
         if exclude_self and idx.shape[1] > 1:
             dist, idx = dist[:, 1:], idx[:, 1:]
         points = self._z.points
-        fits = fit_local(points[idx], self._y.points[idx], z, self.params.ridge)
+        fits = fit_local(points[idx], self._y.points[idx], z, self.params.ridge, residual)
         return (fits, dist[:, -1]) if radius else fits
 
     def _fits_at(self, idx: np.ndarray, store: bool = True) -> tuple[LocalFit, np.ndarray]:
@@ -375,7 +376,7 @@ class Model:
         c = np.zeros((len(x), 0)) if c is None else np.atleast_2d(c)
         if len(c) != len(x):
             c = np.broadcast_to(c, (len(x), c.shape[1]))
-        return self._neighbour_fits(np.hstack([x, c]) / self._z_scale).intercept
+        return self._neighbour_fits(np.hstack([x, c]) / self._z_scale, residual=False).intercept
 
     @property
     def outcomes(self) -> np.ndarray:
@@ -384,14 +385,14 @@ class Model:
 
     def predict_rows(self, rows: np.ndarray) -> np.ndarray:
         """Leave-one-out forward predictions of data points ``rows``."""
-        return self._neighbour_fits(self._z.points[rows], exclude_self=True).intercept
+        return self._neighbour_fits(self._z.points[rows], exclude_self=True, residual=False).intercept
 
     def errors(self, rows: np.ndarray) -> np.ndarray:
         """Leave-one-out normalised forward-prediction errors of data points ``rows``."""
         if len(rows) == 0 or len(self) <= self.params.forward_neighbours:
             return np.ones(len(rows))
         z = self._z.points[rows]
-        predicted = self._neighbour_fits(z, exclude_self=True).intercept
+        predicted = self._neighbour_fits(z, exclude_self=True, residual=False).intercept
         diff = predicted - self._y.points[rows]
         return np.linalg.norm(diff, axis=1) / math.sqrt(self.dy)
 
