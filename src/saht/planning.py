@@ -164,7 +164,7 @@ def _segment_geometry(a: np.ndarray, b: np.ndarray,
     ab = b - a
     denom = np.maximum(np.einsum("id,id->i", ab, ab), 1e-18)
     ap = points[None, :, :] - a[:, None, :]
-    t = np.clip(np.einsum("ijd,id->ij", ap, ab) / denom[:, None], 0.0, 1.0)
+    t = np.minimum(np.maximum(np.einsum("ijd,id->ij", ap, ab) / denom[:, None], 0.0), 1.0)
     offset = ap - t[:, :, None] * ab[:, None, :]
     closest = np.sqrt(np.einsum("ijd,ijd->ij", offset, offset))
     start = np.sqrt(np.einsum("ijd,ijd->ij", ap, ap))
@@ -308,7 +308,7 @@ class Planner:
             along = rng.random((m, 1))
             samples = start + along * (goal - start) + sigma * rng.standard_normal((m, start.size))
             samples[rng.random(m) < p.goal_bias] = goal
-            samples = np.clip(samples, 0.0, 1.0)
+            samples = np.minimum(np.maximum(samples, 0.0), 1.0)
             d = np.linalg.norm(nodes[:n][None, :, :] - samples[:, None, :], axis=2)
             near = np.argmin(d, axis=1)
             dist = d[np.arange(m), near]

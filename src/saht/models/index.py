@@ -28,10 +28,11 @@ class OccupancyGrid:
         self.shape = tuple(int(v) for v in np.ceil((np.asarray(high) - self.low) / cell) + 1)
         self._hits = np.zeros(self.shape, dtype=bool)
         self._dilated = np.zeros(self.shape, dtype=bool)
+        self._top = np.array(self.shape) - 1
 
     def _cells(self, points: np.ndarray) -> np.ndarray:
         cells = np.floor((np.atleast_2d(points) - self.low) / self.cell).astype(int)
-        return np.clip(cells, 0, np.array(self.shape) - 1)
+        return np.minimum(np.maximum(cells, 0), self._top)  # np.clip's overhead, without it
 
     def extend(self, points: np.ndarray) -> None:
         """Mark the cells of ``points`` (and their neighbours in the dilated map)."""
