@@ -30,8 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from saht.memory import GrowingArray
-from saht.memory import NearestNeighbourIndex
+from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
 from saht.models.regression import LocalFit, fit_local
