@@ -49,6 +49,8 @@ __all__ = [
 
 TIDY_COLUMNS = ("env", "learner", "seed", "episode", "subspace", "mean_error", "mean_raw_error")
 RUN_KEYS = ["env", "learner", "seed"]
+BEHAVIOUR_COLUMNS = ["env", "learner", "goal_subspace", "median_length", "teacher_early",
+                     "teacher_late", "episodes"]
 
 
 def _finished_runs(sweep_dir: Path) -> tuple[list[Path], list[str]]:
@@ -223,8 +225,7 @@ def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFr
     finished, _ = _finished_runs(Path(sweep_dir))
     parts = [t for t in (_read_episodes(d) for d in finished) if t is not None and len(t)]
     if not parts:
-        return pd.DataFrame(columns=["env", "learner", "goal_subspace", "median_length",
-                                     "teacher_early", "teacher_late", "episodes"])
+        return pd.DataFrame(columns=BEHAVIOUR_COLUMNS)
     episodes = pd.concat(parts, ignore_index=True).dropna(subset=["goal_subspace"])
     last = episodes.groupby(RUN_KEYS)["episode"].transform("max") + 1
     teacher = episodes["strategy"].str.contains("teacher", na=False)
@@ -238,8 +239,7 @@ def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFr
     summary = grouped.agg(median_length=("policy_length", "median"), episodes=("episode", "size"))
     summary["teacher_early"] = episodes[episodes["early"]].groupby(keys, sort=False)["teacher"].mean()
     summary["teacher_late"] = episodes[episodes["late"]].groupby(keys, sort=False)["teacher"].mean()
-    return summary.reset_index()[["env", "learner", "goal_subspace", "median_length",
-                                  "teacher_early", "teacher_late", "episodes"]]
+    return summary.reset_index()[BEHAVIOUR_COLUMNS]
 
 
 def _number(value: float, digits: int = 4) -> str:
