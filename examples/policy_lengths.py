@@ -19,11 +19,13 @@ from saht.learners import make_learner
 
 
 def chosen_lengths(learner, env) -> dict[str, np.ndarray]:
-    """Length of the best known policy for every test goal, per test set."""
+    """Length of the best known policy for every test goal, per test set (0: no policy yet
+    reaches the subspace)."""
     lengths = {}
     for name, goals in env.test_goals().items():
         subspace = env.test_set_subspace(name)
-        lengths[name] = np.array([len(learner.best_policy(subspace, goal)) for goal in goals])
+        policies = [learner.best_policy(subspace, goal) for goal in goals]
+        lengths[name] = np.array([0 if p is None else len(p) for p in policies])
     return lengths
 
 
@@ -49,8 +51,8 @@ def main() -> None:
 
 
 def _counts(lengths: np.ndarray) -> str:
-    counts = np.bincount(lengths, minlength=7)[1:]
-    return " ".join(f"{n}:{c}" for n, c in enumerate(counts, start=1) if c)
+    counts = np.bincount(lengths, minlength=7)
+    return " ".join(f"{n or 'none'}:{c}" for n, c in enumerate(counts) if c)
 
 
 if __name__ == "__main__":
