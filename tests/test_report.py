@@ -4,6 +4,7 @@ numbers computed independently from the run directories."""
 from __future__ import annotations
 
 import csv
+import math
 import json
 import statistics
 
@@ -187,5 +188,61 @@ def test_behaviour_table_matches_episodes_csv(tmp_path):
         share = sum("teacher" in r["strategy"] for r in early) / len(early)
         assert behaviour.loc[sub, "teacher_early"] == pytest.approx(share)
     assert (behaviour["teacher_early"] > 0).any()
+    pooled = [r for r in rows if r["goal_subspace"] and int(r["episode"]) < 60]
+    share = sum("teacher" in r["strategy"] for r in pooled) / len(pooled)
+    assert behaviour.loc["(all)", "teacher_early"] == pytest.approx(share)
     write_report(tmp_path)
     assert "median policy length" in (tmp_path / "report" / "report.md").read_text()
+
+
+def _curve(run_dir, subspace):
+    """(episodes, errors) of one test set, read with the csv module."""
+    with open(run_dir / "evaluation.csv", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["subspace"] == subspace]
+    return [int(r["episode"]) for r in rows], [float(r["mean_error"]) for r in rows]
+
+
+def test_run_means_are_the_area_under_each_error_curve_over_its_length(sweep_dir):
+    means = pd.read_csv(sweep_dir / "report" / "run_means.csv")
+    assert len(means) == 3 * 2 * (1 + 5)
+    for row in means.itertuples():
+        x, y = _curve(sweep_dir / "runs" / f"{row.env}__{row.learner}__{row.seed}", row.subspace)
+        area = sum((x[i + 1] - x[i]) * (y[i] + y[i + 1]) / 2 for i in range(len(x) - 1))
+        assert row.mean_error == pytest.approx(area / (x[-1] - x[0]), rel=1e-9)
+        logs = [math.log10(v) for v in y]
+        log_area = sum((x[i + 1] - x[i]) * (logs[i] + logs[i + 1]) / 2 for i in range(len(x) - 1))
+        assert row.mean_log10_error == pytest.approx(log_area / (x[-1] - x[0]), rel=1e-9)
+    tests = pd.read_csv(sweep_dir / "report" / "welch_run_means.csv")
+    assert set(tests["value"]) == {"mean_error", "mean_log10_error"}
+    markdown = (sweep_dir / "report" / "report.md").read_text()
+    assert "Mean error over all evaluations" in markdown
+
+
+def test_report_chosen_lengths_match_each_runs_file(sweep_dir):
+    summary = pd.read_csv(sweep_dir / "report" / "chosen_lengths.csv")
+    for row in summary.itertuples():
+        path = sweep_dir / "runs" / f"{row.env}__{row.learner}__{row.seed}" / "chosen_lengths.csv"
+        with open(path, newline="") as fh:
+            lengths = [int(r["length"]) for r in csv.DictReader(fh) if r["test_set"] == row.test_set]
+        assert row.goals == len(lengths) > 0
+        assert row.mean_length == pytest.approx(statistics.mean(lengths))
+        assert row.share_length_1 == pytest.approx(lengths.count(1) / len(lengths))
+    for env in ("simple-arm", "yumi-table"):
+        for learner in LEARNERS:
+            assert (sweep_dir / "report" / f"{env}__{learner}__lengths.png").stat().st_size > 5000
+    assert "Policy lengths chosen for the test goals" in (sweep_dir / "report" / "report.md").read_text()
+
+
+def test_cli_report_at_episodes(sweep_dir, tmp_path, capsys):
+    out = tmp_path / "copy"
+    shutil.copytree(sweep_dir / "runs", out / "runs")
+    assert main(["report", str(out), "--at", "100,200"]) == 0
+    at = pd.read_csv(out / "report" / "errors_at.csv")
+    assert sorted(set(at["episode"])) == [100, 200]
+    assert len(at) == 2 * 3 * 2 * (1 + 5)
+    tests = pd.read_csv(out / "report" / "welch_at.csv")
+    assert sorted(set(tests["episode"])) == [100, 200]
+    assert "### Error at episode 200" in (out / "report" / "report.md").read_text()
+    with pytest.raises(SystemExit):
+        main(["report", str(out), "--at", "ten"])
+    assert "expected episodes separated by commas" in capsys.readouterr().err

@@ -124,6 +124,24 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     report = sub.add_parser("report", help="tables, figures and tests of a sweep's runs")
     report.add_argument("sweep_dir", type=Path, metavar="SWEEP_DIR")
+    report.add_argument(
+        "--at",
+        type=_episode_list,
+        default=(),
+        metavar="EPISODES",
+        help="also compare the learners at these evaluation episodes, e.g. 1000,5000",
+    )
+
+
+def _episode_list(text: str) -> tuple[int, ...]:
+    """``--at 1000,5000``: positive episode numbers separated by commas."""
+    try:
+        episodes = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected episodes separated by commas, got {text!r}") from None
+    if any(e < 0 for e in episodes):
+        raise argparse.ArgumentTypeError(f"episodes must be >= 0, got {text!r}")
+    return episodes
 
 
 def run_config_from_args(args: argparse.Namespace):
@@ -242,7 +260,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from saht.report import write_report
 
-    print(write_report(args.sweep_dir))
+    print(write_report(args.sweep_dir, at=args.at))
     return 0
 
 

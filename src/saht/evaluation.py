@@ -49,49 +49,75 @@ class Evaluator:
         self.env = env
         self.test_goals = {k: np.asarray(v, dtype=float) for k, v in test_goals.items()}
         self.seed = int(seed)
+        self.lengths: dict[str, np.ndarray] = {}
+        self.lengths_episode: int | None = None
 
     def evaluate(self, learner, episode: int | None = None) -> list[EvaluationResult]:
-        """Mean error per test set for ``learner`` now."""
+        """Mean error per test set for ``learner`` now.
+
+        Also sets :attr:`lengths`: per test set, the number of primitives of the policy the learner
+        chose for each goal (0 when it had none), the paper's Fig. 7 measure, and
+        :attr:`lengths_episode`.
+        """
         episode = learner.episode if episode is None else episode
         results = []
         offset = 0
+        self.lengths = {}
         for name, goals in self.test_goals.items():
             subspace = self.env.test_set_subspace(name)
-            errors = np.array([self._error(learner, subspace, g, offset + i) for i, g in enumerate(goals)])
+            attempts = [self._error(learner, subspace, g, offset + i) for i, g in enumerate(goals)]
+            errors = np.array([a[:2] for a in attempts])
+            self.lengths[name] = np.array([a[2] for a in attempts], dtype=int)
             offset += len(goals)
             results.append(
                 EvaluationResult(episode, name, float(errors[:, 0].mean()), float(errors[:, 1].mean()))
             )
+        self.lengths_episode = episode
         return results
 
-    def _error(self, learner, subspace: str, goal: np.ndarray, index: int) -> tuple[float, float]:
+    def chosen_lengths(self, learner) -> dict[str, np.ndarray]:
+        """Per test set, the length of the policy ``learner`` chooses now for each goal (Fig. 7).
+
+        Reuses the lengths of the latest :meth:`evaluate` when it was at the learner's current
+        episode, else evaluates again (evaluation never changes what a learner has learned).
+        """
+        if self.lengths_episode != learner.episode:
+            self.evaluate(learner)
+        return {name: lengths.copy() for name, lengths in self.lengths.items()}
+
+    def _error(self, learner, subspace: str, goal: np.ndarray, index: int) -> tuple[float, float, int]:
+        """(normalised error, raw error, number of primitives executed) of one test goal."""
         space = self.env.outcome_spaces[subspace]
         absent = (1.0, float(np.linalg.norm(space.range)))
         if hasattr(learner, "attempt"):  # closed-loop learners (CHIME): act with feedback
-            reached = self._attempt(learner, subspace, goal, index)
+            reached, length = self._attempt(learner, subspace, goal, index)
         else:
             policy = learner.best_policy(subspace, goal)
             if policy is None or len(policy) == 0:
-                return absent
-            reached = self._run(policy, subspace, index)
+                return (*absent, 0)
+            reached, length = self._run(policy, subspace, index), len(policy)
         if reached is None:
-            return absent
-        return float(space.distance(goal, reached)), float(np.linalg.norm(goal - reached))
+            return (*absent, length)
+        return float(space.distance(goal, reached)), float(np.linalg.norm(goal - reached)), length
 
-    def _attempt(self, learner, subspace: str, goal: np.ndarray, index: int) -> np.ndarray | None:
+    def _attempt(self, learner, subspace: str, goal: np.ndarray, index: int) -> tuple[np.ndarray | None, int]:
         """Let the learner act on the freshly reset environment with feedback.
 
         ``learner.attempt(env, subspace, goal)`` runs primitives on ``env`` (observing it after
         each) and returns the outcomes of everything it ran since the episode began.
+
+        Returns:
+            The outcome reached in ``subspace`` (None if absent) and the primitives executed.
         """
         env = self.env
         env.reset(seed=self.seed + index)
         env.begin_episode()
+        counted = _CountingEnvironment(env)
         try:
-            outcomes = learner.attempt(env, subspace, goal) or {}
+            outcomes = learner.attempt(counted, subspace, goal) or {}
         except Exception:
-            return None
-        return self._reached(outcomes, subspace)
+            return None, counted.executed
+        return self._reached(outcomes, subspace), counted.executed
 
     def _run(self, policy: np.ndarray, subspace: str, index: int) -> np.ndarray | None:
         env = self.env
@@ -114,6 +140,21 @@ class Evaluator:
         if reached.shape != (env.outcome_spaces[subspace].dim,) or not np.isfinite(reached).all():
             return None
         return reached
+
+
+class _CountingEnvironment:
+    """The evaluation environment as a closed-loop learner sees it, counting ``execute`` calls."""
+
+    def __init__(self, env: Environment) -> None:
+        self._env = env
+        self.executed = 0
+
+    def execute(self, primitive: np.ndarray):
+        self.executed += 1
+        return self._env.execute(primitive)
+
+    def __getattr__(self, name: str):
+        return getattr(self._env, name)
 
 
 def save_test_goals(path, test_goals: dict[str, np.ndarray]) -> None:

@@ -2,7 +2,8 @@
 
 A run directory holds ``config.json`` (everything needed to rerun), ``test_goals.npz``,
 ``evaluation.csv`` (``episode, subspace, mean_error, mean_raw_error``), ``episodes.csv`` (one row
-per episode), ``summary.json`` and ``figures/``.
+per episode), ``chosen_lengths.csv`` (the length of the policy chosen for every test goal at the
+end, the paper's Fig. 7 measure), ``summary.json`` and ``figures/``.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ __all__ = [
 ]
 
 EVALUATION_COLUMNS = ("episode", "subspace", "mean_error", "mean_raw_error")
+CHOSEN_LENGTH_COLUMNS = ("episode", "test_set", "subspace", "goal_index", "length")
 EPISODE_COLUMNS = (
     "episode",
     "goal_subspace",
@@ -179,6 +181,17 @@ def write_evaluation(path: Path, results: list[EvaluationResult]) -> None:
         writer.writerow(EVALUATION_COLUMNS)
         for r in results:
             writer.writerow([r.episode, r.test_set, _fmt(r.mean_error), _fmt(r.mean_raw_error)])
+
+
+def write_chosen_lengths(path: Path, episode: int, lengths: dict[str, np.ndarray], env) -> None:
+    """chosen_lengths.csv: per test goal, the number of primitives of the policy the learner
+    chooses for it without exploration noise (0: none reaches the subspace), at ``episode``."""
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(CHOSEN_LENGTH_COLUMNS)
+        for name, values in lengths.items():
+            subspace = env.test_set_subspace(name)
+            writer.writerows([episode, name, subspace, i, int(n)] for i, n in enumerate(values))
 
 
 def write_episodes(path: Path, learner: Learner) -> None:
@@ -362,6 +375,8 @@ def _learn(
     wall, cpu = clock.elapsed()
     write_evaluation(out / "evaluation.csv", evaluation.results)
     write_episodes(out / "episodes.csv", learner)
+    lengths = evaluation.evaluator.chosen_lengths(learner)
+    write_chosen_lengths(out / "chosen_lengths.csv", learner.episode, lengths, env)
     extra_outputs = getattr(learner, "write_outputs", None)
     if extra_outputs is not None:  # e.g. CHIME's models.json
         extra_outputs(out)

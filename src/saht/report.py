@@ -6,12 +6,23 @@ environment, and the final-error statistics with Welch's t-tests between learner
 - ``evaluation.parquet`` and ``evaluation.csv``: columns ``env, learner, seed, episode,
   subspace, mean_error, mean_raw_error``, one row per run × evaluation × outcome subspace;
 - ``final_errors.csv`` (each run's error at its last evaluation) and ``welch.csv`` (the tests);
+- ``run_means.csv``: each run's *mean error over all evaluations* per test set, the area under
+  its error curve divided by the curve's length (trapezoid rule over the evaluation episodes), in
+  linear units (``mean_error``) and of log10 of the error (``mean_log10_error``), with Welch's
+  tests between learners in ``welch_run_means.csv``: how fast a learner learned, not only where
+  it ended (teachers *bootstrap* learning);
+- ``errors_at.csv`` and ``welch_at.csv`` (with ``at=(1000, 5000)`` or ``saht report --at``): each
+  run's error at those evaluation episodes, and the tests;
+- ``chosen_lengths.csv``: per env × learner × seed × test set, from each run's
+  ``chosen_lengths.csv``, the mean length of the policies chosen for the test goals at the end of
+  the run and the share of each length (the paper's Fig. 7), and ``ENV__LEARNER__lengths.png``,
+  a histogram of those lengths per test set;
 - ``ENV.png``: mean error per subspace vs episodes, one line per learner, the mean over seeds
   and its 95 % Student-t confidence interval (mean ± t₀.₉₇₅,ₙ₋₁ · sd / √n);
 - ``behaviour.csv``: per env × learner × goal subspace, from the runs' ``episodes.csv``: the
   median policy length over all episodes of all seeds, and the share of episodes spent on teacher
-  strategies in the first and in the last fifth of the runs (SGIM-PB's Fig. 7 and its
-  "teachers are asked early" finding);
+  strategies in the first and in the last fifth of the runs ("teachers are asked early"), with
+  an ``(all)`` row per learner that pools every goal subspace;
 - ``report.md``: the final-error table (mean ± sd over seeds, n) per learner × subspace, the
   p-values of Welch's t-test (``scipy.stats.ttest_ind(equal_var=False)``) between learners, and
   the behaviour table.
@@ -38,9 +49,13 @@ from saht.errors import ConfigError
 __all__ = [
     "TIDY_COLUMNS",
     "behaviour_summary",
+    "chosen_length_summary",
     "confidence_band",
     "error_summary",
+    "errors_at",
     "final_errors",
+    "load_chosen_lengths",
+    "run_means",
     "load_evaluations",
     "plot_environment",
     "welch_tests",
@@ -49,8 +64,15 @@ __all__ = [
 
 TIDY_COLUMNS = ("env", "learner", "seed", "episode", "subspace", "mean_error", "mean_raw_error")
 RUN_KEYS = ["env", "learner", "seed"]
-BEHAVIOUR_COLUMNS = ["env", "learner", "goal_subspace", "median_length", "teacher_early",
-                     "teacher_late", "episodes"]
+BEHAVIOUR_COLUMNS = [
+    "env",
+    "learner",
+    "goal_subspace",
+    "median_length",
+    "teacher_early",
+    "teacher_late",
+    "episodes",
+]
 
 
 def _finished_runs(sweep_dir: Path) -> tuple[list[Path], list[str]]:
@@ -107,10 +129,53 @@ def final_errors(table: pd.DataFrame) -> pd.DataFrame:
     return table[table["episode"] == last].reset_index(drop=True)
 
 
-def error_summary(final: pd.DataFrame) -> pd.DataFrame:
-    """Mean, sample standard deviation (ddof 1) and number of seeds of the final error, per
-    env × learner × subspace."""
-    grouped = final.groupby(["env", "learner", "subspace"], sort=False)["mean_error"]
+def run_means(table: pd.DataFrame) -> pd.DataFrame:
+    """Each run's mean error over all its evaluations, per test set: the area under the error
+    curve (trapezoid rule over the evaluation episodes) divided by the curve's length.
+
+    Returns:
+        Columns ``env, learner, seed, subspace, first_episode, last_episode, mean_error,
+        mean_log10_error`` (the same mean of log10 of the error, errors floored at 1e-12); a run
+        with one evaluation gets that evaluation's value.
+    """
+    rows = []
+    for (env, learner, seed, subspace), run in table.groupby([*RUN_KEYS, "subspace"], sort=False):
+        run = run.sort_values("episode")
+        x = run["episode"].to_numpy(dtype=float)
+        y = run["mean_error"].to_numpy(dtype=float)
+        rows.append(
+            {
+                "env": env,
+                "learner": learner,
+                "seed": seed,
+                "subspace": subspace,
+                "first_episode": int(x[0]),
+                "last_episode": int(x[-1]),
+                "mean_error": _curve_mean(x, y),
+                "mean_log10_error": _curve_mean(x, np.log10(np.maximum(y, 1e-12))),
+            }
+        )
+    columns = [*RUN_KEYS, "subspace", "first_episode", "last_episode", "mean_error", "mean_log10_error"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def _curve_mean(x: np.ndarray, y: np.ndarray) -> float:
+    if len(x) < 2 or x[-1] == x[0]:
+        return float(y.mean())
+    return float(np.trapezoid(y, x) / (x[-1] - x[0]))
+
+
+def errors_at(table: pd.DataFrame, episodes: list[int]) -> pd.DataFrame:
+    """Each run's error per test set at the given evaluation episodes (runs without an
+    evaluation at an episode are left out at that episode)."""
+    return table[table["episode"].isin(list(episodes))].reset_index(drop=True)
+
+
+def error_summary(final: pd.DataFrame, value: str = "mean_error", by: str | None = None) -> pd.DataFrame:
+    """Mean, sample standard deviation (ddof 1) and number of seeds of ``value`` (default: the
+    final error), per env × learner × subspace (× ``by``, e.g. ``"episode"``)."""
+    keys = ["env", "learner", "subspace", *([by] if by else [])]
+    grouped = final.groupby(keys, sort=False)[value]
     return grouped.agg(mean="mean", sd=lambda v: v.std(ddof=1), n="count").reset_index()
 
 
@@ -123,22 +188,24 @@ def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     return float(result.statistic), float(result.pvalue)
 
 
-def welch_tests(final: pd.DataFrame) -> pd.DataFrame:
-    """Welch's t-test of the final error between every pair of learners, per env × subspace.
+def welch_tests(final: pd.DataFrame, value: str = "mean_error", by: str | None = None) -> pd.DataFrame:
+    """Welch's t-test of ``value`` (default: the final error) between every pair of learners,
+    per env × subspace (× ``by``, e.g. ``"episode"``).
 
     Returns:
-        Columns ``env, subspace, learner_a, learner_b, n_a, n_b, t, p`` (``nan`` where a learner
-        has fewer than two seeds or both samples are constant).
+        Columns ``env, subspace, [by,] learner_a, learner_b, n_a, n_b, t, p`` (``nan`` where a
+        learner has fewer than two seeds or both samples are constant); ``t < 0`` when
+        ``learner_a``'s values are lower.
     """
+    keys = ["env", "subspace", *([by] if by else [])]
     rows = []
-    for (env, subspace), group in final.groupby(["env", "subspace"], sort=False):
-        samples = {k: g["mean_error"].to_numpy() for k, g in group.groupby("learner", sort=False)}
+    for group_key, group in final.groupby(keys, sort=False):
+        samples = {k: g[value].to_numpy() for k, g in group.groupby("learner", sort=False)}
         for a, b in itertools.combinations(samples, 2):
             t, p = _welch(samples[a], samples[b])
             rows.append(
                 {
-                    "env": env,
-                    "subspace": subspace,
+                    **dict(zip(keys, group_key, strict=True)),
                     "learner_a": a,
                     "learner_b": b,
                     "n_a": len(samples[a]),
@@ -147,8 +214,7 @@ def welch_tests(final: pd.DataFrame) -> pd.DataFrame:
                     "p": p,
                 }
             )
-    columns = ["env", "subspace", "learner_a", "learner_b", "n_a", "n_b", "t", "p"]
-    return pd.DataFrame(rows, columns=columns)
+    return pd.DataFrame(rows, columns=[*keys, "learner_a", "learner_b", "n_a", "n_b", "t", "p"])
 
 
 def confidence_band(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -234,12 +300,97 @@ def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFr
         early=episodes["episode"] < fraction * last,
         late=episodes["episode"] >= (1 - fraction) * last,
     )
+    pooled = episodes.assign(goal_subspace="(all)")
+    return pd.concat([_behaviour(episodes), _behaviour(pooled)], ignore_index=True).sort_values(
+        ["env", "learner"], kind="stable", ignore_index=True
+    )
+
+
+def _behaviour(episodes: pd.DataFrame) -> pd.DataFrame:
     keys = ["env", "learner", "goal_subspace"]
     grouped = episodes.groupby(keys, sort=False)
     summary = grouped.agg(median_length=("policy_length", "median"), episodes=("episode", "size"))
     summary["teacher_early"] = episodes[episodes["early"]].groupby(keys, sort=False)["teacher"].mean()
     summary["teacher_late"] = episodes[episodes["late"]].groupby(keys, sort=False)["teacher"].mean()
     return summary.reset_index()[BEHAVIOUR_COLUMNS]
+
+
+LENGTH_COLUMNS = [
+    "env",
+    "learner",
+    "seed",
+    "test_set",
+    "goals",
+    "mean_length",
+    "median_length",
+    "share_length_1",
+    "share_none",
+]
+
+
+def load_chosen_lengths(sweep_dir: str | Path) -> pd.DataFrame:
+    """Every finished run's ``chosen_lengths.csv`` (policy length chosen for each test goal at
+    the end of the run) with its env, learner and seed; empty if no run has one."""
+    finished, _ = _finished_runs(Path(sweep_dir))
+    parts = []
+    for run_dir in finished:
+        path = run_dir / "chosen_lengths.csv"
+        if path.is_file():
+            run = json.loads((run_dir / "config.json").read_text())["run"]
+            lengths = pd.read_csv(path, dtype={"test_set": str, "subspace": str})
+            parts.append(lengths.assign(env=run["env"], learner=run["learner"], seed=int(run["seed"])))
+    columns = [*RUN_KEYS, "episode", "test_set", "subspace", "goal_index", "length"]
+    if not parts:
+        return pd.DataFrame(columns=columns)
+    return pd.concat(parts, ignore_index=True)[columns]
+
+
+def chosen_length_summary(lengths: pd.DataFrame) -> pd.DataFrame:
+    """Per env × learner × seed × test set: mean and median chosen length, the share of
+    length-1 policies and of goals with no policy (length 0). Columns :data:`LENGTH_COLUMNS`."""
+    if not len(lengths):
+        return pd.DataFrame(columns=LENGTH_COLUMNS)
+    grouped = lengths.assign(one=lengths["length"] == 1, none=lengths["length"] == 0).groupby(
+        [*RUN_KEYS, "test_set"], sort=False
+    )
+    summary = grouped.agg(
+        goals=("length", "size"),
+        mean_length=("length", "mean"),
+        median_length=("length", "median"),
+        share_length_1=("one", "mean"),
+        share_none=("none", "mean"),
+    )
+    return summary.reset_index()[LENGTH_COLUMNS]
+
+
+def plot_chosen_lengths(lengths: pd.DataFrame, env: str, learner: str, path: str | Path) -> Path:
+    """Histogram of the policy lengths ``learner`` chose for each test set's goals at the end of
+    its runs on ``env`` (all seeds pooled; share of goals per length, 0 = no policy)."""
+    rows = lengths[(lengths["env"] == env) & (lengths["learner"] == learner)]
+    test_sets = list(dict.fromkeys(rows["test_set"]))
+    top = int(rows["length"].max()) if len(rows) else 1
+    fig, ax = plt.subplots(figsize=(1.2 + 0.9 * (top + 1) * max(1, len(test_sets)) / 3, 3.2))
+    width = 0.8 / max(1, len(test_sets))
+    for k, name in enumerate(test_sets):
+        counts = np.bincount(rows.loc[rows["test_set"] == name, "length"].to_numpy(int), minlength=top + 1)
+        ax.bar(
+            np.arange(top + 1) + (k - (len(test_sets) - 1) / 2) * width,
+            counts / counts.sum(),
+            width,
+            label=name,
+        )
+    n = rows["seed"].nunique()
+    ax.set_xticks(range(top + 1), ["none", *map(str, range(1, top + 1))])
+    ax.set_xlabel("length of the chosen policy (primitives)")
+    ax.set_ylabel("share of test goals")
+    ax.set_title(f"{env}: {learner}, policies chosen for the test goals (n={n} seeds)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def _number(value: float, digits: int = 4) -> str:
@@ -273,38 +424,106 @@ def _welch_table(tests: pd.DataFrame, subspaces: list[str]) -> list[str]:
 
 def _behaviour_table(rows: pd.DataFrame) -> list[str]:
     body = [
-        [r.learner, r.goal_subspace, _number(r.median_length, 3), _number(r.teacher_early, 2),
-         _number(r.teacher_late, 2), str(r.episodes)]
+        [
+            r.learner,
+            r.goal_subspace,
+            _number(r.median_length, 3),
+            _number(r.teacher_early, 2),
+            _number(r.teacher_late, 2),
+            str(r.episodes),
+        ]
         for r in rows.itertuples()
     ]
-    header = ["learner", "goal subspace", "median policy length", "teachers, first fifth",
-              "teachers, last fifth", "episodes"]
+    header = [
+        "learner",
+        "goal subspace",
+        "median policy length",
+        "teachers, first fifth",
+        "teachers, last fifth",
+        "episodes",
+    ]
     return _table(header, body)
 
 
-def _env_section(env: str, final: pd.DataFrame, behaviour: pd.DataFrame | None = None) -> list[str]:
-    rows = final[final["env"] == env]
-    subspaces = list(dict.fromkeys(rows["subspace"]))
-    episodes = sorted(rows["episode"].unique())
-    lines = [
-        f"## {env}",
-        "",
-        f"![{env}]({env}.png)",
-        "",
-        f"### Final error (episode {', '.join(map(str, episodes))}): mean ± sd over seeds",
-        "",
-        *_summary_table(error_summary(rows), subspaces),
-        "",
-    ]
-    tests = welch_tests(rows)
-    if len(tests):
+def _value_tables(
+    title: str, rows: pd.DataFrame, value: str, subspaces: list[str], by: str | None = None
+) -> list[str]:
+    """A mean ± sd table of ``value`` and its Welch p-values (per ``by`` value, if given)."""
+    lines: list[str] = []
+    for key, part in rows.groupby(by, sort=True) if by else [(None, rows)]:
+        heading = f"{title} {key}" if by else title
         lines += [
-            "### Welch's t-test p-values between learners (final error)",
+            f"### {heading}: mean ± sd over seeds",
             "",
-            *_welch_table(tests, subspaces),
+            *_summary_table(error_summary(part, value), subspaces),
             "",
         ]
-    if behaviour is not None and len(behaviour[behaviour["env"] == env]):
+        tests = welch_tests(part, value)
+        if len(tests):
+            lines += [
+                f"### Welch's t-test p-values between learners ({heading.lower()})",
+                "",
+                *_welch_table(tests, subspaces),
+                "",
+            ]
+    return lines
+
+
+def _length_table(summary: pd.DataFrame) -> list[str]:
+    body = []
+    for (learner, test_set), g in summary.groupby(["learner", "test_set"], sort=False):
+        sd = g["mean_length"].std(ddof=1) if len(g) > 1 else math.nan
+        body.append(
+            [
+                learner,
+                test_set,
+                f"{_number(g['mean_length'].mean(), 3)} ± {_number(sd, 2)}",
+                _number(g["median_length"].median(), 3),
+                _number(g["share_length_1"].mean(), 2),
+                _number(g["share_none"].mean(), 2),
+                str(len(g)),
+            ]
+        )
+    header = [
+        "learner",
+        "test set",
+        "mean chosen length (± sd over seeds)",
+        "median of seeds' medians",
+        "share length 1",
+        "share none",
+        "seeds",
+    ]
+    return _table(header, body)
+
+
+def _env_section(env: str, tables: dict[str, pd.DataFrame]) -> list[str]:
+    final = tables["final"][tables["final"]["env"] == env]
+    subspaces = list(dict.fromkeys(final["subspace"]))
+    episodes = sorted(final["episode"].unique())
+    lines = [f"## {env}", "", f"![{env}]({env}.png)", ""]
+    lines += _value_tables(
+        f"Final error (episode {', '.join(map(str, episodes))})", final, "mean_error", subspaces
+    )
+    means = tables["run_means"][tables["run_means"]["env"] == env]
+    lines += _value_tables(
+        "Mean error over all evaluations (area under the curve ÷ its length)", means, "mean_error", subspaces
+    )
+    lines += _value_tables("Mean log10 error over all evaluations", means, "mean_log10_error", subspaces)
+    at = tables["at"][tables["at"]["env"] == env]
+    if len(at):
+        lines += _value_tables("Error at episode", at, "mean_error", subspaces, by="episode")
+    lengths = tables["lengths"][tables["lengths"]["env"] == env]
+    if len(lengths):
+        lines += [
+            "### Policy lengths chosen for the test goals at the end of the runs (Fig. 7)",
+            "",
+            *_length_table(lengths),
+            "",
+            *(f"![{lr} lengths]({env}__{lr}__lengths.png)" for lr in dict.fromkeys(lengths["learner"])),
+            "",
+        ]
+    behaviour = tables["behaviour"]
+    if len(behaviour[behaviour["env"] == env]):
         lines += [
             "### Behaviour (all seeds' episodes.csv): policy length and teacher use per goal subspace",
             "",
@@ -315,12 +534,9 @@ def _env_section(env: str, final: pd.DataFrame, behaviour: pd.DataFrame | None =
 
 
 def _markdown(
-    sweep_dir: Path,
-    table: pd.DataFrame,
-    final: pd.DataFrame,
-    missing: list[str],
-    behaviour: pd.DataFrame | None = None,
+    sweep_dir: Path, table: pd.DataFrame, tables: dict[str, pd.DataFrame], missing: list[str]
 ) -> str:
+    final = tables["final"]
     n_runs = len(final[RUN_KEYS].drop_duplicates())
     lines = [
         f"# Sweep report: {sweep_dir.resolve().name}",
@@ -329,26 +545,29 @@ def _markdown(
             f"{n_runs} finished runs; learners: {', '.join(dict.fromkeys(table['learner']))}. "
             "Errors are the normalised mean distances to the test goals (lower is better). "
             "Figures: mean over seeds with its 95 % Student-t confidence interval "
-            "(mean ± t₀.₉₇₅,ₙ₋₁·sd/√n). Tables: final error, mean ± sample sd (ddof 1) over "
+            "(mean ± t₀.₉₇₅,ₙ₋₁·sd/√n). Tables: mean ± sample sd (ddof 1) over "
             "seeds; p-values of Welch's unequal-variance t-test "
             "(`scipy.stats.ttest_ind(equal_var=False)`), not corrected for multiple tests; "
-            "– where the test is undefined (fewer than two seeds or constant samples)."
+            "– where the test is undefined (fewer than two seeds or constant samples). "
+            "The mean error over all evaluations is each run's area under its error curve "
+            "(trapezoid rule) divided by the curve's length in episodes."
         ),
         "",
     ]
     for env in dict.fromkeys(table["env"]):
-        lines += _env_section(env, final, behaviour)
+        lines += _env_section(env, tables)
     if missing:
         lines += ["## Runs not included", "", *(f"- {m}" for m in missing), ""]
     return "\n".join(lines)
 
 
-def write_report(sweep_dir: str | Path, out: str | Path | None = None) -> Path:
+def write_report(sweep_dir: str | Path, out: str | Path | None = None, at: tuple[int, ...] = ()) -> Path:
     """Write the tidy table, the figures and ``report.md`` of a sweep; return ``report.md``.
 
     Args:
         sweep_dir: the sweep directory (with ``runs/ENV__LEARNER__SEED/``).
         out: the report directory; ``SWEEP_DIR/report`` if None.
+        at: evaluation episodes at which to compare the learners too (e.g. ``(1000, 5000)``).
 
     Raises:
         ConfigError: ``sweep_dir`` is not a sweep directory or has no finished run.
@@ -360,13 +579,30 @@ def write_report(sweep_dir: str | Path, out: str | Path | None = None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     table.to_parquet(out / "evaluation.parquet", index=False)
     table.to_csv(out / "evaluation.csv", index=False)
-    final = final_errors(table)
-    final.to_csv(out / "final_errors.csv", index=False)
-    welch_tests(final).to_csv(out / "welch.csv", index=False)
+    lengths = load_chosen_lengths(sweep_dir)
+    tables = {
+        "final": final_errors(table),
+        "run_means": run_means(table),
+        "at": errors_at(table, list(at)),
+        "lengths": chosen_length_summary(lengths),
+        "behaviour": behaviour_summary(sweep_dir),
+    }
+    tables["final"].to_csv(out / "final_errors.csv", index=False)
+    welch_tests(tables["final"]).to_csv(out / "welch.csv", index=False)
+    tables["run_means"].to_csv(out / "run_means.csv", index=False)
+    pd.concat(
+        [welch_tests(tables["run_means"], v).assign(value=v) for v in ("mean_error", "mean_log10_error")],
+        ignore_index=True,
+    ).to_csv(out / "welch_run_means.csv", index=False)
+    if at:
+        tables["at"].to_csv(out / "errors_at.csv", index=False)
+        welch_tests(tables["at"], by="episode").to_csv(out / "welch_at.csv", index=False)
+    tables["lengths"].to_csv(out / "chosen_lengths.csv", index=False)
+    tables["behaviour"].to_csv(out / "behaviour.csv", index=False)
     for env in dict.fromkeys(table["env"]):
         plot_environment(table, env, out / f"{env}.png")
-    behaviour = behaviour_summary(sweep_dir)
-    behaviour.to_csv(out / "behaviour.csv", index=False)
+    for env, learner in lengths[["env", "learner"]].drop_duplicates().itertuples(index=False):
+        plot_chosen_lengths(lengths, env, learner, out / f"{env}__{learner}__lengths.png")
     path = out / "report.md"
-    path.write_text(_markdown(sweep_dir, table, final, missing, behaviour))
+    path.write_text(_markdown(sweep_dir, table, tables, missing))
     return path

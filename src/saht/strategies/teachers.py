@@ -5,16 +5,27 @@ each holding a fixed number of demonstrations. Asking a teacher costs ``teacher_
 divided by it). Environments with teachers expose ``teacher_subspaces`` ({"policy": (...),
 "procedure": (...)}), ``policy_demonstrations(subspace, n, seed)`` and
 ``procedure_demonstrations(subspace, n, seed)``.
+
+The ``seed`` handed to the environment is the teacher's own random stream,
+``derive_seed(teacher_seed, "teacher", kind, subspace)`` (:mod:`saht.seeding`): independent of the
+test sets (which environments draw from ``SeedSequence(test_set_seed)``), of every other teacher
+and of the learner, so no test goal is ever handed to the learner as a demonstration.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from saht.seeding import derive_seed
 from saht.strategies.base import FeatureSequence, Strategy
 from saht.strategies.procedural import procedure_sequence
 
-__all__ = ["PolicyTeacher", "ProceduralTeacher"]
+__all__ = ["PolicyTeacher", "ProceduralTeacher", "teacher_stream_seed"]
+
+
+def teacher_stream_seed(teacher_seed: int, kind: str, subspace: str) -> int:
+    """The seed of the ``kind`` ("policy" or "procedure") teacher's demonstrations for ``subspace``."""
+    return derive_seed(teacher_seed, "teacher", kind, subspace)
 
 
 class _Teacher(Strategy):
@@ -37,7 +48,7 @@ class _Teacher(Strategy):
         """The teacher's demonstrations for ``subspace`` and their normalised outcomes."""
         if subspace not in self._demos:
             learner = self.learner
-            seed = learner.params.teacher_seed + self._subspaces.index(subspace)
+            seed = teacher_stream_seed(learner.params.teacher_seed, self.kind, subspace)
             ask = getattr(learner.env, f"{self.kind}_demonstrations")
             demos = list(ask(subspace, learner.params.n_demonstrations, seed))
             space = learner.env.outcome_spaces[subspace]
