@@ -46,8 +46,20 @@ def _add_env_param_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_import_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--import",
+        dest="imports",
+        action="append",
+        default=[],
+        metavar="MODULE_OR_FILE",
+        help="module or .py file registering your environments or learners (repeatable)",
+    )
+
+
 def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="JSON file with run configuration keys")
+    _add_import_argument(parser)
     parser.add_argument("--env", help=f"environment name (default {DEFAULT_RUN['env']})")
     parser.add_argument("--env-config", help="named environment configuration (preset)")
     _add_env_param_argument(parser)
@@ -83,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_arguments(run)
     resume = sub.add_parser("resume", help="continue a run from its newest checkpoint")
     resume.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    _add_import_argument(resume)
     resume.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     plot = sub.add_parser("plot", help="plot mean error vs episodes for several runs")
     plot.add_argument("run_dirs", nargs="+", type=Path, metavar="RUN_DIR")
@@ -106,13 +119,7 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--episodes", type=int, help="episodes per run")
     sweep.add_argument("--eval-every", type=int, help="evaluation period in episodes")
     sweep.add_argument("--checkpoint-every", type=int, help="checkpoint period in episodes")
-    sweep.add_argument(
-        "--import",
-        dest="imports",
-        action="append",
-        metavar="MODULE",
-        help="module registering user environments or learners (repeatable)",
-    )
+    _add_import_argument(sweep)
     sweep.add_argument("--out", type=Path, required=True, help="sweep directory")
     where = sweep.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
@@ -174,6 +181,7 @@ def run_config_from_args(args: argparse.Namespace):
         value = getattr(args, key)
         if value is not None:
             values[key] = value
+    values["imports"] = [*values.get("imports", []), *args.imports]
     values["env_params"] = {**values.get("env_params", {}), **dict(args.env_param)}
     values["learner_params"] = {**values.get("learner_params", {}), **dict(args.learner_param)}
     return RunConfig.from_dict(values)
@@ -195,6 +203,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_resume(args: argparse.Namespace) -> int:
     from saht.experiment import resume_experiment
 
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
     summary = resume_experiment(args.run_dir, progress=not args.no_progress)
     print(
         f"{args.run_dir}: finished at {summary['episodes']} episodes; "
@@ -240,7 +251,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         episodes=args.episodes,
         eval_every=args.eval_every,
         checkpoint_every=args.checkpoint_every,
-        imports=args.imports,
+        imports=args.imports or None,
     )
     record = run_sweep(
         spec,

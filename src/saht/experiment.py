@@ -29,6 +29,7 @@ from saht.errors import CheckpointError, ConfigError
 from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.learners.base import Learner
 from saht.learners.registry import learner_spec, make_learner, resolve_params
+from saht.plugins import import_user_modules, resolve_import
 
 __all__ = [
     "RunConfig",
@@ -69,6 +70,8 @@ class RunConfig:
         out: run directory; ``runs/ENV__LEARNER__SEED`` if None.
         checkpoint_every: save the full state every this many episodes (0: never); a multiple
             of the environment's ``reset_every``.
+        imports: modules or ``.py`` files imported before the run is built (they register user
+            environments or learners; see :mod:`saht.plugins`); files by absolute path.
     """
 
     env: str = "simple-arm"
@@ -81,6 +84,7 @@ class RunConfig:
     eval_every: int = 500
     out: str | None = None
     checkpoint_every: int = 0
+    imports: list[str] = field(default_factory=list)
 
     def validate(self) -> RunConfig:
         """Check every value up front; raise ConfigError naming the bad key."""
@@ -101,6 +105,10 @@ class RunConfig:
         for key in ("env_params", "learner_params"):
             if not isinstance(getattr(self, key), dict):
                 raise ConfigError(f"{key} must be a mapping of parameter names to values")
+        if not isinstance(self.imports, list) or not all(isinstance(n, str) for n in self.imports):
+            raise ConfigError(f"imports must be a list of module names or .py files, got {self.imports!r}")
+        self.imports = [resolve_import(name) for name in self.imports]
+        import_user_modules(self.imports)
         env_spec(self.env)
         if self.env_config is not None and not isinstance(self.env_config, str):
             raise ConfigError(f"env_config must be a string, got {self.env_config!r}")

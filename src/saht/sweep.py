@@ -17,7 +17,6 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import json
 import logging
 import os
@@ -36,6 +35,7 @@ from saht.envs.registry import make
 from saht.errors import ConfigError
 from saht.experiment import RunConfig, run_experiment, run_name, write_json
 from saht.learners.registry import make_learner
+from saht.plugins import import_user_modules, resolve_import
 
 __all__ = [
     "SCHEDULER_CONFIG",
@@ -204,7 +204,7 @@ class SweepSpec:
             episodes=data.get("episodes", RunConfig.episodes),
             eval_every=data.get("eval_every", RunConfig.eval_every),
             checkpoint_every=data.get("checkpoint_every", 0),
-            imports=_names(data["imports"], "imports") if data.get("imports") else [],
+            imports=[resolve_import(n) for n in _names(data["imports"], "imports")] if data.get("imports") else [],
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -230,6 +230,7 @@ class SweepSpec:
                         seed=seed,
                         eval_every=self.eval_every,
                         checkpoint_every=self.checkpoint_every,
+                        imports=list(self.imports),
                     )
                     config.out = str(Path(out) / "runs" / run_name(config))
                     configs.append(config)
@@ -265,16 +266,12 @@ class SweepSpec:
 
 
 def import_modules(names: list[str]) -> None:
-    """Import the named modules (they register environments or learners).
+    """Import the named modules or ``.py`` files (they register environments or learners).
 
     Raises:
-        ConfigError: a module cannot be imported.
+        ConfigError: a module or file cannot be imported.
     """
-    for name in names:
-        try:
-            importlib.import_module(name)
-        except ImportError as err:
-            raise ConfigError(f"cannot import module {name!r} named in imports: {err}") from err
+    import_user_modules(names)
 
 
 def load_spec(path: str | Path) -> SweepSpec:
@@ -367,6 +364,7 @@ def _same_run(config: RunConfig) -> bool:
     if not isinstance(written, dict):
         return False
     written.pop("out", None), wanted.pop("out", None)
+    written.setdefault("imports", [])  # runs written before imports were recorded
     return written == wanted
 
 
