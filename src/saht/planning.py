@@ -27,6 +27,7 @@ import numpy as np
 
 from saht.models.hierarchy import ModelHierarchy, ModelRecord
 from saht.models.model import InverseResult, Model
+from saht.models.restore import check_array, check_keys
 
 __all__ = ["PlannerParams", "ExecutionParams", "ObstacleMap", "Plan", "Planner", "Executor",
            "monitor_transition"]
@@ -118,6 +119,24 @@ class ObstacleMap:
             keep = closest[0] >= radius
             if not keep.all():
                 self._points = self._points[keep]
+
+    def state(self) -> dict:
+        """The learned obstacle points of this outcome space (the radius comes from the
+        planner's configuration)."""
+        return {"points": self._points.copy()}
+
+    def load_state(self, state: object, what: str = "obstacle map", dim: int | None = None) -> None:
+        """Restore :meth:`state` (points of ``dim`` coordinates when given).
+
+        Raises:
+            KeyError, TypeError, ValueError: the state is not a set of points (named ``what``).
+        """
+        points = check_array(check_keys(state, ("points",), what)["points"], f"{what}.points",
+                             (None, None), "f")
+        if len(points) and points.shape[1] != (dim or max(points.shape[1], 1)):
+            raise ValueError(f"{what}.points: expected points of {dim or 'some'} coordinates, "
+                             f"got shape {points.shape}")
+        self._points = points.copy()
 
     def copy(self) -> ObstacleMap:
         """An independent copy (evaluation plans with the learned map without changing it)."""

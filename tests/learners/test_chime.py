@@ -106,13 +106,6 @@ def test_run_directory_and_report(tmp_path, capsys):
     assert exit_info.value.code == 2 and "no models.json" in capsys.readouterr().err
 
 
-def test_checkpoints_are_refused_clearly(short_run):
-    from saht.errors import CheckpointError
-
-    with pytest.raises(CheckpointError, match="checkpoint"):
-        short_run.state()
-
-
 @pytest.mark.slow
 def test_discovers_robot_then_object_then_spot_models():
     """One seed, 15,000 episodes (~3 min): robot → wheels first, then object → robot, then

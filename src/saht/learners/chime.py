@@ -10,6 +10,10 @@ learner babbles (random primitives).
 
 Evaluation (:meth:`ChimeLearner.attempt`) plans and executes closed loop on the evaluation
 environment, with the models, the planner and a copy of the learned obstacle maps.
+
+Checkpoints (:meth:`ChimeLearner.state`) save the transition log, every model record of H, the
+per-model interest maps and the obstacle maps besides the base loop's state, so that a resumed
+run gives the same bits as an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import numpy as np
 
 from saht.envs.base import Environment, Outcomes
 from saht.envs.checker import validate_outcomes
-from saht.errors import CheckpointError, EnvironmentFailure
+from saht.errors import EnvironmentFailure
 from saht.interest import InterestMap, Selection
 from saht.learners.base import Learner, LearnerParams
 from saht.learners.registry import LearnerSpec, register_learner
@@ -31,6 +35,7 @@ from saht.memory import GrowingArray
 from saht.models.hierarchy import HierarchyParams, ModelHierarchy, ModelRecord
 from saht.models.model import ModelParams
 from saht.models.observation import Observer, TransitionLog
+from saht.models.restore import check_int, check_keys, load_rows
 from saht.planning import (
     ExecutionParams,
     ObstacleMap,
@@ -114,6 +119,33 @@ class ModelGoals:
         index = getattr(selection, "model", -1)
         if index >= 0:
             self.map_for(index).update(selection, competence, policy_length)
+
+    def state(self) -> dict:
+        """The interest map of every model M(Ω_i → O_j) of H that has one, with the model's
+        index in H's records."""
+        return {"models": list(self.maps), "maps": [m.state() for m in self.maps.values()]}
+
+    def load_state(self, state: object) -> None:
+        """Restore :meth:`state` once H's records are restored (each map is over its model's
+        outcome space Ω_i).
+
+        Raises:
+            KeyError, TypeError, ValueError: a map of a model H does not hold, or not over Ω_i.
+        """
+        state = check_keys(state, ("models", "maps"), "model interest maps")
+        models, maps = state["models"], state["maps"]
+        if not isinstance(models, list) or not isinstance(maps, list) or len(models) != len(maps):
+            raise TypeError("model interest maps: expected two lists of the same length")
+        n_records = len(self.learner.hierarchy.records)
+        self.maps = {}
+        for index, data in zip(models, maps, strict=True):
+            index = check_int(index, "model interest maps: model index", 0, n_records - 1)
+            what = f"interest map of model {index}"
+            if not isinstance(data, dict) or "trees" not in data:
+                raise KeyError(f"{what}: missing key 'trees'")
+            outcome = self.learner.hierarchy.records[index].spec.outcome
+            check_keys(data["trees"], (outcome,), f"{what}.trees")
+            self.map_for(index).load_state(data)
 
 
 class ChimeLearner(Learner):
@@ -229,19 +261,54 @@ class ChimeLearner(Learner):
         return self.hierarchy.records[index].model.local_competence(selection.goal_normalized)
 
     # -- checkpoints ---------------------------------------------------------------------------
-    def state(self) -> dict:
-        """Not supported: CHIME's transition log, models and obstacle maps are not part of the
-        checkpoint format, and a resume without them would silently differ.
+    _CHIME_KEYS = ("transitions", "hierarchy", "obstacles", "model_choice")
 
-        Raises:
-            CheckpointError: always.
-        """
-        raise CheckpointError("chime does not support checkpoints (its transition log, models "
-                              "and obstacles are not saved); run it without --checkpoint-every")
+    def state(self) -> dict:
+        """CHIME's whole learned state: the base loop's (episodic memory, every model's interest
+        map, episode log, generator, counters) and CHIME's own: the transition log, every model
+        record of H, the obstacle map of each outcome space and the model chosen each episode."""
+        chime = {
+            "transitions": self.transitions.state(),
+            "hierarchy": self.hierarchy.state(),
+            "obstacles": {name: o.state() for name, o in self.obstacles.items()},
+            "model_choice": self.model_choice.state(),
+        }
+        return {**super().state(), "chime": chime}
 
     def load_state(self, state: dict) -> None:
-        """Not supported (see :meth:`state`)."""
-        self.state()
+        """Restore :meth:`state` into a CHIME learner built with the same configuration: the
+        transition log, then H (its models read the log), then the rest (the interest maps
+        belong to H's models).
+
+        Raises:
+            KeyError, TypeError, ValueError: the state is not a CHIME state of this
+                environment; the message names the part that does not fit.
+        """
+        if not isinstance(state, dict) or state.get("name") != self.name:
+            name = state.get("name") if isinstance(state, dict) else None
+            raise ValueError(f"state of learner {name!r} cannot load into {self.name!r}")
+        if "chime" not in state:
+            raise KeyError("learner state: missing key 'chime' (CHIME's own state)")
+        chime = check_keys(state["chime"], self._CHIME_KEYS, "chime state")
+        self.transitions.load_state(chime["transitions"])
+        self.hierarchy.load_state(chime["hierarchy"])
+        self.obstacles = self._load_obstacles(chime["obstacles"])
+        episodes = check_int(state.get("episode"), "episode")
+        load_rows(self.model_choice, chime["model_choice"], "chime state.model_choice", episodes)
+        super().load_state(state)
+        self.current_model, self._state = None, {}
+
+    def _load_obstacles(self, state: object) -> dict[str, ObstacleMap]:
+        """The obstacle maps of :meth:`state`, each over an observable space."""
+        if not isinstance(state, dict):
+            raise TypeError(f"chime state.obstacles: expected a mapping, got {type(state).__name__}")
+        maps = {}
+        for name, data in state.items():
+            if name not in self.observer.spaces:
+                raise KeyError(f"chime state.obstacles: {name!r} is not an observable space")
+            maps[name] = ObstacleMap(self.chime.planner.obstacle_radius)
+            maps[name].load_state(data, f"obstacle map of {name}", self.observer.spaces[name].dim)
+        return maps
 
     # -- evaluation ----------------------------------------------------------------------------
     def attempt(self, env: Environment, subspace: str, goal: np.ndarray) -> Outcomes:

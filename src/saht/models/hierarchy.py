@@ -28,6 +28,7 @@ import numpy as np
 
 from saht.models.model import Model, ModelParams, ModelSpec, same_kind
 from saht.models.observation import TransitionLog
+from saht.models.restore import check_array, check_int, check_keys
 from saht.spaces import Box
 
 __all__ = ["HierarchyParams", "ModelRecord", "ModelHierarchy", "default_coding"]
@@ -103,6 +104,37 @@ class ModelRecord:
             "history": [[e, c] for e, c in self.history],
         }
 
+    STATE_KEYS = ("model", "created_episode", "disabled_episode", "history_episode",
+                  "history_competence")
+
+    def state(self) -> dict:
+        """The record of model M(Ω_i → O_j) of CHIME's hierarchy H: the model's state, its
+        creation and disabling episodes (an enabled model has none) and its competence history."""
+        return {
+            "model": self.model.state(),
+            "created_episode": self.created_episode,
+            "disabled_episode": self.disabled_episode,
+            "history_episode": np.array([e for e, _ in self.history], dtype=np.int64),
+            "history_competence": np.array([c for _, c in self.history], dtype=float),
+        }
+
+    def load_state(self, state: object, what: str = "model record") -> None:
+        """Restore :meth:`state` into a record whose model has the same spec.
+
+        Raises:
+            KeyError, TypeError, ValueError: the state does not fit (named ``what``).
+        """
+        state = check_keys(state, self.STATE_KEYS, what)
+        self.model.load_state(state["model"], f"{what}.model")
+        self.created_episode = check_int(state["created_episode"], f"{what}.created_episode")
+        disabled = state["disabled_episode"]
+        self.disabled_episode = None if disabled is None else check_int(
+            disabled, f"{what}.disabled_episode", self.created_episode)
+        episodes = check_array(state["history_episode"], f"{what}.history_episode", (None,), "iu")
+        competences = check_array(state["history_competence"], f"{what}.history_competence",
+                                  (len(episodes),), "f")
+        self.history = list(zip(episodes.tolist(), competences.tolist(), strict=True))
+
 
 def default_coding(outcome: Box, feature: Box, feature_is_primitive: bool) -> bool:
     """Relative coding (changes) when the feature is the primitive or the same kind of space as
@@ -169,6 +201,61 @@ class ModelHierarchy:
     def controllable(self, space: str, exclude: frozenset[str] = frozenset()) -> bool:
         """Whether some active model can set ``space`` (without using spaces in ``exclude``)."""
         return space not in exclude and bool(self.controllers(space, exclude))
+
+    # -- checkpoints --------------------------------------------------------------------------
+    def state(self) -> dict:
+        """H's learned state: every model record ever created, in order (the interest maps and
+        ``models.json`` refer to models by their index), the log length at the last correlation
+        test and, for each pair (Ω_i, O_j) tested, its outcome's data count then."""
+        return {
+            "records": [record.state() for record in self.records],
+            "last_round": self._last_round,
+            "tested": [[outcome, feature, count] for (outcome, feature), count in self._tested.items()],
+        }
+
+    def load_state(self, state: object) -> None:
+        """Restore :meth:`state` into a hierarchy over the same spaces, whose transition log has
+        already been restored.
+
+        Raises:
+            KeyError, TypeError, ValueError: the state does not fit (a record of unknown spaces,
+                a malformed entry...); the message names the part.
+        """
+        state = check_keys(state, ("records", "last_round", "tested"), "hierarchy")
+        if not isinstance(state["records"], list) or not isinstance(state["tested"], list):
+            raise TypeError("hierarchy: records and tested must be lists")
+        self.records = [self._restore_record(s, f"hierarchy record {i}")
+                        for i, s in enumerate(state["records"])]
+        self._last_round = check_int(state["last_round"], "hierarchy.last_round", 0, len(self.log))
+        self._tested = dict(self._tested_pair(entry) for entry in state["tested"])
+
+    def _restore_record(self, state: object, what: str) -> ModelRecord:
+        """A record of model M(Ω_i → O_j) of H restored from its :meth:`ModelRecord.state`."""
+        record = check_keys(state, ModelRecord.STATE_KEYS, what)
+        model = check_keys(record["model"], Model.STATE_KEYS, f"{what}.model")
+        spec = ModelSpec.from_state(model["spec"], f"{what}.model.spec")
+        self._check_spec(spec, f"{what}.model.spec")
+        if model["null"] is not False:
+            raise ValueError(f"{what}: a model of H cannot be a null model")
+        restored = ModelRecord(Model(spec, self.log, self.spaces, self.model_params, read_log=False), 0)
+        restored.load_state(record, what)
+        return restored
+
+    def _check_spec(self, spec: ModelSpec, what: str) -> None:
+        """Ω_i and the contexts are observables, O_j an observable or the primitive space."""
+        outcomes = [n for n in self.observables if n not in self.context_only]
+        if spec.outcome not in outcomes:
+            raise ValueError(f"{what}: {spec.outcome!r} is not an outcome space ({', '.join(outcomes)})")
+        if spec.feature not in [self.policy_name, *outcomes] or spec.feature == spec.outcome:
+            raise ValueError(f"{what}: {spec.feature!r} cannot be the feature of {spec.outcome!r}")
+        unknown = [c for c in spec.contexts if c not in self.observables]
+        if unknown:
+            raise ValueError(f"{what}: context {unknown[0]!r} is not an observable")
+
+    def _tested_pair(self, entry: object) -> tuple[tuple[str, str], int]:
+        if not (isinstance(entry, list) and len(entry) == 3 and all(isinstance(n, str) for n in entry[:2])):
+            raise TypeError(f"hierarchy.tested: expected [outcome, feature, count], got {entry!r}")
+        return (entry[0], entry[1]), check_int(entry[2], f"hierarchy.tested {entry[0]}→{entry[1]}")
 
     # -- learning -----------------------------------------------------------------------------
     def sync(self) -> None:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from saht.models.restore import check_array, check_keys
+
 __all__ = ["OccupancyGrid"]
 
 
@@ -38,12 +40,33 @@ class OccupancyGrid:
         """Mark the cells of ``points`` (and their neighbours in the dilated map)."""
         if len(points) == 0:
             return
-        cells = self._cells(points)
+        self._mark(self._cells(points))
+
+    def _mark(self, cells: np.ndarray) -> None:
         self._hits[tuple(cells.T)] = True
         dim = cells.shape[1]
         for offset in np.ndindex(*(3,) * dim):
             shifted = np.clip(cells + np.array(offset) - 1, 0, np.array(self.shape) - 1)
             self._dilated[tuple(shifted.T)] = True
+
+    def state(self) -> dict:
+        """The occupied cells of the grid of a model M(Ω_i → O_j) of CHIME's hierarchy H (the
+        dilated map is a function of them, rebuilt on load)."""
+        return {"hits": self._hits.copy()}
+
+    def load_state(self, state: object, what: str = "occupancy grid") -> None:
+        """Restore :meth:`state` into a grid of the same box and cell.
+
+        Raises:
+            KeyError, TypeError, ValueError: the state is not a grid of this shape (named ``what``).
+        """
+        state = check_keys(state, ("hits",), what)
+        hits = check_array(state["hits"], f"{what}.hits", self.shape, "b")
+        self._hits = np.zeros(self.shape, dtype=bool)
+        self._dilated = np.zeros(self.shape, dtype=bool)
+        cells = np.argwhere(hits)
+        if len(cells):
+            self._mark(cells)
 
     def occupied(self, points: np.ndarray) -> np.ndarray:
         """For each point, whether a stored point lies in its cell or a neighbouring one."""

@@ -34,6 +34,7 @@ from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
 from saht.models.regression import LocalFit, fit_local
+from saht.models.restore import check_array, check_int, check_keys, load_index, load_rows
 from saht.spaces import Box
 
 __all__ = ["ModelParams", "ModelSpec", "Model", "InverseResult", "quality", "same_kind"]
@@ -102,6 +103,28 @@ class ModelSpec:
         """The same model with other contexts."""
         return ModelSpec(self.outcome, self.feature, tuple(contexts), self.relative)
 
+    def to_state(self) -> dict:
+        """The spec as JSON values (for checkpoints)."""
+        return {"outcome": self.outcome, "feature": self.feature, "contexts": list(self.contexts),
+                "relative": self.relative}
+
+    @classmethod
+    def from_state(cls, state: object, what: str = "model spec") -> ModelSpec:
+        """Inverse of :meth:`to_state`.
+
+        Raises:
+            KeyError, TypeError: a key is missing or a value is not a name (a flag for
+                ``relative``); the message names ``what``.
+        """
+        state = check_keys(state, ("outcome", "feature", "contexts", "relative"), what)
+        names = [state["outcome"], state["feature"]]
+        contexts = state["contexts"]
+        if not isinstance(contexts, list) or not all(isinstance(n, str) for n in [*names, *contexts]):
+            raise TypeError(f"{what}: outcome, feature and contexts must be space names")
+        if not isinstance(state["relative"], bool):
+            raise TypeError(f"{what}: relative must be true or false, got {state['relative']!r}")
+        return cls(names[0], names[1], tuple(contexts), state["relative"])
+
 
 @dataclass(frozen=True)
 class InverseResult:
@@ -162,11 +185,13 @@ class Model:
         null: the *null model* of the correlation test: the feature is replaced by a constant,
             so only the contexts predict the outcome. A model is only worth creating if its
             feature predicts better than that.
+        read_log: read the log's transitions now; False: start without data, to
+            :meth:`load_state` a checkpoint into.
     """
 
     def __init__(self, spec: ModelSpec, log: TransitionLog, spaces: dict[str, Box],
                  params: ModelParams | None = None, window: int | None = None,
-                 null: bool = False) -> None:
+                 null: bool = False, read_log: bool = True) -> None:
         self.spec = spec
         self.null = null
         self.log = log
@@ -198,7 +223,70 @@ class Model:
         self._cache_t = np.zeros(0)
         self._z_scale = np.ones(self.dx + self.dc)
         self._y_scale = np.ones(self.dy)
-        self.sync(window)
+        if read_log:
+            self.sync(window)
+
+    # -- checkpoints -------------------------------------------------------------------------
+    STATE_KEYS = ("spec", "null", "n_log", "z", "y", "yc", "after", "event", "support", "step",
+                   "step_next", "cache", "z_scale", "y_scale")
+    _CACHE_KEYS = ("n", "b", "a", "r", "t")
+
+    def state(self) -> dict:
+        """The learned state of this model M(Ω_i → O_j | C) of CHIME's hierarchy H: its spec,
+        how many log transitions it has read, its data points (each index with its split between
+        k-d tree and buffer), the neighbourhoods' metric, the reachability grid, the cached local
+        fits of the inverse model (stale fits are used until the data grow by 10%, so they
+        influence results) and the typical step."""
+        cache = {key: getattr(self, f"_cache_{key}").copy() for key in self._CACHE_KEYS}
+        return {
+            "spec": self.spec.to_state(), "null": self.null, "n_log": self._n_log,
+            "z": self._z.state(), "y": self._y.state(), "yc": self._yc.state(),
+            "after": self._after.state(), "event": self._event.state(),
+            "support": None if self._support is None else self._support.state(),
+            "step": self._step, "step_next": self._step_next, "cache": cache,
+            "z_scale": self._z_scale.copy(), "y_scale": self._y_scale.copy(),
+        }
+
+    def load_state(self, state: object, what: str | None = None) -> None:
+        """Restore :meth:`state` into a model of the same spec (built with ``read_log=False``).
+
+        Raises:
+            KeyError, TypeError, ValueError: the state does not fit this model (another spec,
+                missing keys, arrays of other shapes); the message names ``what`` (default: the
+                model's label).
+        """
+        what = what or f"model {self.spec.label}"
+        state = check_keys(state, self.STATE_KEYS, what)
+        if ModelSpec.from_state(state["spec"], f"{what}.spec") != self.spec or state["null"] is not self.null:
+            raise ValueError(f"{what}: the state is that of another model ({state['spec']})")
+        self._n_log = check_int(state["n_log"], f"{what}.n_log", 0, len(self.log))
+        load_index(self._z, state["z"], f"{what}.z")
+        n = len(self._z)
+        for name in ("y", "yc", "after"):
+            load_index(getattr(self, f"_{name}"), state[name], f"{what}.{name}", n)
+        load_rows(self._event, state["event"], f"{what}.event", n)
+        if (state["support"] is None) != (self._support is None):
+            raise ValueError(f"{what}.support: expected {'an occupancy grid' if self._support else 'none'}")
+        if self._support is not None:
+            self._support.load_state(state["support"], f"{what}.support")
+        self._load_step(state["step"], state["step_next"], what)
+        self._load_cache(state["cache"], f"{what}.cache")
+        self._z_scale = check_array(state["z_scale"], f"{what}.z_scale", (self.dx + self.dc,), "f").copy()
+        self._y_scale = check_array(state["y_scale"], f"{what}.y_scale", (self.dy,), "f").copy()
+
+    def _load_step(self, step: object, step_next: object, what: str) -> None:
+        if isinstance(step, bool) or not isinstance(step, (int, float)):
+            raise TypeError(f"{what}.step: expected a number, got {step!r}")
+        self._step = float(step)
+        self._step_next = check_int(step_next, f"{what}.step_next", 1)
+
+    def _load_cache(self, state: object, what: str) -> None:
+        cache = check_keys(state, self._CACHE_KEYS, what)
+        m = len(check_array(cache["n"], f"{what}.n", (None,), "f"))
+        shapes = {"n": (m,), "b": (m, self.dy), "a": (m, self.dy, self.dx + self.dc), "r": (m,),
+                  "t": (m,)}
+        for key, shape in shapes.items():
+            setattr(self, f"_cache_{key}", check_array(cache[key], f"{what}.{key}", shape, "f").copy())
 
     # -- data --------------------------------------------------------------------------------
     def __len__(self) -> int:
@@ -329,7 +417,9 @@ class Model:
         """Local linear fits around scaled inputs ``z`` (and, with ``radius``, the distance to
         each one's farthest neighbour: the region where its fit can be trusted); without
         ``residual`` the fits' residuals are not computed (predictions need only the intercept)."""
-        k = self.params.forward_neighbours + (1 if exclude_self else 0)
+        # A local linear map of dz inputs has dz + 1 unknowns: never fit it on fewer points
+        # (k = 10 suits the playground's 2-D wheels, not the YuMi's 12-D DMPs).
+        k = max(self.params.forward_neighbours, self.dx + self.dc + 2) + (1 if exclude_self else 0)
         dist, idx = self._z.query_batch(z, k)
         if exclude_self and idx.shape[1] > 1:
             dist, idx = dist[:, 1:], idx[:, 1:]

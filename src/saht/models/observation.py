@@ -22,6 +22,7 @@ import numpy as np
 
 from saht.envs.base import Environment, Outcomes
 from saht.memory import GrowingArray
+from saht.models.restore import check_keys, load_rows
 from saht.spaces import Box
 
 __all__ = ["Observer", "TransitionLog", "HEADING"]
@@ -115,3 +116,26 @@ class TransitionLog:
     def since(self, start: int) -> dict[str, np.ndarray]:
         """Which spaces changed in the transitions from ``start`` on: name → bool array."""
         return {n: c.data[start:] for n, c in self.changed.items()}
+
+    _COLUMNS = ("before", "after", "changed", "failed")
+
+    def state(self) -> dict:
+        """Every recorded transition, failed-move marks included (for checkpoints)."""
+        columns = {key: {n: a.state() for n, a in getattr(self, key).items()} for key in self._COLUMNS}
+        return {**columns, "primitive": self.primitive.state(), "episode": self.episode.state()}
+
+    def load_state(self, state: object) -> None:
+        """Restore :meth:`state` into a log over the same spaces.
+
+        Raises:
+            KeyError, TypeError, ValueError: the state does not fit (missing spaces, columns of
+                other shapes or lengths); the message names the column.
+        """
+        state = check_keys(state, (*self._COLUMNS, "primitive", "episode"), "transition log")
+        load_rows(self.primitive, state["primitive"], "transition log.primitive")
+        n = len(self.primitive)
+        load_rows(self.episode, state["episode"], "transition log.episode", n)
+        for key in self._COLUMNS:
+            column = check_keys(state[key], self.spaces, f"transition log.{key}")
+            for name, rows in column.items():
+                load_rows(getattr(self, key)[name], rows, f"transition log.{key}.{name}", n)
