@@ -52,6 +52,15 @@ class LearnerParams:
         teacher_noise: noise (fraction of range) added when repeating a demonstration.
         teacher_seed: seed of the teachers' demonstrations (fixed teachers across runs).
         procedure_noise: noise (fraction of the outcome space) on a best known procedure.
+        plan_budget: most primitives one planned episode may run (the unified ``saht``).
+        planning_cost: cost of the planning strategy in interest maps (the unified ``saht``).
+        plan_effort: primitives' worth that each plan the planner builds adds to an episode's
+            length where interest is divided by the mean length (the planner's own cost).
+        eval_choice: how the unified ``saht`` acts on a test goal: ``"competence"`` (plan or
+            recall, whichever its records say does better around the goal), ``"plan"`` (as
+            CHIME) or ``"recall"`` (the best known policy, as SGIM-PB).
+        procedure_space: ``"hierarchy"`` (the procedures that the models of H suggest for a
+            goal's subspace) or ``"all"`` (every ordered pair of subspaces, as SGIM-PB).
     """
 
     max_policy_length: int | None = None
@@ -74,6 +83,11 @@ class LearnerParams:
     teacher_noise: float = 0.01
     teacher_seed: int = 0
     procedure_noise: float = 0.05
+    plan_budget: int = 12
+    planning_cost: float = 1.0
+    plan_effort: float = 1.0
+    eval_choice: str = "competence"
+    procedure_space: str = "hierarchy"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -97,6 +111,11 @@ class LearnerParams:
             "teacher_seed": self.teacher_seed >= 0,
             "procedure_noise": 0 <= self.procedure_noise <= 10,
             "mode3_noise": 0 <= self.mode3_noise <= 10,
+            "plan_budget": 1 <= self.plan_budget <= 1000,
+            "planning_cost": self.planning_cost > 0,
+            "plan_effort": 0 <= self.plan_effort <= 1000,
+            "eval_choice": self.eval_choice in ("competence", "plan", "recall"),
+            "procedure_space": self.procedure_space in ("hierarchy", "all"),
         }
         for key, ok in checks.items():
             if not ok:
@@ -265,6 +284,10 @@ class Learner:
 
     def longest_policy(self) -> int:
         """The longest policy this learner may execute (procedures concatenate two policies)."""
+        return self.params.max_policy_length
+
+    def procedure_part_length(self) -> int:
+        """The most primitives of one part of a procedure (n_max)."""
         return self.params.max_policy_length
 
     # -- the loop ----------------------------------------------------------------------------

@@ -38,12 +38,13 @@ from saht.models.observation import Observer, TransitionLog
 from saht.models.restore import check_int, check_keys, load_rows
 from saht.planning import (
     ExecutionParams,
+    Executor,
     ObstacleMap,
     Planner,
     PlannerParams,
     monitor_transition,
 )
-from saht.strategies.base import FeatureSequence
+from saht.strategies.base import FeatureSequence, Strategy
 from saht.strategies.planning import PlanningExploration, RandomPrimitiveExploration
 
 __all__ = ["ChimeParams", "ChimeLearner", "ModelSelection", "ModelGoals", "build_chime"]
@@ -157,10 +158,13 @@ class ChimeLearner(Learner):
             learning episode may run.
         seed: the run's seed.
         chime: CHIME's own numbers.
+        strategies, goals, name: for learners built on CHIME (the unified ``saht``): their
+            strategies, goal source and registered name (default: CHIME's own).
     """
 
     def __init__(self, env: Environment, params: LearnerParams | None = None, seed: int = 0,
-                 chime: ChimeParams | None = None) -> None:
+                 chime: ChimeParams | None = None, strategies: list[Strategy] | None = None,
+                 goals=None, name: str = "chime") -> None:
         self.chime = chime or ChimeParams()
         self.observer = Observer(env)
         self.transitions = TransitionLog(self.observer.spaces, env.policy_space,
@@ -174,8 +178,8 @@ class ChimeLearner(Learner):
         self.current_model: ModelRecord | None = None
         self._state: Outcomes = {}
         self._sandbox: Environment | None = None
-        super().__init__(env, [RandomPrimitiveExploration(), PlanningExploration()], ModelGoals,
-                         params, seed, name="chime")
+        strategies = strategies or [RandomPrimitiveExploration(), PlanningExploration()]
+        super().__init__(env, strategies, goals or ModelGoals, params, seed, name=name)
 
     # -- the episode ---------------------------------------------------------------------------
     def step(self) -> None:
@@ -205,10 +209,19 @@ class ChimeLearner(Learner):
     def _run_closed_loop(self, strategy: PlanningExploration, sequence: FeatureSequence) -> None:
         record = sequence.info["model"]
         executor = strategy.executor(self._act, self.observer.normalise(self._state),
-                                     self.obstacles, self.rng, self.params.max_policy_length,
+                                     self.obstacles, self.rng, self.plan_budget(),
                                      self.params.exploration_noise)
         strategy.run(executor, record.spec.outcome, sequence.info["goal"], record)
         sequence.info["plans"] = executor.plans
+
+    def plan_budget(self) -> int:
+        """Most primitives one planned learning episode may run (CHIME: ``max_policy_length``)."""
+        return self.params.max_policy_length
+
+    @property
+    def planning(self) -> PlanningExploration:
+        """The learner's planning strategy (autonomous exploration with planning)."""
+        return next(s for s in self.strategies.values() if isinstance(s, PlanningExploration))
 
     def _observe(self, env: Environment) -> Outcomes:
         try:
@@ -327,7 +340,7 @@ class ChimeLearner(Learner):
                  goal: np.ndarray) -> tuple[Outcomes, list[np.ndarray]]:
         last: list[Outcomes] = [{}]
         executed: list[np.ndarray] = []
-        strategy: PlanningExploration = self.strategies["autonomous"]  # type: ignore[assignment]
+        strategy = self.planning
 
         obstacles = {name: o.copy() for name, o in self.obstacles.items()}
         state = [self.observer.normalise(self.observer(env))]
@@ -343,13 +356,18 @@ class ChimeLearner(Learner):
         rng = np.random.default_rng([self.seed, self.episode, digest])
         executor = strategy.executor(act, state[0], obstacles, rng, self.chime.eval_budget, 0.0,
                                      learning=False)
-        if self.hierarchy.controllers(subspace):
-            strategy.run(executor, subspace, goal)
+        self._reach_in_attempt(executor, subspace, goal)
         if not executed:
             fallback = self.memory.best_policy(subspace, goal)
             for primitive in (fallback if fallback is not None else []):
                 act(primitive)
         return last[0], executed
+
+    def _reach_in_attempt(self, executor: Executor, subspace: str, goal: np.ndarray) -> None:
+        """How an evaluation attempt acts (CHIME: plan through H when a model controls the
+        goal's subspace; when nothing ran, the best known policy is replayed)."""
+        if self.hierarchy.controllers(subspace):
+            self.planning.run(executor, subspace, goal)
 
     def best_policy(self, subspace: str, goal: np.ndarray) -> np.ndarray | None:
         """The primitives :meth:`attempt` runs from the environment's reset state, planned and

@@ -15,7 +15,7 @@ def procedure_sequence(learner, procedure: Procedure) -> FeatureSequence:
     """Execute a procedure in one step; fall back to a random policy when a part is unknown."""
     params = learner.params
     policy = procedure_policy(
-        learner.memory, procedure, params.gamma, params.candidates, params.max_policy_length
+        learner.memory, procedure, params.gamma, params.candidates, learner.procedure_part_length()
     )
     if policy is None:
         return FeatureSequence(
@@ -48,13 +48,19 @@ class AutonomousProcedureExploration(Strategy):
         explore = len(known) == 0 or learner.rng.random() < random_probability(
             float(dist.mean()), params.random_error, params.random_scale
         )
-        procedure = self._random_procedure() if explore else self._perturb(known[0])
+        procedure = self._random_procedure(subspace) if explore else self._perturb(known[0])
         return procedure_sequence(learner, procedure)
 
-    def _random_procedure(self) -> Procedure:
+    def pairs_for(self, subspace: str) -> list[tuple[str, str]]:
+        """The procedural space explored for goals in ``subspace``: every ordered pair of
+        outcome subspaces (override to restrict it, e.g. to the pairs a hierarchy suggests)."""
+        return self._pairs
+
+    def _random_procedure(self, subspace: str) -> Procedure:
         rng = self.learner.rng
         spaces = self.learner.env.outcome_spaces
-        a, b = self._pairs[int(rng.integers(len(self._pairs)))]
+        pairs = self.pairs_for(subspace)
+        a, b = pairs[int(rng.integers(len(pairs)))]
         return ((a, spaces[a].sample(rng)), (b, spaces[b].sample(rng)))
 
     def _perturb(self, procedure: Procedure) -> Procedure:
