@@ -238,8 +238,29 @@ def test_outcomes_are_relative_to_the_episode(fresh: YumiTable):
     fresh.execute(primitive(0.50, -0.40, 0.30))
     fresh.begin_episode()  # same world, new episode: nothing has happened yet
     assert fresh.execute(primitive(0.40, -0.10, 0.30)) == {}
-    assert set(fresh.observe()) == {"touch", "object1", "object2"}
-    np.testing.assert_allclose(fresh.observe()["object1"], [0.50, -0.40], atol=2e-3)
+    state = fresh.observe()  # the observables are there whether or not anything happened
+    assert list(state) == list(SUBSPACES)
+    np.testing.assert_allclose(state["object1"], [0.50, -0.40], atol=2e-3)
+
+
+def test_observe_covers_every_subspace_with_the_sounds_of_the_placement(fresh: YumiTable):
+    """CHIME's observables: tip (x, y), both object centres, and the sounds their placement makes."""
+    state = fresh.observe()
+    assert list(state) == list(fresh.outcome_spaces)
+    for name, value in state.items():
+        assert value.shape == (fresh.outcome_spaces[name].dim,) and np.isfinite(value).all()
+    np.testing.assert_allclose(state["touch"], fresh.tip[:2])
+    np.testing.assert_allclose(state["sound1"], fresh.sounds.sound1(fresh.objects[0]))
+    np.testing.assert_allclose(state["sound2"], fresh.sounds.sound2(*fresh.objects))
+    fresh.execute(primitive(0.35, -0.25, 0.105, PRESS_LIFT))  # press on object 1, then drag it
+    moved = fresh.execute(primitive(0.50, -0.40, 0.09))
+    after = fresh.observe()
+    for name in ("object1", "sound1"):  # what moved is observed as the outcome says
+        np.testing.assert_allclose(after[name], moved[name])
+    assert "sound2" not in moved  # object 2 did not move: no chord yet, but the placement sounds
+    np.testing.assert_allclose(after["sound2"], fresh.sounds.sound2(*fresh.objects))
+    assert not np.allclose(after["sound1"], state["sound1"])
+    np.testing.assert_array_equal(after["object2"], state["object2"])
 
 
 def test_sound_maps_invert(env: YumiTable):

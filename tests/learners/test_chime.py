@@ -21,10 +21,10 @@ def short_run():
     return make_learner("chime", saht.make("playground"), seed=0).learn(600)
 
 
-def test_registered_and_needs_observe(arm):
+def test_registered_and_needs_observe(flaky_env):
     assert "chime" in registered_learners()
     with pytest.raises(ConfigError, match="observe"):
-        make_learner("chime", arm)
+        make_learner("chime", flaky_env)
     with pytest.raises(ConfigError, match="valid"):
         make_learner("chime", saht.make("playground"), params={"gamma": 1.2})
 

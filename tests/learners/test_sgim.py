@@ -84,9 +84,10 @@ def test_policy_teacher_demonstration_reproduces_its_outcome(yumi):
     assert np.allclose(reached["object1"], outcome, atol=1e-6)
 
 
-def test_teacher_learners_need_an_environment_with_teachers():
-    with pytest.raises(ConfigError, match="teachers"):
-        make_learner("sgim-pb", saht.make("simple-arm", "low_dimensional"))
+def test_teacher_learners_need_an_environment_with_teachers(flaky_env):
+    for name in ("sgim-pb", "sgim-acts"):
+        with pytest.raises(ConfigError, match="teachers"):
+            make_learner(name, flaky_env)
 
 
 def test_sgim_pb_beats_motor_babbling_on_sound2():

@@ -21,11 +21,11 @@ __all__ = [
 
 
 def _register_optional_modules() -> None:
-    """Import the environment modules that register themselves (yumi-table, playground)."""
+    """Import the environment modules that register themselves (yumi-table, playground, gym:ID)."""
     import importlib
     import importlib.util
 
-    for module in ("saht.envs.yumi_table", "saht.envs.playground"):
+    for module in ("saht.envs.yumi_table", "saht.envs.playground", "saht.envs.gymnasium"):
         if importlib.util.find_spec(module) is not None:
             importlib.import_module(module)
 

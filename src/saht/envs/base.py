@@ -5,21 +5,36 @@ An environment exposes a primitive policy space Π (``policy_space``), named out
 primitive after primitive without reset, and after each primitive ``execute`` returns the outcomes
 reached by the prefix executed so far in this episode: a dict from subspace name to a point of that
 subspace. An outcome that did not happen is absent from the dict (SPEC §1-2).
+
+Some learners need more of a world, stated as small capabilities checked before the first
+episode (``docs/environments/your-own.md``): *teachers* (:class:`TeachingEnvironment`: the
+world's own solver demonstrates, for SGIM-ACTS and SGIM-PB) and *observe* (an
+:meth:`Environment.observe` giving the current value of every outcome subspace, for CHIME).
 """
 
 from __future__ import annotations
 
 import inspect
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from saht.spaces import Box
 
-__all__ = ["Environment", "Outcomes"]
+__all__ = [
+    "CAPABILITIES",
+    "CONTRACT_DOC",
+    "Environment",
+    "Outcomes",
+    "TeachingEnvironment",
+    "missing_members",
+]
 
 Outcomes = dict[str, np.ndarray]
+
+CONTRACT_DOC = "docs/environments/your-own.md"
+"""Where the environment contract and its capabilities are documented."""
 
 
 class Environment(ABC):
@@ -97,3 +112,47 @@ class Environment(ABC):
     def subspace_names(self) -> list[str]:
         """Names of the outcome subspaces, in order."""
         return list(self.outcome_spaces)
+
+
+@runtime_checkable
+class TeachingEnvironment(Protocol):
+    """An environment with teachers (SPEC §4): its own solver demonstrates how to reach goals.
+
+    Attributes:
+        teacher_subspaces: ``{"policy": (...), "procedure": (...)}``, the subspaces that have a
+            policy teacher and a procedural teacher (either may be empty).
+    """
+
+    teacher_subspaces: dict[str, tuple[str, ...]]
+
+    def policy_demonstrations(self, subspace: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Up to ``n`` pairs (complex policy ``(k, N)``, the outcome it reaches from the reset
+        state), drawn only from ``numpy.random.default_rng(seed)``."""
+
+    def procedure_demonstrations(self, subspace: str, n: int, seed: int) -> list[tuple[tuple, np.ndarray]]:
+        """Up to ``n`` pairs (procedure ((Ω_a, ω_a), (Ω_b, ω_b)), the outcome running it reaches),
+        drawn only from ``numpy.random.default_rng(seed)``."""
+
+
+CAPABILITIES: dict[str, tuple[str, ...]] = {
+    "teachers": ("teacher_subspaces", "policy_demonstrations", "procedure_demonstrations"),
+    "observe": ("observe",),
+}
+"""What each capability a learner may require consists of: members the environment must have."""
+
+
+def missing_members(env: Environment, capability: str) -> list[str]:
+    """The members of ``capability`` (see :data:`CAPABILITIES`) that ``env`` lacks.
+
+    ``observe`` counts only when overridden (the base class's raises). An unknown capability
+    is read as the name of one attribute.
+    """
+    members = CAPABILITIES.get(capability, (capability,))
+    missing = []
+    for member in members:
+        if member == "observe":
+            if type(env).observe is Environment.observe:
+                missing.append(member)
+        elif not hasattr(type(env), member) and not hasattr(env, member):
+            missing.append(member)
+    return missing

@@ -14,7 +14,7 @@ from typing import Any
 from saht.envs.base import Environment
 from saht.errors import ConfigError
 
-__all__ = ["EnvSpec", "register", "make", "registered", "env_spec"]
+__all__ = ["EnvSpec", "register", "make", "registered", "env_spec", "register_family", "registered_families"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,20 @@ def registered() -> dict[str, EnvSpec]:
     return dict(_REGISTRY)
 
 
+_FAMILIES: dict[str, tuple[Callable[[str], EnvSpec], str]] = {}
+
+
+def register_family(prefix: str, resolve: Callable[[str], EnvSpec], description: str) -> None:
+    """Register the environments named ``PREFIX:ID``: ``resolve(ID)`` returns the EnvSpec of one
+    (or raises ConfigError), e.g. ``gym:Pendulum-v1`` (:mod:`saht.envs.gymnasium`)."""
+    _FAMILIES[prefix] = (resolve, description)
+
+
+def registered_families() -> dict[str, str]:
+    """The registered name families, ``PREFIX`` → one-line description (names ``PREFIX:ID``)."""
+    return {prefix: description for prefix, (_, description) in _FAMILIES.items()}
+
+
 def _unknown(kind: str, value: str, valid: list[str]) -> ConfigError:
     hint = difflib.get_close_matches(str(value), valid, n=1)
     extra = f" (did you mean {hint[0]!r}?)" if hint else ""
@@ -64,7 +78,10 @@ def env_spec(name: str) -> EnvSpec:
             f"an environment name must be a string, got {name!r}; valid: {', '.join(sorted(_REGISTRY))}"
         )
     if name not in _REGISTRY:
-        raise _unknown("environment", name, sorted(_REGISTRY))
+        prefix, sep, rest = name.partition(":")
+        if sep and prefix in _FAMILIES:
+            return _FAMILIES[prefix][0](rest)
+        raise _unknown("environment", name, sorted(_REGISTRY) + [f"{p}:ID" for p in sorted(_FAMILIES)])
     return _REGISTRY[name]
 
 

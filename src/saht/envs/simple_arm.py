@@ -2,8 +2,13 @@
 
 A planar arm of n revolute joints whose link lengths form a geometric series of the given
 ratio and sum to 1. A primitive π_θ is the vector of joint angles; the outcome is the hand
-position (x, y), observed with Gaussian noise. The arm has no state across primitives: a
-complex policy's outcome after each primitive is the hand position of that primitive's posture.
+position (x, y), observed with Gaussian noise. A complex policy's outcome after each primitive is
+the hand position of that primitive's posture (the posture before does not matter); the only
+state is where the hand is, which :meth:`SimpleArm.observe` reports (CHIME's planning root).
+
+The arm also knows its own solutions: inverse kinematics (:func:`inverse_kinematics`, damped
+least squares from the rest posture with a smoothness secondary task, within the joint limits)
+gives the policy teacher of subspace ``hand`` (SGIM-ACTS / SGIM-PB's teachers, SPEC §4).
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ import numpy as np
 from saht.envs.base import Environment, Outcomes
 from saht.spaces import Box
 
-__all__ = ["SimpleArm", "PRESETS", "arm_lengths"]
+__all__ = ["SimpleArm", "PRESETS", "arm_lengths", "arm_jacobian", "inverse_kinematics"]
 
 PRESETS: dict[str, dict] = {
     "low_dimensional": dict(
@@ -47,6 +52,65 @@ def arm_lengths(n_joints: int, length_ratio: float) -> np.ndarray:
     """Link lengths l_i ∝ ratio^(−i), summing to 1 (Explauto's ``compute_lengths``)."""
     lengths = length_ratio ** -np.arange(n_joints, dtype=float)
     return lengths / lengths.sum()
+
+
+def arm_jacobian(angles: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """∂hand/∂angles of a planar arm: ``(2, n)`` for angles ``(n,)``, ``(m, 2, n)`` for ``(m, n)``.
+
+    With c_i the cumulative angles, ∂x/∂q_j = −Σ_{i≥j} l_i sin c_i and ∂y/∂q_j = Σ_{i≥j} l_i cos c_i.
+    """
+    cumulative = np.cumsum(angles, axis=-1)
+    dx = -np.flip(np.cumsum(np.flip(lengths * np.sin(cumulative), -1), axis=-1), -1)
+    dy = np.flip(np.cumsum(np.flip(lengths * np.cos(cumulative), -1), axis=-1), -1)
+    return np.stack([dx, dy], axis=-2)
+
+
+def inverse_kinematics(
+    goals: np.ndarray,
+    lengths: np.ndarray,
+    limit: float,
+    start: np.ndarray | None = None,
+    iterations: int = 300,
+    damping: float = 0.01,
+    smoothing: float = 0.1,
+    max_step: float = 0.2,
+) -> np.ndarray:
+    """Joint angles ``(m, n)`` putting a planar arm's hand on each of ``goals`` ``(m, 2)``.
+
+    Damped least squares (Levenberg–Marquardt steps J^T (J J^T + λ² I)^{-1} e, each at most
+    ``max_step`` rad long), started from the same posture for every goal (``start``, default the
+    rest posture: all angles 0), clipped to the joint limits [−limit, limit] after every step.
+    A secondary task in the Jacobian's null space smooths the arm: it lowers the sum of squared
+    differences between consecutive joint angles without moving the hand (to first order), so
+    that a long arm curls evenly. Batched over goals; deterministic. The caller checks how close
+    each solution came (an unreachable goal ends as near as the limits let it).
+    """
+    goals = np.atleast_2d(np.asarray(goals, dtype=float))
+    n = len(lengths)
+    q = (
+        np.zeros((len(goals), n))
+        if start is None
+        else np.tile(np.asarray(start, dtype=float), (len(goals), 1))
+    )
+    eye = damping**2 * np.eye(2)
+    for _ in range(iterations):
+        cumulative = np.cumsum(q, axis=-1)
+        hand = np.stack([np.cos(cumulative) @ lengths, np.sin(cumulative) @ lengths], axis=-1)
+        error = goals - hand
+        jac = arm_jacobian(q, lengths)
+        pinv = np.transpose(jac, (0, 2, 1)) @ np.linalg.inv(jac @ np.transpose(jac, (0, 2, 1)) + eye)
+        step = np.einsum("mnk,mk->mn", pinv, error)
+        smooth = np.zeros_like(q)
+        if n > 1:
+            diff = np.diff(q, axis=-1)
+            smooth[:, :-1] += diff
+            smooth[:, 1:] -= diff
+        smooth -= np.einsum("mnk,mk->mn", pinv, np.einsum("mkn,mn->mk", jac, smooth))
+        step += smoothing * smooth
+        norm = np.linalg.norm(step, axis=-1, keepdims=True)
+        step *= np.minimum(1.0, max_step / np.maximum(norm, 1e-300))
+        q = np.clip(q + step, -limit, limit)
+    return q
 
 
 _MASK64 = (1 << 64) - 1
@@ -85,6 +149,13 @@ class SimpleArm(Environment):
         test_goals_in: ``"disk"`` (uniform in the unit disk) or ``"reach"`` (hand positions of
             uniformly random postures).
         test_set_seed: seed of the test set (fixed, independent of the run's seed).
+        teacher_tolerance: a teacher's inverse-kinematics solution is kept only if its
+            noise-free hand lies within this normalised distance of the goal.
+
+    The policy teacher (``teacher_subspaces``, :meth:`policy_demonstrations`) demonstrates
+    postures found by :func:`inverse_kinematics` for goals drawn uniformly in ``hand`` (those out
+    of reach rejected); the arm has no procedural teacher (one subspace: a procedure
+    (``hand``, ``hand``) would be two postures, the second of which alone sets the hand).
     """
 
     def __init__(
@@ -98,6 +169,7 @@ class SimpleArm(Environment):
         n_test_goals: int = 100,
         test_goals_in: str = "reach",
         test_set_seed: int = 0,
+        teacher_tolerance: float = 0.001,
     ) -> None:
         if int(n_joints) != n_joints or n_joints < 1:
             raise ValueError(f"n_joints must be a positive integer, got {n_joints!r}")
@@ -107,6 +179,8 @@ class SimpleArm(Environment):
             raise ValueError(f"test_goals_in must be 'disk' or 'reach', got {test_goals_in!r}")
         if int(n_test_goals) != n_test_goals or n_test_goals < 1:
             raise ValueError(f"n_test_goals must be a positive integer, got {n_test_goals!r}")
+        if not teacher_tolerance > 0:
+            raise ValueError(f"teacher_tolerance must be > 0, got {teacher_tolerance!r}")
         self.n_joints = int(n_joints)
         self.joint_limit = float(joint_limit)
         self.length_ratio = float(length_ratio)
@@ -116,18 +190,22 @@ class SimpleArm(Environment):
         self.n_test_goals = int(n_test_goals)
         self.test_goals_in = test_goals_in
         self.test_set_seed = int(test_set_seed)
+        self.teacher_tolerance = float(teacher_tolerance)
         self.lengths = arm_lengths(self.n_joints, self.length_ratio)
         limits = np.full(self.n_joints, self.joint_limit)
         self.policy_space = Box("joints", -limits, limits)
         self.outcome_spaces = {"hand": Box("hand", self.hand_low, self.hand_high, ("x", "y"))}
         self._rng = np.random.Generator(np.random.PCG64())
+        self._rest_hand = self.forward(np.zeros(self.n_joints))
+        self._hand = self._rest_hand
 
     def reset(self, seed: int | None = None) -> None:
-        """The arm has no state; a seed restarts the hand noise's generator.
+        """Back to the rest posture (all angles 0); a seed restarts the hand noise's generator.
 
         Reseeding sets the PCG64 state directly from the seed (about 1 µs, against ~10 µs for a
         new ``default_rng``): learners reseed at every reset, so this is on the hot path.
         """
+        self._hand = self._rest_hand
         if seed is not None:
             self._rng.bit_generator.state = _pcg64_state(int(seed))
 
@@ -141,7 +219,13 @@ class SimpleArm(Environment):
         hand = self.forward(primitive)
         if self.noise:
             hand = hand + self.noise * self._rng.standard_normal(2)
+        self._hand = hand
         return {"hand": hand}
+
+    def observe(self) -> Outcomes:
+        """Where the hand is (CHIME's planning root): as last sensed by :meth:`execute` (noise
+        included), or the rest posture's hand after :meth:`reset`. Reads no new noise."""
+        return {"hand": np.array(self._hand, dtype=float)}
 
     def test_goals(self) -> dict[str, np.ndarray]:
         """100 fixed goals: uniform in the unit disk, or hand positions of random postures."""
@@ -153,3 +237,45 @@ class SimpleArm(Environment):
         else:
             goals = self.forward(self.policy_space.sample(rng, self.n_test_goals))
         return {"hand": self.outcome_spaces["hand"].clip(goals)}
+
+    # ----------------------------------------------------------------- teachers (SPEC §4)
+    @property
+    def teacher_subspaces(self) -> dict[str, tuple[str, ...]]:
+        """A policy teacher for ``hand``; no procedural teacher (one subspace)."""
+        return {"policy": ("hand",), "procedure": ()}
+
+    def policy_demonstrations(self, subspace: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The policy teacher's demonstrations: ``n`` pairs (posture ``(1, n_joints)``, reached hand).
+
+        Goals are drawn uniformly in ``hand`` from ``numpy.random.default_rng(seed)`` only, in
+        batches; :func:`inverse_kinematics` solves each from the rest posture, and a solution is
+        kept when its noise-free hand lies within ``teacher_tolerance`` of the goal (the hand it
+        reached is the outcome returned; a learner repeating it meets the hand noise). Fewer than
+        ``n`` only if 100·n + 100 goals gave fewer reachable ones.
+
+        Raises:
+            ValueError: a subspace other than ``hand``.
+        """
+        if subspace not in self.teacher_subspaces["policy"]:
+            raise ValueError(f"no policy teacher for subspace {subspace!r}; valid: hand")
+        rng, space = np.random.default_rng(seed), self.outcome_spaces["hand"]
+        out: list[tuple[np.ndarray, np.ndarray]] = []
+        drawn = 0
+        while len(out) < n and drawn < 100 * n + 100:
+            batch = min(4 * (n - len(out)) + 16, 100 * n + 100 - drawn)
+            goals = space.sample(rng, batch)
+            drawn += batch
+            postures = inverse_kinematics(goals, self.lengths, self.joint_limit)
+            hands = self.forward(postures)
+            for posture, hand, goal in zip(postures, hands, goals, strict=True):
+                if space.distance(hand, goal) <= self.teacher_tolerance and len(out) < n:
+                    out.append((posture[None, :], hand))
+        return out
+
+    def procedure_demonstrations(self, subspace: str, n: int, seed: int) -> list:
+        """The arm has no procedural teacher (``teacher_subspaces["procedure"]`` is empty).
+
+        Raises:
+            ValueError: always, naming the subspace.
+        """
+        raise ValueError(f"no procedure teacher for subspace {subspace!r}; the arm has none")

@@ -448,12 +448,21 @@ class YumiTable(Environment):
         return self.outcomes(self._state)
 
     def observe(self) -> Outcomes:
-        """Current observables: tip (x, y) as ``touch``, and both object centres."""
+        """The current value of every observable, one per outcome subspace (CHIME's planning root).
+
+        ``touch``: the tip's (x, y), where it would touch the table if it came straight down (the
+        ``touch`` outcome also needs the contact, which the tip's height decides); ``object1``,
+        ``object2``: the object centres; ``sound1``, ``sound2``: the sounds the objects' current
+        placement makes (:class:`~saht.envs.yumi.table.SoundMaps`), whether or not they moved in
+        this episode. So CHIME can discover touch → object → sound from the changes it sees.
+        """
         s = self._state
         return {
             "touch": s.tip[:2].copy(),
             "object1": s.objects[0].copy(),
             "object2": s.objects[1].copy(),
+            "sound1": self.sounds.sound1(s.objects[0]),
+            "sound2": self.sounds.sound2(s.objects[0], s.objects[1]),
         }
 
     def test_goals(self) -> dict[str, np.ndarray]:

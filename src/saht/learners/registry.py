@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from saht.envs.base import Environment
+from saht.envs.base import CONTRACT_DOC, Environment, TeachingEnvironment, missing_members
 from saht.errors import ConfigError
 from saht.learners.base import Learner, LearnerParams
 
@@ -19,6 +19,7 @@ __all__ = [
     "learner_spec",
     "registered_learners",
     "resolve_params",
+    "capability_problem",
 ]
 
 PARAM_NAMES = tuple(f.name for f in dataclasses.fields(LearnerParams))
@@ -124,21 +125,41 @@ def make_learner(name: str, env: Environment, seed: int = 0, params: dict[str, A
 
     Raises:
         ConfigError: unknown learner or parameter, a bad value, or an environment lacking
-            what the learner needs (e.g. teachers).
+            what the learner needs (e.g. teachers): one line naming the missing members.
     """
     spec = learner_spec(name)
     resolved = resolve_params(name, params)
     for capability in spec.requires:
-        if not _env_has(env, capability):
-            raise ConfigError(
-                f"learner {name!r} needs an environment with {capability}; {type(env).__name__} has none"
-            )
+        problem = capability_problem(env, capability)
+        if problem is not None:
+            raise ConfigError(f"learner {name!r} needs an environment with {capability}: {problem}")
     return spec.build(env, resolved, int(seed))
 
 
-def _env_has(env: Environment, capability: str) -> bool:
-    if capability == "teachers":
-        return hasattr(env, "policy_demonstrations") and hasattr(env, "teacher_subspaces")
+def capability_problem(env: Environment, capability: str) -> str | None:
+    """Why ``env`` lacks ``capability`` (e.g. ``"teachers"``, ``"observe"``), in one line naming
+    the missing members and where the contract is documented, or ``None`` if it has it.
+
+    ``observe`` must also cover every outcome subspace, checked by calling it once (it reads the
+    world's state and changes nothing); if it raises now, the learner finds out at run time.
+    """
+    name = type(env).__name__
+    missing = missing_members(env, capability)
+    if missing:
+        methods = (Environment, TeachingEnvironment)
+        members = ", ".join(
+            f"{m}()" if any(callable(getattr(c, m, None)) for c in methods) else m for m in missing
+        )
+        return f"{name} lacks {members} (the contract: {CONTRACT_DOC})"
     if capability == "observe":
-        return type(env).observe is not Environment.observe
-    return hasattr(env, capability)
+        try:
+            state = env.observe()
+        except Exception:
+            return None
+        absent = [n for n in env.outcome_spaces if not isinstance(state, dict) or n not in state]
+        if absent:
+            return (
+                f"{name}.observe() gives no {', '.join(absent)}; it must give every outcome subspace "
+                f"(the contract: {CONTRACT_DOC})"
+            )
+    return None

@@ -51,8 +51,16 @@ class Observer:
             self.context_only = (HEADING.name,)
 
     def __call__(self, env: Environment) -> Outcomes:
-        """The current value of every observable of ``env``."""
+        """The current value of every observable of ``env``.
+
+        Raises:
+            ValueError: ``observe()`` left out an outcome subspace (it must give every one; the
+                learner records the episode as failed, see ``docs/environments/your-own.md``).
+        """
         state = dict(env.observe())
+        absent = [name for name in env.outcome_spaces if name not in state]
+        if absent:
+            raise ValueError(f"observe() gave no {', '.join(absent)}: it must give every outcome subspace")
         if self.context_only:
             heading = float(env.robot_heading)
             state[HEADING.name] = np.array([math.cos(heading), math.sin(heading)])
@@ -60,8 +68,9 @@ class Observer:
 
     def normalise(self, state: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """A state in each space's normalised coordinates."""
-        return {name: self.spaces[name].normalize(value) for name, value in state.items()
-                if name in self.spaces}
+        return {
+            name: self.spaces[name].normalize(value) for name, value in state.items() if name in self.spaces
+        }
 
 
 class TransitionLog:
@@ -76,8 +85,7 @@ class TransitionLog:
         change_threshold: the smallest normalised change that counts as a change.
     """
 
-    def __init__(self, spaces: Mapping[str, Box], policy_space: Box,
-                 change_threshold: float = 1e-3) -> None:
+    def __init__(self, spaces: Mapping[str, Box], policy_space: Box, change_threshold: float = 1e-3) -> None:
         self.spaces = dict(spaces)
         self.policy_space = policy_space
         self.change_threshold = change_threshold
@@ -91,8 +99,13 @@ class TransitionLog:
     def __len__(self) -> int:
         return len(self.primitive)
 
-    def add(self, before: Mapping[str, np.ndarray], primitive: np.ndarray,
-            after: Mapping[str, np.ndarray], episode: int) -> int:
+    def add(
+        self,
+        before: Mapping[str, np.ndarray],
+        primitive: np.ndarray,
+        after: Mapping[str, np.ndarray],
+        episode: int,
+    ) -> int:
         """Record one transition (raw values); return its index."""
         for name, box in self.spaces.items():
             b, a = box.normalize(before[name]), box.normalize(after[name])

@@ -22,6 +22,9 @@ starts at (−0.5, 0) facing +x (towards the inner wall); object 1 starts near i
 (−0.3, 0.2); object 2 starts behind the inner wall at (0.5, −0.3); spot 1 is at (−0.6, −0.4) on the
 robot's side and spot 2 at (0.5, 0.4) on the far side, both at least 0.3 from every wall so the
 robot can get behind an object and push it onto them from any direction.
+
+Teachers (*ours*, SPEC §4): the world's solver (:mod:`saht.envs.playground.solver`) demonstrates
+robot moves, pushes and spot coverings within the learners' n_max (``max_policy_length``).
 """
 
 from __future__ import annotations
@@ -34,40 +37,25 @@ import numpy as np
 import pymunk
 
 from saht.envs.base import Environment, Outcomes
-from saht.envs.registry import register
+from saht.envs.playground import geometry
+from saht.envs.playground.geometry import (
+    ARENA_HALF_WIDTH,
+    INNER_WALL,
+    MAX_ROTATION,
+    MAX_TRANSLATION,
+    OBJECT_RADIUS,
+    PRIMITIVE_DURATION,
+    ROBOT_RADIUS,
+    SPOT_RADIUS,
+    WALL_THICKNESS,
+    circle_waypoints,
+    drive_policy,
+    wrap_angle,
+)
+from saht.envs.playground.solver import PlaygroundSolver, Procedure
 from saht.spaces import Box
 
-__all__ = [
-    "ARENA_HALF_WIDTH",
-    "INNER_WALL",
-    "MAX_ROTATION",
-    "MAX_TRANSLATION",
-    "OBJECT_RADIUS",
-    "PRIMITIVE_DURATION",
-    "ROBOT_RADIUS",
-    "SPOT_RADIUS",
-    "WALL_THICKNESS",
-    "Playground",
-    "drive_policy",
-    "segment_distance",
-    "wrap_angle",
-]
-
-ARENA_HALF_WIDTH = 1.0
-"""The arena's free area is [−1, 1]²: the walls' inner faces lie at ±1."""
-WALL_THICKNESS = 0.05
-"""Thickness of the outer walls and of the inner wall."""
-INNER_WALL = ((0.0, -0.5), (0.0, 0.5))
-"""Axis of the inner wall: a capsule of radius WALL_THICKNESS/2 around this segment."""
-ROBOT_RADIUS = 0.05
-OBJECT_RADIUS = 0.05
-SPOT_RADIUS = 0.08
-MAX_ROTATION = math.pi / 2
-"""Rotation of a primitive with w_r = ±1 (radians)."""
-MAX_TRANSLATION = 0.3
-"""Distance driven by a primitive with w_t = ±1 (when nothing is in the way)."""
-PRIMITIVE_DURATION = 1.0
-"""Simulated seconds one primitive's translation lasts."""
+__all__ = ["Playground"]
 
 _ROBOT_FRICTION = 1.0  # contact friction = product of the two shapes' coefficients
 _OBJECT_FRICTION = 0.5
@@ -75,68 +63,6 @@ _WALL_FRICTION = 0.0  # robot and objects slide along walls
 _SETTLE_STEPS = 2  # extra physics steps at rest resolving the last overlaps of a primitive
 _OVERLAP_CORRECTION = 0.8  # fraction of an overlap pymunk corrects per step
 _TOLERANCE = 1e-3  # start positions may overlap walls or bodies this much (resting contact)
-
-
-def wrap_angle(angle: float) -> float:
-    """``angle`` wrapped to [−π, π)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
-def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    denom = float(ab @ ab)
-    t = 0.0 if denom == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / denom))
-    return float(np.hypot(*(a + t * ab - p)))
-
-
-def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
-    def orient(p, q, r) -> float:
-        return float((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
-
-    d1, d2 = orient(c, d, a), orient(c, d, b)
-    d3, d4 = orient(a, b, c), orient(a, b, d)
-    return d1 * d2 < 0 and d3 * d4 < 0
-
-
-def segment_distance(a: Sequence[float], b: Sequence[float], c: Sequence[float], d: Sequence[float]) -> float:
-    """Euclidean distance between the segments [a, b] and [c, d] (0 if they cross)."""
-    a, b, c, d = (np.asarray(v, dtype=float) for v in (a, b, c, d))
-    if _segments_cross(a, b, c, d):
-        return 0.0
-    return min(
-        _point_segment_distance(a, c, d),
-        _point_segment_distance(b, c, d),
-        _point_segment_distance(c, a, b),
-        _point_segment_distance(d, a, b),
-    )
-
-
-def drive_policy(
-    position: Sequence[float], heading: float, target: Sequence[float]
-) -> tuple[np.ndarray, float]:
-    """A complex policy driving the robot straight from ``position`` to ``target``.
-
-    The first primitive turns towards the target (or away from it, to drive backwards, when that
-    turn is smaller) and every primitive drives an equal share of the distance, at most
-    MAX_TRANSLATION each. Obstacles are ignored.
-
-    Returns:
-        ``(policy, heading)``: the ``(n, 2)`` primitives (n = 0 if already there) and the robot's
-        heading after them.
-    """
-    delta = np.asarray(target, dtype=float) - np.asarray(position, dtype=float)
-    distance = float(np.hypot(*delta))
-    if distance < 1e-12:
-        return np.zeros((0, 2)), heading
-    turn = wrap_angle(math.atan2(delta[1], delta[0]) - heading)
-    sign = 1.0
-    if abs(turn) > MAX_ROTATION:
-        turn, sign = wrap_angle(turn - math.pi), -1.0
-    n = math.ceil(distance / MAX_TRANSLATION - 1e-9)
-    policy = np.zeros((n, 2))
-    policy[0, 0] = turn / MAX_ROTATION
-    policy[:, 1] = sign * distance / n / MAX_TRANSLATION
-    return policy, wrap_angle(heading + turn)
 
 
 class Playground(Environment):
@@ -160,10 +86,20 @@ class Playground(Environment):
             within one step once nothing pushes it.
         move_threshold: an object counts as moved (its outcome present) once this far from where
             it was at the episode's start.
+        max_policy_length: n_max, the longest complex policy learners draw here unless told
+            otherwise (1, as before teachers existed), and the teachers' budget: a policy
+            demonstration has at most this many primitives, and so has each part of a procedure
+            demonstration, so that every demonstration can be repeated by a learner with this n_max.
+        teacher_tolerance: a teacher's solution is kept only if, run from the reset state, it
+            reaches within this normalised distance of its goal (0.005: 0.014 in the arena's units).
 
     The world's state is the bodies' positions and ``robot_heading`` (every primitive ends with
     all bodies at rest), plus pymunk's solver caches: ``reset`` rebuilds the space, so a reset and
     the same primitives give the same outcomes bit for bit.
+
+    The world knows its own solutions (:attr:`solver`): it builds the policy and procedural
+    teachers of SGIM-ACTS and SGIM-PB (:attr:`teacher_subspaces`, :meth:`policy_demonstrations`,
+    :meth:`procedure_demonstrations`), within ``max_policy_length`` primitives.
 
     Attributes:
         robot_heading: the robot's current heading (radians, in [−π, π)); not an outcome, but
@@ -192,6 +128,8 @@ class Playground(Environment):
         object_mass: float = 1.0,
         floor_friction: float = 2.0,
         move_threshold: float = 0.01,
+        max_policy_length: int = 1,
+        teacher_tolerance: float = 0.005,
     ) -> None:
         self.reset_every = _integer("reset_every", reset_every)
         self.n_test_goals = _integer("n_test_goals", n_test_goals)
@@ -203,6 +141,10 @@ class Playground(Environment):
         self.object_mass = _positive("object_mass", object_mass)
         self.floor_friction = _positive("floor_friction", floor_friction)
         self.move_threshold = _positive("move_threshold", move_threshold)
+        self.max_policy_length = _integer("max_policy_length", max_policy_length)
+        if self.max_policy_length > 100:
+            raise ValueError(f"max_policy_length must be at most 100, got {max_policy_length!r}")
+        self.teacher_tolerance = _positive("teacher_tolerance", teacher_tolerance)
         self.robot_start_heading = _number(
             "robot_start_heading", robot_start_heading, -math.inf, strict=False
         )
@@ -217,6 +159,7 @@ class Playground(Environment):
         }
         self.outcome_spaces["reward"] = Box("reward", [0.0], [1.0], ("v",))
         self._rng = np.random.default_rng()
+        self._solver: PlaygroundSolver | None = None
         self.reset()
 
     # ----------------------------------------------------------------- validation
@@ -254,12 +197,7 @@ class Playground(Environment):
     # ------------------------------------------------------------------- geometry
     def is_free(self, point: Sequence[float], radius: float = ROBOT_RADIUS, margin: float = 0.0) -> bool:
         """Whether a disc of ``radius`` centred at ``point`` fits between the walls (+ margin)."""
-        x, y = float(point[0]), float(point[1])
-        limit = ARENA_HALF_WIDTH - radius - margin
-        if not (abs(x) <= limit and abs(y) <= limit):
-            return False
-        wall_distance = _point_segment_distance(np.array([x, y]), *_INNER_WALL_ARRAYS)
-        return wall_distance >= WALL_THICKNESS / 2 + radius + margin
+        return geometry.is_free(point, radius, margin)
 
     def segment_blocked(self, a: Sequence[float], b: Sequence[float], radius: float = ROBOT_RADIUS) -> bool:
         """Whether a disc of ``radius`` moving straight from ``a`` to ``b`` hits a wall.
@@ -267,15 +205,7 @@ class Playground(Environment):
         Purely geometric (no physics, objects ignored): the move is blocked when its end points
         leave the arena's free square or the segment passes within ``radius`` of the inner wall.
         """
-        if not (self._in_square(a, radius) and self._in_square(b, radius)):
-            return True
-        clearance = segment_distance(a, b, *INNER_WALL)
-        return clearance < WALL_THICKNESS / 2 + radius
-
-    @staticmethod
-    def _in_square(point: Sequence[float], radius: float) -> bool:
-        limit = ARENA_HALF_WIDTH - radius
-        return abs(float(point[0])) <= limit and abs(float(point[1])) <= limit
+        return geometry.segment_blocked(a, b, radius)
 
     # -------------------------------------------------------------------- physics
     def _build_space(self) -> None:
@@ -438,6 +368,67 @@ class Playground(Environment):
         """``robot-behind-obstacle`` goals live in subspace ``robot``; other sets in their own."""
         return "robot" if test_set == "robot-behind-obstacle" else test_set
 
+    # ----------------------------------------------------------------- teachers (SPEC §4)
+    @property
+    def solver(self) -> PlaygroundSolver:
+        """The world's own solver (the teachers' knowledge), simulating in a private noise-free copy."""
+        if self._solver is None:
+            sandbox = Playground(**{**self.get_config(), "noise": 0.0})
+            self._solver = PlaygroundSolver(sandbox, self.max_policy_length, self.teacher_tolerance)
+        return self._solver
+
+    @property
+    def teacher_subspaces(self) -> dict[str, tuple[str, ...]]:
+        """Subspaces for which the solver can demonstrate within ``max_policy_length`` primitives.
+
+        With the default n_max = 1: policy teacher ``robot``; procedural teachers ``robot`` and
+        ``object1`` (get behind it, push it). Longer budgets add ``object1``, ``object2`` and
+        ``reward`` policy teachers and ``object2``, ``reward`` procedural ones
+        (``docs/environments/playground.md``).
+        """
+        return self.solver.teacher_subspaces()
+
+    def policy_demonstrations(self, subspace: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        """A policy teacher's demonstrations: up to ``n`` pairs (policy ``(k, 2)``, reached outcome).
+
+        Goals are drawn uniformly in the subspace from ``numpy.random.default_rng(seed)`` only
+        (implausible ones rejected); the solver's policy for a goal, at most
+        ``max_policy_length`` primitives, is kept when, run from the reset state, it reaches
+        within ``teacher_tolerance`` of the goal. Building them never touches this world's state.
+
+        Raises:
+            ValueError: a subspace without a policy teacher.
+        """
+        self._check_teacher("policy", subspace)
+        return self.solver.policy_solutions(subspace, n, np.random.default_rng(seed))
+
+    def procedure_demonstrations(
+        self, subspace: str, n: int, seed: int
+    ) -> list[tuple[Procedure, np.ndarray]]:
+        """A procedural teacher's demonstrations: up to ``n`` pairs (procedure, reached outcome).
+
+        A procedure is two parts (subspace name, outcome), each reachable with at most
+        ``max_policy_length`` primitives from where it starts: ``robot``: (``robot`` at a via
+        point, ``robot`` at the goal); ``object1``/``object2``: (``robot`` behind the object,
+        the object at the goal); ``reward``: (``robot`` behind an object, the object on a spot),
+        or (``object1`` on its spot, ``object2`` on its spot). Goals and choices come from
+        ``numpy.random.default_rng(seed)`` only; the outcome is what running the solver's
+        policies for the two parts, one after the other from the reset state, reached.
+
+        Raises:
+            ValueError: a subspace without a procedural teacher.
+        """
+        self._check_teacher("procedure", subspace)
+        return self.solver.procedure_solutions(subspace, n, np.random.default_rng(seed))
+
+    def _check_teacher(self, kind: str, subspace: str) -> None:
+        valid = self.teacher_subspaces[kind]
+        if subspace not in valid:
+            raise ValueError(
+                f"no {kind} teacher for subspace {subspace!r} with max_policy_length="
+                f"{self.max_policy_length}; valid: {', '.join(valid) or 'none'}"
+            )
+
     # ------------------------------------------------------------ scripted helpers
     def policy_to(self, target: Sequence[float]) -> np.ndarray:
         """A complex policy driving the robot straight from where it is to ``target`` (no planning)."""
@@ -454,7 +445,7 @@ class Playground(Environment):
         push = np.asarray(target, dtype=float) - centre
         push /= max(float(np.hypot(*push)), 1e-12)
         contact = ROBOT_RADIUS + OBJECT_RADIUS
-        waypoints = _circle_waypoints(self._position(self._robot), centre, -push, contact + 0.05)
+        waypoints = circle_waypoints(self._position(self._robot), centre, -push, contact + 0.05)
         waypoints += [centre - push * (contact + gap), np.asarray(target) - push * contact]
         position, heading = self._position(self._robot), self.robot_heading
         policies = []
@@ -463,21 +454,6 @@ class Playground(Environment):
             policies.append(policy)
             position = point
         return np.concatenate(policies)
-
-
-def _circle_waypoints(
-    start: np.ndarray, centre: np.ndarray, direction: np.ndarray, radius: float
-) -> list[np.ndarray]:
-    """Points around a circle (chords of ≤ 45°) from ``start``'s side to the ``direction`` side."""
-    begin = math.atan2(*(start - centre)[::-1])
-    end = math.atan2(direction[1], direction[0])
-    sweep = wrap_angle(end - begin)
-    n = max(1, math.ceil(abs(sweep) / (math.pi / 4)))
-    angles = begin + sweep * np.arange(n + 1) / n
-    return [centre + radius * np.array([math.cos(a), math.sin(a)]) for a in angles]
-
-
-_INNER_WALL_ARRAYS = tuple(np.array(p, dtype=float) for p in INNER_WALL)
 
 
 def _pair(name: str, value: Sequence[float]) -> tuple[float, float]:
@@ -512,12 +488,3 @@ def _positive(name: str, value: float) -> float:
 
 def _nonnegative(name: str, value: float) -> float:
     return _number(name, value, 0.0, strict=False)
-
-
-register(
-    "playground",
-    Playground,
-    "CHIME's 2-D mobile robot pushing objects onto spots around an inner wall (pymunk)",
-    presets={"default": {}},
-    default_preset="default",
-)
