@@ -29,6 +29,7 @@ Every choice the paper leaves open is a parameter, described in ``docs/saht.md``
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -245,9 +246,13 @@ def _plot_run_chosen_lengths(learner: Learner, figures_dir: Path) -> None:
     path = figures_dir.parent / "chosen_lengths.csv"
     if not path.is_file():
         return
+    try:
+        env = json.loads((figures_dir.parent / "config.json").read_text())["run"]["env"]
+    except (OSError, ValueError, KeyError, TypeError):
+        env = type(learner.env).__name__
     lengths = pd.read_csv(path, dtype={"test_set": str, "subspace": str})
-    lengths = lengths.assign(env="run", learner=learner.name, seed=learner.seed)
-    plot_chosen_lengths(lengths, "run", learner.name, figures_dir / "chosen_lengths.png")
+    lengths = lengths.assign(env=env, learner=learner.name, seed=learner.seed)
+    plot_chosen_lengths(lengths, env, learner.name, figures_dir / "chosen_lengths.png")
 
 
 def build_saht(env: Environment, params: LearnerParams, seed: int) -> Learner:
