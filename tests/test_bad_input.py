@@ -146,15 +146,24 @@ class ScriptedEnv(Environment):
 
 
 def _is_valid(item) -> bool:
+    """An outcome dict saht accepts: subspace "o" absent, or 2 finite real numbers inside the box
+    [0, 1]² up to the tolerance of 10 % of its range."""
     if not isinstance(item, dict) or set(item) - {"o"}:
         return False
     if "o" not in item:
         return True
     try:
-        arr = np.asarray(item["o"], dtype=float)
+        raw = np.asarray(item["o"])
+        arr = np.asarray(raw, dtype=float)
     except (TypeError, ValueError):
         return False
-    return arr.shape == (2,) and bool(np.isfinite(arr).all())
+    real = raw.dtype.kind in "biuf"
+    return (
+        real
+        and arr.shape == (2,)
+        and bool(np.isfinite(arr).all())
+        and bool(((arr >= -0.1) & (arr <= 1.1)).all())
+    )
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=list(HealthCheck))

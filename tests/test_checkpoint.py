@@ -179,6 +179,10 @@ def test_resume_cli_errors(tmp_path, capsys):
         )
         == 0
     )
+    capsys.readouterr()
+    assert main(["resume", str(run_dir), "--no-progress"]) == 0  # finished: nothing to do
+    assert "already finished at 300 episodes" in capsys.readouterr().out
+    (run_dir / "summary.json").unlink()  # as if killed after its last checkpoint
     checkpoint = latest_checkpoint(run_dir / "checkpoints")
     checkpoint.write_text("garbage")
     assert main(["resume", str(run_dir), "--no-progress"]) == 2

@@ -4,8 +4,9 @@ numbers computed independently from the run directories."""
 from __future__ import annotations
 
 import csv
-import math
 import json
+import math
+import shutil
 import statistics
 
 import numpy as np
@@ -243,6 +244,7 @@ def test_cli_report_at_episodes(sweep_dir, tmp_path, capsys):
     tests = pd.read_csv(out / "report" / "welch_at.csv")
     assert sorted(set(tests["episode"])) == [100, 200]
     assert "### Error at episode 200" in (out / "report" / "report.md").read_text()
-    with pytest.raises(SystemExit):
-        main(["report", str(out), "--at", "ten"])
-    assert "expected episodes separated by commas" in capsys.readouterr().err
+    capsys.readouterr()
+    assert main(["report", str(out), "--at", "ten"]) == 2
+    err = capsys.readouterr().err
+    assert "expected episodes separated by commas" in err and len(err.strip().splitlines()) == 1

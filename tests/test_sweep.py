@@ -242,13 +242,20 @@ def test_spec_round_trips_through_json():
         ({"env_params": {"n_jionts": 3}}, ["n_joints"]),
         ({"learner_params": {"sgim-pb": {}}}, ["sgim-pb", "not in the sweep"]),
         ({"learner_params": {"random": {"nope": 1}}}, ["nope", "valid"]),
-        ({"learners": "sgim-pb"}, ["teachers"]),
+        ({"env": "teacherless", "env_config": None, "learners": "sgim-pb"}, ["teachers"]),
         ({"episodes": 0}, ["episodes"]),
         ({"imports": ["no_such_module_here"]}, ["no_such_module_here"]),
         ({"learners": None}, ["learners"]),
     ],
 )
-def test_bad_specs_are_config_errors(change, words, tmp_path):
+def test_bad_specs_are_config_errors(change, words, tmp_path, monkeypatch):
+    from conftest import FlakyEnv
+
+    from saht.envs import registry
+
+    monkeypatch.setitem(
+        registry._REGISTRY, "teacherless", registry.EnvSpec("teacherless", FlakyEnv, "no teachers")
+    )
     data = {"env": "simple-arm", "learners": "random", "seeds": "0-1", **SMALL, **change}
     with pytest.raises(ConfigError) as info:
         SweepSpec.from_dict({k: v for k, v in data.items() if v is not None}).validate()

@@ -1,15 +1,17 @@
-"""Run-time concerns as callbacks of the episode loop (STYLE 6): evaluation, progress, logging."""
+"""Run-time concerns as callbacks of the episode loop (STYLE 6): evaluation, progress, the limit
+on failed episodes."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from saht.errors import TooManyFailures
 from saht.evaluation import EvaluationResult, Evaluator
 
 if TYPE_CHECKING:
     from saht.learners.base import Learner
 
-__all__ = ["Callback", "EvaluationCallback", "ProgressCallback"]
+__all__ = ["Callback", "EvaluationCallback", "FailureLimit", "ProgressCallback"]
 
 
 class Callback:
@@ -98,3 +100,42 @@ class ProgressCallback(Callback):
         if self._bar is not None:
             self._on_episode(learner)
             self._bar.close()
+
+
+class FailureLimit(Callback):
+    """Stops a run whose failed episodes (an environment that raised or returned an invalid
+    outcome) exceed ``limit`` × the episodes done, raising :class:`~saht.errors.TooManyFailures`.
+
+    The limit is checked every ``every`` episodes (give it the evaluation period, so that a run
+    stops at the same episode whether or not it was resumed) once ``minimum`` episodes are done,
+    and at the end of learning.
+
+    Args:
+        limit: the largest allowed fraction of failed episodes, in [0, 1] (1: no limit).
+        every: check period in episodes.
+        minimum: episodes done before the first check (a few early failures do not stop a run).
+        name: the environment's name, for the message.
+    """
+
+    def __init__(self, limit: float, every: int, minimum: int, name: str = "the environment") -> None:
+        super().__init__(every)
+        self.limit, self.minimum, self.name = float(limit), int(minimum), name
+
+    def _on_episode(self, learner: Learner) -> None:
+        if learner.episode >= self.minimum:
+            self._check(learner)
+
+    def on_end(self, learner: Learner) -> None:
+        """Check the whole run."""
+        self._check(learner)
+
+    def _check(self, learner: Learner) -> None:
+        failed, done = learner.failed_episodes, learner.episode
+        if done and failed > self.limit * done:
+            last = (learner.last_failure or "").splitlines()[0] if learner.last_failure else "none recorded"
+            raise TooManyFailures(
+                f"{failed} of {done} episodes failed ({failed / done:.0%}, more than max_failed_fraction "
+                f"{self.limit:g}) on {self.name}; the run stopped. Last failure: {last}",
+                failed,
+                done,
+            )

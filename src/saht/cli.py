@@ -1,4 +1,10 @@
-"""The ``saht`` command: ``run``, ``plot``, ``envs``, ``learners``."""
+"""The ``saht`` command: ``run``, ``resume``, ``plot``, ``envs``, ``learners``, ``sweep``, ``report``.
+
+Exit status: 0 success; 1 a sweep with failed runs, or a command stopped by ``SystemExit`` from
+user code (an environment, an imported module); 2 an input error or a refused or unwritable
+output (one line on standard error, nothing changed); 3 a run stopped because more of its
+episodes failed than ``--max-failed-fraction`` allows; 130 interrupted.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from saht.errors import ConfigError, SahtError
+from saht.errors import ConfigError, SahtError, TooManyFailures
 
 __all__ = ["main", "DEFAULT_RUN"]
 
@@ -24,14 +30,27 @@ DEFAULT_RUN: dict[str, Any] = dict(
 )
 
 
+class _UsageError(Exception):
+    """A command line that argparse cannot parse (reported in one line, exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage text) and do not exit."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise _UsageError(f"{self.prog}: {message}")
+
+
 def _key_value(text: str) -> tuple[str, Any]:
-    if "=" not in text:
+    if "=" not in text or not text.split("=", 1)[0].strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
     key, raw = text.split("=", 1)
     try:
         value = json.loads(raw)
     except json.JSONDecodeError:
         value = raw
+    except RecursionError:
+        raise argparse.ArgumentTypeError(f"the value of {key.strip()!r} is nested too deeply") from None
     return key.strip(), value
 
 
@@ -81,12 +100,30 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         help="save the full state every N episodes (0: never); see `saht resume`",
     )
+    parser.add_argument(
+        "--max-failed-fraction",
+        type=float,
+        metavar="F",
+        help="stop the run (exit status 3) when more than this fraction of its episodes failed "
+        "(default 0.5; 1: never)",
+    )
+    parser.add_argument(
+        "--outside-box",
+        choices=("fail", "clip"),
+        help="an outcome outside its box is a failed episode (fail, default) or is clipped and counted",
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run that --out already holds (removed whole first); without it such a "
+        "directory is refused",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``saht`` command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="saht",
         description="Intrinsically motivated strategic learning of sequences of motor policies.",
     )
@@ -138,6 +175,7 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
         metavar="EPISODES",
         help="also compare the learners at these evaluation episodes, e.g. 1000,5000",
     )
+    report.add_argument("--no-figures", action="store_true", help="tables and report.md only (faster)")
 
 
 def _episode_list(text: str) -> tuple[int, ...]:
@@ -151,21 +189,33 @@ def _episode_list(text: str) -> tuple[int, ...]:
     return episodes
 
 
+def _config_file(path: Path) -> dict[str, Any]:
+    """The run configuration keys of a ``--config`` file, with the shapes checked that merging
+    with the options needs (a mapping for parameters, a list for imports)."""
+    from saht.experiment import RunConfig
+    from saht.rundir import read_json
+
+    loaded = read_json(path, "config file")
+    if not isinstance(loaded, dict):
+        raise ConfigError(f"config file {path} must hold a JSON object, not {type(loaded).__name__}")
+    RunConfig.from_dict(loaded)  # rejects unknown keys, naming the valid ones
+    for key in ("env_params", "learner_params"):
+        if key in loaded and not isinstance(loaded[key], dict):
+            raise ConfigError(f"config file {path}: {key} must be a mapping of names to values")
+    if "imports" in loaded and not isinstance(loaded["imports"], list):
+        raise ConfigError(f"config file {path}: imports must be a list of module names or .py files")
+    return loaded
+
+
 def run_config_from_args(args: argparse.Namespace):
     """A RunConfig from ``saht run``'s options: defaults, then --config, then options."""
     from saht.experiment import RunConfig
 
     values: dict[str, Any] = dict(DEFAULT_RUN)
     if args.config is not None:
-        try:
-            loaded = json.loads(args.config.read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise ConfigError(f"cannot read config file {args.config}: {err}") from err
-        if not isinstance(loaded, dict):
-            raise ConfigError(f"config file {args.config} must hold a JSON object")
+        loaded = _config_file(args.config)
         if "env" in loaded and "env_config" not in loaded:
             values["env_config"] = None
-        RunConfig.from_dict(loaded)  # rejects unknown keys, naming the valid ones
         values.update(loaded)
     if args.env is not None and args.env != values["env"]:
         values["env"], values["env_config"] = args.env, None
@@ -177,6 +227,8 @@ def run_config_from_args(args: argparse.Namespace):
         "eval_every",
         "out",
         "checkpoint_every",
+        "max_failed_fraction",
+        "outside_box",
     ):
         value = getattr(args, key)
         if value is not None:
@@ -191,7 +243,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from saht.experiment import run_experiment
 
     config = run_config_from_args(args)
-    summary = run_experiment(config, progress=not args.no_progress)
+    summary = run_experiment(config, progress=not args.no_progress, overwrite=args.overwrite)
     errors = ", ".join(f"{k} {v:.4f}" for k, v in summary["final_error"].items())
     print(
         f"{config.run_dir}: {summary['episodes']} episodes in {summary['wall_seconds']:.1f} s "
@@ -201,14 +253,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_resume(args: argparse.Namespace) -> int:
+    from saht import rundir
     from saht.experiment import resume_experiment
-
     from saht.plugins import import_user_modules
 
     import_user_modules(args.imports)
+    try:
+        rundir.read_finished_run(args.run_dir)
+        already = "already "
+    except SahtError:
+        already = ""
     summary = resume_experiment(args.run_dir, progress=not args.no_progress)
     print(
-        f"{args.run_dir}: finished at {summary['episodes']} episodes; "
+        f"{args.run_dir}: {already}finished at {summary['episodes']} episodes; "
         f"mean final error {summary['mean_final_error']:.4f}"
     )
     return 0
@@ -223,10 +280,13 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _cmd_envs(_: argparse.Namespace) -> int:
     from saht.envs import registered
+    from saht.envs.registry import registered_families
 
     for name, spec in sorted(registered().items()):
         presets = f" [configs: {', '.join(spec.presets)}]" if len(spec.presets) > 1 else ""
         print(f"{name:14s} {spec.description}{presets}")
+    for prefix, description in sorted(registered_families().items()):
+        print(f"{prefix + ':ID':14s} {description}")
     return 0
 
 
@@ -271,7 +331,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from saht.report import write_report
 
-    print(write_report(args.sweep_dir, at=args.at))
+    print(write_report(args.sweep_dir, at=args.at, figures=not args.no_figures))
     return 0
 
 
@@ -286,18 +346,52 @@ COMMANDS = {
 }
 
 
+def _error(message: object, status: int) -> int:
+    """Print one line ``saht: error: ...`` on standard error; return ``status``."""
+    lines = str(message).strip().splitlines() or [type(message).__name__]
+    print(f"saht: error: {lines[0]}", file=sys.stderr)
+    return status
+
+
+def _exit_origin(err: SystemExit) -> str:
+    """Where a ``SystemExit`` was raised: ``Class.method() (file.py:12)``."""
+    tb = err.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    if tb is None:
+        return "user code"
+    frame = tb.tb_frame
+    owner = frame.f_locals.get("self")
+    where = f"{type(owner).__name__}." if owner is not None else ""
+    return f"{where}{frame.f_code.co_name}() ({Path(frame.f_code.co_filename).name}:{tb.tb_lineno})"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``saht`` console script; returns the exit status."""
+    """Entry point of the ``saht`` console script; returns the exit status (see the module)."""
+    from saht.rundir import system_error
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except _UsageError as err:
+        return _error(err, 2)
     if args.command is None:
         parser.print_help()
         return 0
     try:
         return COMMANDS[args.command](args)
+    except TooManyFailures as err:
+        return _error(err, 3)
     except (ConfigError, SahtError) as err:
-        print(f"saht: error: {err}", file=sys.stderr)
-        return 2
+        return _error(err, 2)
+    except OSError as err:
+        return _error(system_error(err, "read or write"), 2)
+    except RecursionError:
+        return _error("an input is nested too deeply", 2)
+    except SystemExit as err:
+        return _error(
+            f"SystemExit({err.code!r}) raised in {_exit_origin(err)} stopped saht {args.command}", 1
+        )
     except KeyboardInterrupt:
         print("saht: interrupted", file=sys.stderr)
         return 130

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from saht.envs.base import Environment
+from saht.envs.checker import checked_outcome
 from saht.errors import EnvironmentFailure
 
 __all__ = ["Evaluator", "EvaluationResult", "save_test_goals", "load_test_goals"]
@@ -110,21 +111,21 @@ class Evaluator:
             The outcome reached in ``subspace`` (None if absent) and the primitives executed.
         """
         env = self.env
-        env.reset(seed=self.seed + index)
-        env.begin_episode()
         counted = _CountingEnvironment(env)
         try:
+            env.reset(seed=self.seed + index)
+            env.begin_episode()
             outcomes = learner.attempt(counted, subspace, goal) or {}
-        except Exception:
+        except Exception:  # the attempt failed: the goal counts as not reached
             return None, counted.executed
         return self._reached(outcomes, subspace), counted.executed
 
     def _run(self, policy: np.ndarray, subspace: str, index: int) -> np.ndarray | None:
         env = self.env
-        env.reset(seed=self.seed + index)
-        env.begin_episode()
         outcomes: dict = {}
         try:
+            env.reset(seed=self.seed + index)
+            env.begin_episode()
             for primitive in policy:
                 outcomes = env.execute(primitive)
         except Exception:
@@ -132,14 +133,14 @@ class Evaluator:
         return self._reached(outcomes, subspace)
 
     def _reached(self, outcomes: dict, subspace: str) -> np.ndarray | None:
-        env = self.env
-        reached = outcomes.get(subspace)
+        """The valid outcome reached in ``subspace`` (see :func:`checked_outcome`), else None."""
+        reached = outcomes.get(subspace) if isinstance(outcomes, dict) else None
         if reached is None:
             return None
-        reached = np.asarray(reached, dtype=float)
-        if reached.shape != (env.outcome_spaces[subspace].dim,) or not np.isfinite(reached).all():
+        try:
+            return checked_outcome(self.env, subspace, reached)
+        except EnvironmentFailure:  # NaN, wrong shape, outside the box...: not reached
             return None
-        return reached
 
 
 class _CountingEnvironment:

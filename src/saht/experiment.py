@@ -4,6 +4,12 @@ A run directory holds ``config.json`` (everything needed to rerun), ``test_goals
 ``evaluation.csv`` (``episode, subspace, mean_error, mean_raw_error``), ``episodes.csv`` (one row
 per episode), ``chosen_lengths.csv`` (the length of the policy chosen for every test goal at the
 end, the paper's Fig. 7 measure), ``summary.json`` and ``figures/``.
+
+``evaluation.csv`` and ``episodes.csv`` grow as the run goes: at every evaluation, its rows and
+those of every episode since are appended and flushed, so a killed run keeps every row up to its
+last evaluation; :func:`resume_experiment` cuts them back to its checkpoint and continues them.
+The other outputs are written at the end, beside the run, and moved into place when complete
+(:mod:`saht.rundir`, which also decides who may write a run directory).
 """
 
 from __future__ import annotations
@@ -14,6 +20,8 @@ import json
 import math
 import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,37 +29,31 @@ from typing import Any
 import numpy as np
 
 import saht
-from saht.callbacks import Callback, EvaluationCallback, ProgressCallback
+from saht import rundir
+from saht.callbacks import Callback, EvaluationCallback, FailureLimit, ProgressCallback
 from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
-from saht.envs.checker import check_environment
+from saht.envs.checker import OutcomeBounds, bound_outcomes, call_environment, check_environment
 from saht.envs.registry import env_spec, make, resolve_config
-from saht.errors import CheckpointError, ConfigError
+from saht.errors import CheckpointError, ConfigError, EnvironmentFailure, RunDirectoryError, SahtError
 from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.learners.base import Learner
 from saht.learners.registry import learner_spec, make_learner, resolve_params
 from saht.plugins import import_user_modules, resolve_import
+from saht.rundir import CHOSEN_LENGTH_COLUMNS, EPISODE_COLUMNS, EVALUATION_COLUMNS
 
 __all__ = [
     "RunConfig",
     "run_experiment",
     "resume_experiment",
     "CheckpointCallback",
+    "LiveOutputs",
     "write_json",
     "run_name",
+    "run_identity",
 ]
 
-EVALUATION_COLUMNS = ("episode", "subspace", "mean_error", "mean_raw_error")
-CHOSEN_LENGTH_COLUMNS = ("episode", "test_set", "subspace", "goal_index", "length")
-EPISODE_COLUMNS = (
-    "episode",
-    "goal_subspace",
-    "strategy",
-    "policy_length",
-    "procedure",
-    "competence",
-    "mode",
-    "failed",
-)
+#: Failed episodes are not counted against ``max_failed_fraction`` before this many episodes.
+FAILURE_LIMIT_MINIMUM = 100
 
 
 @dataclass
@@ -72,6 +74,12 @@ class RunConfig:
             of the environment's ``reset_every``.
         imports: modules or ``.py`` files imported before the run is built (they register user
             environments or learners; see :mod:`saht.plugins`); files by absolute path.
+        max_failed_fraction: the run stops (:class:`~saht.errors.TooManyFailures`) when more
+            than this fraction of its episodes failed (checked at each evaluation from episode
+            100 on, and at the end); 1 never stops it.
+        outside_box: what an outcome outside its subspace's box is: ``"fail"`` (a failed
+            episode; in evaluation, a goal not reached) or ``"clip"`` (moved onto the box and
+            counted in ``summary.json``'s ``clipped_outcomes``).
     """
 
     env: str = "simple-arm"
@@ -85,6 +93,8 @@ class RunConfig:
     out: str | None = None
     checkpoint_every: int = 0
     imports: list[str] = field(default_factory=list)
+    max_failed_fraction: float = 0.5
+    outside_box: str = "fail"
 
     def validate(self) -> RunConfig:
         """Check every value up front; raise ConfigError naming the bad key."""
@@ -100,7 +110,8 @@ class RunConfig:
             raise ConfigError(f"eval_every must be >= 1, got {self.eval_every}")
         if self.checkpoint_every < 0:
             raise ConfigError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
-        if self.out is not None and not isinstance(self.out, str):
+        self._validate_failures()
+        if self.out is not None and (not isinstance(self.out, str) or not self.out or "\x00" in self.out):
             raise ConfigError(f"out must be a path string, got {self.out!r}")
         for key in ("env_params", "learner_params"):
             if not isinstance(getattr(self, key), dict):
@@ -110,12 +121,23 @@ class RunConfig:
         self.imports = [resolve_import(name) for name in self.imports]
         import_user_modules(self.imports)
         env_spec(self.env)
+        if not rundir.safe_name(self.env) or not rundir.safe_name(self.learner):
+            raise ConfigError(f"env and learner must be plain names, got {self.env!r} and {self.learner!r}")
         if self.env_config is not None and not isinstance(self.env_config, str):
             raise ConfigError(f"env_config must be a string, got {self.env_config!r}")
         resolve_config(self.env, self.env_config, **self.env_params)
         learner_spec(self.learner)
         resolve_params(self.learner, self.learner_params)
         return self
+
+    def _validate_failures(self) -> None:
+        limit = self.max_failed_fraction
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not 0 <= limit <= 1:
+            raise ConfigError(f"max_failed_fraction must be a number in [0, 1], got {limit!r}")
+        if self.outside_box not in OutcomeBounds.MODES:
+            raise ConfigError(
+                f"outside_box must be one of {', '.join(OutcomeBounds.MODES)}, got {self.outside_box!r}"
+            )
 
     @property
     def run_dir(self) -> Path:
@@ -145,24 +167,26 @@ def run_name(config: RunConfig) -> str:
 
 def write_json(path: Path, data: Any) -> None:
     """Write JSON atomically (temporary file, fsync, rename)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as fh:
-        json.dump(data, fh, indent=2, sort_keys=False, default=_json_default)
+
+    def dump(fh) -> None:
+        json.dump(data, fh, indent=2, sort_keys=False, default=rundir.json_default)
         fh.write("\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+
+    _write_atomic(Path(path), dump)
 
 
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, tuple):
-        return list(value)
-    raise TypeError(f"cannot write {type(value).__name__} to JSON")
+def _write_atomic(path: Path, write, binary: bool = False) -> None:
+    """Write a file through ``write(file)`` into a temporary name, then rename it into place."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") if binary else open(tmp, "w", newline="") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written file behind
+        raise
 
 
 def _fmt(value: float) -> str:
@@ -175,11 +199,27 @@ def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
         "saht_version": saht.__version__,
         "run": config.to_dict(),
         "resolved": {
-            "env": {"name": config.env, "params": env.get_config()},
+            "env": {"name": config.env, "params": call_environment(env, "get_config()", env.get_config)},
             "learner": {"name": config.learner, "params": dataclasses.asdict(learner.params)},
         },
         "python_seed_note": "all randomness derives from numpy SeedSequence(run.seed)",
     }
+
+
+def run_identity(config: dict[str, Any]) -> dict[str, Any]:
+    """What binds a checkpoint to its run: environment, learner, seed and the fingerprint of the
+    whole ``config.json`` (:func:`saht.rundir.run_fingerprint`)."""
+    run = config["run"]
+    return {
+        "env": run["env"],
+        "learner": run["learner"],
+        "seed": run["seed"],
+        "config_sha256": rundir.run_fingerprint(config),
+    }
+
+
+def _evaluation_rows(results: list[EvaluationResult]) -> list[list]:
+    return [[r.episode, r.test_set, _fmt(r.mean_error), _fmt(r.mean_raw_error)] for r in results]
 
 
 def write_evaluation(path: Path, results: list[EvaluationResult]) -> None:
@@ -187,8 +227,7 @@ def write_evaluation(path: Path, results: list[EvaluationResult]) -> None:
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(EVALUATION_COLUMNS)
-        for r in results:
-            writer.writerow([r.episode, r.test_set, _fmt(r.mean_error), _fmt(r.mean_raw_error)])
+        writer.writerows(_evaluation_rows(results))
 
 
 def write_chosen_lengths(path: Path, episode: int, lengths: dict[str, np.ndarray], env) -> None:
@@ -202,44 +241,48 @@ def write_chosen_lengths(path: Path, episode: int, lengths: dict[str, np.ndarray
             writer.writerows([episode, name, subspace, i, int(n)] for i, n in enumerate(values))
 
 
+def episode_rows(learner: Learner, start: int = 0, stop: int | None = None) -> list[list]:
+    """The rows of episodes ``start`` to ``stop`` (default: all) of ``episodes.csv``."""
+    log = learner.log
+    stop = len(log) if stop is None else stop
+    subspaces, strategies, procedures = log.subspaces, log.strategies, log.procedures
+    columns = zip(
+        *(getattr(log, name).data[start:stop].tolist() for name in EPISODE_COLUMNS[1:]),
+        strict=True,
+    )
+    return [
+        [
+            episode,
+            subspaces[sub] if sub >= 0 else "",
+            strategies[strat],
+            length,
+            procedures[proc] if proc >= 0 else "",
+            _fmt(comp),
+            mode,
+            int(failed),
+        ]
+        for episode, (sub, strat, length, proc, comp, mode, failed) in enumerate(columns, start)
+    ]
+
+
 def write_episodes(path: Path, learner: Learner) -> None:
     """episodes.csv: one row per episode (goal subspace, strategy, policy length, procedure...)."""
-    log = learner.log
-    subspaces = log.subspaces
-    strategies = log.strategies
-    procedures = log.procedures
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(EPISODE_COLUMNS)
-        columns = zip(
-            log.goal_subspace.data.tolist(),
-            log.strategy.data.tolist(),
-            log.policy_length.data.tolist(),
-            log.procedure.data.tolist(),
-            log.competence.data.tolist(),
-            log.mode.data.tolist(),
-            log.failed.data.tolist(),
-            strict=True,
-        )
-        for episode, (sub, strat, length, proc, comp, mode, failed) in enumerate(columns):
-            writer.writerow(
-                [
-                    episode,
-                    subspaces[sub] if sub >= 0 else "",
-                    strategies[strat],
-                    length,
-                    procedures[proc] if proc >= 0 else "",
-                    _fmt(comp),
-                    mode,
-                    int(failed),
-                ]
-            )
+        writer.writerows(episode_rows(learner))
 
 
 def summarise(
-    config: RunConfig, learner: Learner, results: list[EvaluationResult], wall: float, cpu: float
+    config: RunConfig,
+    learner: Learner,
+    results: list[EvaluationResult],
+    wall: float,
+    cpu: float,
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """summary.json: final error per test set, mean final error, speed and failures."""
+    """summary.json: final error per test set, mean final error, speed, failures and the run's
+    identity (``config_sha256``, the fingerprint of its ``config.json``)."""
     last = max(r.episode for r in results)
     final = {r.test_set: r.mean_error for r in results if r.episode == last}
     final_raw = {r.test_set: r.mean_raw_error for r in results if r.episode == last}
@@ -255,26 +298,97 @@ def summarise(
         "env": config.env,
         "learner": config.learner,
         "seed": config.seed,
+        **(extra or {}),
         "saht_version": saht.__version__,
     }
 
 
-class CheckpointCallback(Callback):
-    """Saves the run's full state every ``every`` episodes (learner, evaluation so far, timing)."""
+class LiveOutputs(Callback):
+    """Appends ``evaluation.csv`` and ``episodes.csv`` as the run goes: at every evaluation (and
+    at the start and end of learning), the new evaluation rows and the rows of every episode
+    since, flushed to the operating system, so that a killed run keeps all of them.
 
-    def __init__(self, every: int, run_dir: Path, evaluation: EvaluationCallback, clock: _Clock) -> None:
+    Give it the evaluation period and put it right after the :class:`EvaluationCallback`.
+    """
+
+    def __init__(self, run_dir: Path, evaluation: EvaluationCallback, every: int) -> None:
+        super().__init__(every)
+        self.run_dir = Path(run_dir)
+        self.evaluation = evaluation
+        self._files: dict[str, Any] = {}
+        self._written = {"evaluation": 0, "episodes": 0}
+
+    def open(self, learner: Learner) -> None:
+        """Write both files anew up to the learner's state (atomically), then open them to append."""
+        results = self.evaluation.results
+        paths = {"evaluation": self.run_dir / "evaluation.csv", "episodes": self.run_dir / "episodes.csv"}
+        _write_atomic(paths["evaluation"], lambda fh: _csv(fh, EVALUATION_COLUMNS, _evaluation_rows(results)))
+        _write_atomic(paths["episodes"], lambda fh: _csv(fh, EPISODE_COLUMNS, episode_rows(learner)))
+        self._written = {"evaluation": len(results), "episodes": len(learner.log)}
+        self._files = {key: open(path, "a", newline="") for key, path in paths.items()}  # noqa: SIM115
+
+    def on_start(self, learner: Learner) -> None:
+        """Write the first evaluation."""
+        self._sync(learner)
+
+    def _on_episode(self, learner: Learner) -> None:
+        self._sync(learner)
+
+    def on_end(self, learner: Learner) -> None:
+        """Write the last rows."""
+        self._sync(learner)
+
+    def _sync(self, learner: Learner) -> None:
+        results = self.evaluation.results[self._written["evaluation"] :]
+        rows = episode_rows(learner, self._written["episodes"])
+        csv.writer(self._files["episodes"], lineterminator="\n").writerows(rows)
+        csv.writer(self._files["evaluation"], lineterminator="\n").writerows(_evaluation_rows(results))
+        for fh in self._files.values():
+            fh.flush()
+        self._written = {"evaluation": len(self.evaluation.results), "episodes": len(learner.log)}
+
+    def close(self) -> None:
+        """Close both files."""
+        for fh in self._files.values():
+            fh.close()
+        self._files = {}
+
+
+def _csv(fh, header: tuple[str, ...], rows: list[list]) -> None:
+    writer = csv.writer(fh, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+
+
+class CheckpointCallback(Callback):
+    """Saves the run's full state every ``every`` episodes (learner, evaluation so far, timing,
+    clipped outcomes), bound to the run by ``identity`` (see :func:`run_identity`)."""
+
+    def __init__(
+        self,
+        every: int,
+        run_dir: Path,
+        evaluation: EvaluationCallback,
+        clock: _Clock,
+        identity: dict[str, Any] | None = None,
+        bounds: tuple[OutcomeBounds, OutcomeBounds] | None = None,
+    ) -> None:
         super().__init__(every)
         self.directory = Path(run_dir) / "checkpoints"
         self.evaluation = evaluation
         self.clock = clock
+        self.identity = identity
+        self.bounds = bounds
 
     def _on_episode(self, learner: Learner) -> None:
+        clipped = [b.clipped for b in self.bounds] if self.bounds else [0, 0]
         state = {
             "learner": learner.state(),
             "evaluation": [dataclasses.asdict(r) for r in self.evaluation.results],
             "clock": self.clock.elapsed(),
+            "clipped": clipped,
         }
-        save_checkpoint(self.directory, learner.episode, state)
+        save_checkpoint(self.directory, learner.episode, state, run=self.identity)
 
 
 class _Clock:
@@ -291,20 +405,61 @@ class _Clock:
         )
 
 
+@dataclass
+class _Run:
+    """Everything a run is built from: its configuration, config.json, environments, learner."""
+
+    config: RunConfig
+    written: dict[str, Any]
+    env: Any
+    eval_env: Any
+    learner: Learner
+    bounds: tuple[OutcomeBounds, OutcomeBounds]
+
+
+@dataclass
+class _Restored:
+    """What a checkpoint restores besides the learner."""
+
+    results: list[EvaluationResult]
+    clock: tuple[float, float]
+    clipped: list[int]
+    path: Path
+
+
 def run_experiment(
-    config: RunConfig, progress: bool = True, extra_callbacks: list[Callback] | None = None
+    config: RunConfig,
+    progress: bool = True,
+    extra_callbacks: list[Callback] | None = None,
+    overwrite: bool = False,
 ) -> dict[str, Any]:
     """Run one learning experiment and write its run directory; return the summary.
 
+    Args:
+        config: the run.
+        progress: show a progress bar.
+        extra_callbacks: more callbacks of the episode loop.
+        overwrite: replace a run that the directory already holds (removed whole first);
+            without it, such a directory is refused and left unchanged.
+
     Raises:
-        ConfigError: the configuration is invalid (checked before anything runs).
+        ConfigError: the configuration is invalid (checked before anything is written).
+        RunDirectoryError: the directory holds a run (without ``overwrite``), another process is
+            writing it, or it cannot be written.
+        EnvironmentFailure: the environment fails saht's checks.
+        TooManyFailures: more than ``config.max_failed_fraction`` of the episodes failed.
     """
     config.validate()
     out = config.run_dir
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    env, eval_env, learner = _build(config)
-    write_json(out / "config.json", full_config(config, env, learner))
-    return _learn(config, env, eval_env, learner, None, progress, extra_callbacks)
+    rundir.refuse_unless_overwrite(out, overwrite)
+    run = _build(config, None)
+    with _writing(out):
+        if overwrite:
+            rundir.remove_run(out)
+        else:
+            rundir.refuse_unless_overwrite(out, False, locked_here=True)  # written meanwhile?
+        write_json(out / "config.json", run.written)
+        return _learn(run, None, progress, extra_callbacks)
 
 
 def resume_experiment(
@@ -312,85 +467,252 @@ def resume_experiment(
 ) -> dict[str, Any]:
     """Continue a run from its newest checkpoint (or from scratch if it has none).
 
-    The outputs equal those of an uninterrupted run with the same configuration.
+    The outputs equal those of an uninterrupted run with the same configuration. A finished run
+    is left as it is (its summary is returned).
 
     Raises:
         ConfigError: ``run_dir`` holds no readable config.json.
-        CheckpointError: the newest checkpoint is corrupt or of another format version.
+        CheckpointError: the newest checkpoint is corrupt, edited, of another run or
+            configuration, or of another format version (nothing is changed).
+        RunDirectoryError: another process is writing the run, or it cannot be written.
     """
     run_dir = Path(run_dir)
+    config, written = _read_config(run_dir)
+    rundir.refuse_if_locked(run_dir)
     try:
-        saved = json.loads((run_dir / "config.json").read_text())
-        config = RunConfig.from_dict({**saved["run"], "out": str(run_dir)})
-    except (OSError, ValueError, KeyError, TypeError) as err:
+        return dict(rundir.read_finished_run(run_dir).summary)
+    except RunDirectoryError:
+        pass  # not finished (or its final outputs are damaged): resume
+    run = _build(config, written)
+    restored = _restore(run, latest_checkpoint(run_dir / "checkpoints"))
+    with _writing(run_dir):
+        newest = latest_checkpoint(run_dir / "checkpoints")
+        if (restored.path if restored else None) != newest:
+            raise RunDirectoryError(f"{run_dir} changed while it was being resumed; run saht resume again")
+        _check_test_goals(run)
+        return _learn(run, restored, progress, extra_callbacks)
+
+
+@contextmanager
+def _writing(path: Path) -> Iterator[Path]:
+    """Hold the run directory's lock; the operating system's errors become one-line errors."""
+    try:
+        with rundir.locked(path) as locked:
+            yield locked
+    except OSError as err:
+        raise rundir.system_error(err, "write the run") from err
+
+
+def _read_config(run_dir: Path) -> tuple[RunConfig, dict[str, Any]]:
+    if not run_dir.is_dir():
+        raise ConfigError(f"{run_dir} is not a resumable run directory: no such directory")
+    try:
+        written = rundir.read_json(run_dir / "config.json", "run configuration")
+        if not isinstance(written, dict) or not isinstance(written.get("run"), dict):
+            raise ConfigError("it holds no run configuration")
+        config = RunConfig.from_dict({**written["run"], "out": str(run_dir)})
+        config.validate()
+    except (SahtError, TypeError) as err:
         raise ConfigError(f"{run_dir} is not a resumable run directory: {err}") from None
-    config.validate()
-    env, eval_env, learner = _build(config)
-    checkpoint = latest_checkpoint(run_dir / "checkpoints")
-    state = None
-    if checkpoint is not None:
-        _, state = load_checkpoint(checkpoint)
-        try:
-            learner.load_state(state["learner"])
-        except (KeyError, ValueError, TypeError, IndexError) as err:
-            raise CheckpointError(f"checkpoint {checkpoint} does not fit this run: {err}") from None
-    return _learn(config, env, eval_env, learner, state, progress, extra_callbacks)
+    return config, written
 
 
-def _build(config: RunConfig):
+def _build(config: RunConfig, written: dict[str, Any] | None) -> _Run:
+    """Environments and learner of ``config``, checked; ``written`` is its config.json if the run
+    exists (resume), else it is made here."""
     env = make(config.env, config.env_config, **config.env_params)
-    check_environment(env)
+    bounds = (bound_outcomes(env, config.outside_box),)  # before the checks: they respect "clip"
+    try:
+        check_environment(env)
+    except EnvironmentFailure as err:
+        raise EnvironmentFailure(f"environment {config.env!r} fails saht's checks: {err}") from err
     if config.checkpoint_every and config.checkpoint_every % env.reset_every:
         raise ConfigError(
             f"checkpoint_every={config.checkpoint_every} must be a multiple of the environment's "
             f"reset_every={env.reset_every}"
         )
     eval_env = make(config.env, config.env_config, **config.env_params)
-    learner = make_learner(config.learner, env, config.seed, config.learner_params)
+    bounds += (bound_outcomes(eval_env, config.outside_box),)
+    try:
+        learner = make_learner(config.learner, env, config.seed, config.learner_params)
+    except SahtError:
+        raise
+    except Exception as err:
+        detail = str(err).splitlines()[0] if str(err) else ""
+        raise EnvironmentFailure(
+            f"learner {config.learner!r} cannot be built on {config.env!r}: {type(err).__name__}: {detail}"
+        ) from err
     if config.checkpoint_every:
         try:
             learner.state()  # fail up front, not at the first checkpoint
         except CheckpointError as err:
             raise ConfigError(f"checkpoint_every={config.checkpoint_every}: {err}") from None
-    return env, eval_env, learner
+    full = json.loads(json.dumps(full_config(config, env, learner), default=rundir.json_default))
+    if written is None:
+        written = full
+    elif rundir.run_fingerprint(full) != rundir.run_fingerprint(written):
+        raise ConfigError(
+            f"{config.run_dir}/config.json does not describe the run this saht builds from it "
+            "(edited, or written by another saht version); start it again with saht run --overwrite"
+        )
+    return _Run(config, written, env, eval_env, learner, bounds)
+
+
+def _restore(run: _Run, path: Path | None) -> _Restored | None:
+    """Load the checkpoint at ``path`` (if any) into the run's learner, checking every field."""
+    if path is None:
+        return None
+    episode, state = load_checkpoint(path, run=run_identity(run.written))
+    if not isinstance(state, dict) or set(state) != {"learner", "evaluation", "clock", "clipped"}:
+        keys = sorted(state) if isinstance(state, dict) else type(state).__name__
+        raise CheckpointError(f"checkpoint {path} holds {keys}, not a run's state")
+    if episode > run.config.episodes:
+        raise CheckpointError(
+            f"checkpoint {path} is of episode {episode}, beyond the run's {run.config.episodes}"
+        )
+    learner = run.learner
+    try:
+        learner.load_state(state["learner"])
+    except Exception as err:
+        raise CheckpointError(
+            f"checkpoint {path} does not fit this run: {type(err).__name__}: {err}"
+        ) from None
+    if (
+        learner.episode != episode
+        or len(learner.log) != episode
+        or not 0 <= learner.failed_episodes <= episode
+    ):
+        raise CheckpointError(
+            f"checkpoint {path}: its learner's episode counts do not match episode {episode}"
+        )
+    names = list(call_environment(run.env, "test_goals()", run.env.test_goals))
+    results = _restored_results(path, state["evaluation"], episode, run.config.eval_every, names)
+    return _Restored(
+        results, _pair(path, state["clock"], float, "clock"), _clipped(path, state["clipped"]), path
+    )
+
+
+def _restored_results(
+    path: Path, data: Any, episode: int, every: int, names: list[str]
+) -> list[EvaluationResult]:
+    """The evaluations a checkpoint holds: one per test set at episode 0 and every ``every``."""
+    expected = [(e, name) for e in range(0, episode + 1, every) for name in names]
+    if not isinstance(data, list) or len(data) != len(expected):
+        raise CheckpointError(f"checkpoint {path} does not hold the evaluations up to episode {episode}")
+    fields = {f.name for f in dataclasses.fields(EvaluationResult)}
+    results = []
+    for item, (e, name) in zip(data, expected, strict=True):
+        ok = (
+            isinstance(item, dict)
+            and set(item) == fields
+            and item["episode"] == e
+            and item["test_set"] == name
+        )
+        errors = [item.get("mean_error"), item.get("mean_raw_error")] if ok else []
+        if not ok or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in errors):
+            raise CheckpointError(f"checkpoint {path}: evaluation {e} of {name!r} is malformed")
+        results.append(EvaluationResult(e, name, float(errors[0]), float(errors[1])))
+    return results
+
+
+def _pair(path: Path, value: Any, kind, what: str) -> tuple:
+    ok = isinstance(value, list) and len(value) == 2
+    ok = ok and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0 for v in value
+    )
+    if not ok:
+        raise CheckpointError(f"checkpoint {path}: {what} {value!r} is malformed")
+    return tuple(kind(v) for v in value)
+
+
+def _clipped(path: Path, value: Any) -> list[int]:
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value)
+    ):
+        raise CheckpointError(f"checkpoint {path}: clipped outcome counts {value!r} are malformed")
+    return list(value)
+
+
+def _check_test_goals(run: _Run) -> None:
+    """A resumed run meets the test goals it started with (``test_goals.npz``)."""
+    path = run.config.run_dir / "test_goals.npz"
+    try:
+        with np.load(path, allow_pickle=False) as saved:
+            before = {name: saved[name] for name in saved.files}
+    except (OSError, ValueError, EOFError):
+        return  # missing or unreadable: written again
+    now = call_environment(run.env, "test_goals()", run.env.test_goals)
+    if before.keys() != now.keys() or not all(np.array_equal(before[k], now[k]) for k in now):
+        raise ConfigError(
+            f"{path} holds other test goals than the environment gives now; the environment changed "
+            "since the run started"
+        )
 
 
 def _learn(
-    config: RunConfig,
-    env,
-    eval_env,
-    learner: Learner,
-    state: dict | None,
-    progress: bool,
-    extra_callbacks: list[Callback] | None,
-) -> dict[str, Any]:
+    run: _Run, restored: _Restored | None, progress: bool, extra_callbacks: list[Callback] | None
+) -> dict:
+    config, env, learner = run.config, run.env, run.learner
     out = config.run_dir
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    test_goals = env.test_goals()
-    save_test_goals(out / "test_goals.npz", test_goals)
+    test_goals = call_environment(env, "test_goals()", env.test_goals)
+    _write_atomic(out / "test_goals.npz", lambda fh: save_test_goals(fh, test_goals), binary=True)
     eval_seed = int(np.random.SeedSequence([config.seed, 1]).generate_state(1)[0] % 2**31)
-    evaluation = EvaluationCallback(Evaluator(eval_env, test_goals, eval_seed), config.eval_every)
+    evaluation = EvaluationCallback(Evaluator(run.eval_env, test_goals, eval_seed), config.eval_every)
     clock = _Clock()
-    if state is not None:
-        evaluation.results = [EvaluationResult(**r) for r in state["evaluation"]]
-        clock = _Clock(*state["clock"])
-    callbacks: list[Callback] = [evaluation, *(extra_callbacks or [])]
+    if restored is not None:
+        evaluation.results = list(restored.results)
+        clock = _Clock(*restored.clock)
+        for bounds, clipped in zip(run.bounds, restored.clipped, strict=True):
+            bounds.clipped = clipped
+    live = LiveOutputs(out, evaluation, config.eval_every)
+    minimum = min(config.episodes, FAILURE_LIMIT_MINIMUM)
+    callbacks: list[Callback] = [
+        evaluation,
+        live,
+        FailureLimit(config.max_failed_fraction, config.eval_every, minimum, repr(config.env)),
+        *(extra_callbacks or []),
+    ]
     if config.checkpoint_every:
-        callbacks.append(CheckpointCallback(config.checkpoint_every, out, evaluation, clock))
+        identity = run_identity(run.written)
+        callbacks.append(
+            CheckpointCallback(config.checkpoint_every, out, evaluation, clock, identity, run.bounds)
+        )
     if progress:
         callbacks.append(ProgressCallback(config.episodes, description=run_name(config)))
-    learner.learn(config.episodes, callbacks)
-    wall, cpu = clock.elapsed()
-    write_evaluation(out / "evaluation.csv", evaluation.results)
-    write_episodes(out / "episodes.csv", learner)
-    lengths = evaluation.evaluator.chosen_lengths(learner)
-    write_chosen_lengths(out / "chosen_lengths.csv", learner.episode, lengths, env)
-    extra_outputs = getattr(learner, "write_outputs", None)
-    if extra_outputs is not None:  # e.g. CHIME's models.json
-        extra_outputs(out)
-    summary = summarise(config, learner, evaluation.results, wall, cpu)
+    live.open(learner)
+    try:
+        learner.learn(config.episodes, callbacks)
+    except (SahtError, SystemExit) as err:
+        write_json(out / "error.json", {"type": type(err).__name__, "message": str(err)})
+        raise
+    finally:
+        live.close()
+    return _finish(run, evaluation, clock)
+
+
+def _finish(run: _Run, evaluation: EvaluationCallback, clock: _Clock) -> dict[str, Any]:
+    """Write the final outputs beside the run, then move them into place (summary.json last)."""
     from saht.plots import write_run_figures
 
-    write_run_figures(out, learner, evaluation.results)
-    write_json(out / "summary.json", summary)
+    config, env, learner = run.config, run.env, run.learner
+    out = config.run_dir
+    wall, cpu = clock.elapsed()
+    stage = rundir.staging(out)
+    lengths = evaluation.evaluator.chosen_lengths(learner)
+    write_chosen_lengths(stage / "chosen_lengths.csv", learner.episode, lengths, env)
+    extra_outputs = getattr(learner, "write_outputs", None)
+    if extra_outputs is not None:  # e.g. CHIME's models.json
+        extra_outputs(stage)
+    extra = {
+        "clipped_outcomes": run.bounds[0].clipped,
+        "clipped_evaluation_outcomes": run.bounds[1].clipped,
+        "config_sha256": rundir.run_fingerprint(run.written),
+    }
+    summary = summarise(config, learner, evaluation.results, wall, cpu, extra)
+    write_run_figures(stage, learner, evaluation.results)
+    write_json(stage / "summary.json", summary)
+    (out / "error.json").unlink(missing_ok=True)
+    rundir.publish(out, stage)
     return summary

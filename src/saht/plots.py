@@ -3,8 +3,6 @@ the procedure-use matrix (the discovered hierarchy)."""
 
 from __future__ import annotations
 
-import csv
-import json
 from collections import defaultdict
 from pathlib import Path
 
@@ -13,8 +11,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backend_bases import FigureCanvasBase
 
-from saht.errors import ConfigError
+from saht import rundir
+from saht.errors import ConfigError, SahtError
 
 __all__ = [
     "write_run_figures",
@@ -27,14 +27,26 @@ __all__ = [
 
 
 def read_evaluation(run_dir: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """evaluation.csv of a run: test set → (episodes, mean errors)."""
+    """evaluation.csv of a run, every row checked (:func:`saht.rundir.read_evaluation_rows`):
+    test set → (episodes, mean errors).
+
+    Raises:
+        ConfigError: the run has no evaluation.csv, or a damaged one (naming the line).
+    """
     path = Path(run_dir) / "evaluation.csv"
     if not path.is_file():
         raise ConfigError(f"{run_dir} is not a run directory: it has no evaluation.csv")
+    try:
+        rows = rundir.read_evaluation_rows(path)
+    except SahtError as err:
+        raise ConfigError(f"{run_dir}: {err}") from None
+    return _curves(rows)
+
+
+def _curves(rows) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     curves: dict[str, list[tuple[int, float]]] = defaultdict(list)
-    with open(path, newline="") as fh:
-        for row in csv.DictReader(fh):
-            curves[row["subspace"]].append((int(row["episode"]), float(row["mean_error"])))
+    for episode, test_set, error, _ in rows:
+        curves[test_set].append((episode, error))
     return {k: (np.array([e for e, _ in v]), np.array([m for _, m in v])) for k, v in curves.items()}
 
 
@@ -163,12 +175,44 @@ def write_run_figures(run_dir: Path, learner, results) -> None:
         extra(figures)
 
 
-def _run_label(run_dir: Path) -> str:
-    config = Path(run_dir) / "config.json"
-    try:
-        return json.loads(config.read_text())["run"]["learner"]
-    except (OSError, ValueError, KeyError):
-        return Path(run_dir).name
+def _finished_runs(run_dirs: list[Path]) -> list[rundir.FinishedRun]:
+    """The finished runs to plot, each checked; they must be comparable (one per run identity,
+    the same final episode).
+
+    Raises:
+        ConfigError: naming the first run that is missing, damaged, a copy or ends elsewhere.
+    """
+    runs = []
+    for run_dir in run_dirs:
+        try:
+            runs.append(rundir.read_finished_run(Path(run_dir)))
+        except SahtError as err:
+            raise ConfigError(f"{run_dir}: {err}") from None
+    _, left_out = rundir.comparable_runs(runs)
+    if left_out:
+        path, reason = left_out[0]
+        raise ConfigError(f"{path}: {reason}; plot runs that can be compared")
+    final = {r.final_episode for r in runs}
+    if len(final) > 1:
+        raise ConfigError(f"the runs end at different episodes ({', '.join(map(str, sorted(final)))})")
+    if len({tuple(dict.fromkeys(row[0] for row in r.rows)) for r in runs}) > 1:
+        raise ConfigError("the runs were evaluated at different episodes (another --eval-every)")
+    return runs
+
+
+#: The figure formats ``saht plot --out`` writes (by file suffix); others are refused.
+FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff")
+
+
+def _figure_path(out: Path) -> Path:
+    """``out``, if matplotlib can write its format (named by its suffix)."""
+    out = Path(out)
+    formats = [f for f in FIGURE_FORMATS if f in FigureCanvasBase.get_supported_filetypes()]
+    if out.suffix[1:].lower() not in formats:
+        raise ConfigError(f"--out {out}: the figure format must be one of {', '.join(sorted(formats))}")
+    if out.is_dir():
+        raise ConfigError(f"--out {out} is a directory; give a file name such as fig.png")
+    return out
 
 
 def plot_runs(
@@ -176,10 +220,18 @@ def plot_runs(
 ) -> Path:
     """Mean error per test set vs episodes, one line per learner with a min–max band over seeds
     (the paper's Fig. 5-6); only the named ``test_sets`` when given; a logarithmic error axis
-    with ``log_scale`` (errors that fall from 1 to 10⁻³ stay readable)."""
+    with ``log_scale`` (errors that fall from 1 to 10⁻³ stay readable).
+
+    Every run is checked first (finished, complete rows, one per run identity, the same final
+    episode); the figure's format is its suffix.
+
+    Raises:
+        ConfigError: a run cannot be plotted, or the format is unknown (nothing is written).
+    """
+    out = _figure_path(out)
     groups: dict[str, list[dict]] = defaultdict(list)
-    for run_dir in run_dirs:
-        groups[_run_label(run_dir)].append(read_evaluation(run_dir))
+    for run in _finished_runs(run_dirs):
+        groups[run.learner].append(_curves(run.rows))
     found = sorted({name for runs in groups.values() for run in runs for name in run})
     test_sets = found if test_sets is None else [t for t in test_sets if t in found]
     fig, axes = _grid(len(test_sets))
@@ -204,8 +256,11 @@ def plot_runs(
     axes[0].set_ylabel("mean error (normalised)")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=120)
+    except OSError as err:
+        raise rundir.system_error(err, "write the figure") from None
+    finally:
+        plt.close(fig)
     return out

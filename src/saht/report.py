@@ -44,11 +44,14 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from saht.errors import ConfigError
+from saht import rundir
+from saht.errors import ConfigError, SahtError
+from saht.rundir import EVALUATION_COLUMNS
 
 __all__ = [
     "TIDY_COLUMNS",
     "behaviour_summary",
+    "checked_runs",
     "chosen_length_summary",
     "confidence_band",
     "error_summary",
@@ -75,52 +78,72 @@ BEHAVIOUR_COLUMNS = [
 ]
 
 
-def _finished_runs(sweep_dir: Path) -> tuple[list[Path], list[str]]:
-    """Run directories with a summary.json, and a note for each other run directory."""
+def checked_runs(sweep_dir: str | Path) -> tuple[list[rundir.FinishedRun], list[str]]:
+    """The sweep's runs that can be reported, and one line per other run directory with the
+    reason it is left out.
+
+    Every run is read through :func:`saht.rundir.read_finished_run` (finished, complete rows, the
+    same run in config.json and summary.json, errors inside [0, 1]) and the finished ones through
+    :func:`saht.rundir.comparable_runs` (one per run identity, the same final episode per
+    environment): a damaged, copied or mismatched run is never used, always listed.
+
+    Raises:
+        ConfigError: ``sweep_dir`` has no ``runs/``.
+    """
     runs_dir = Path(sweep_dir) / "runs"
     if not runs_dir.is_dir():
         raise ConfigError(f"{sweep_dir} is not a sweep directory: it has no runs/")
-    finished, missing = [], []
+    finished, left_out = [], []
     for run_dir in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
-        if (run_dir / "summary.json").is_file() and (run_dir / "evaluation.csv").is_file():
-            finished.append(run_dir)
-        else:
-            missing.append(f"{run_dir.name}: {_why_missing(run_dir)}")
-    return finished, missing
+        try:
+            finished.append(rundir.read_finished_run(run_dir))
+        except SahtError as err:
+            left_out.append(f"{run_dir.name}: {_why_left_out(run_dir, err)}")
+    kept, others = rundir.comparable_runs(finished)
+    left_out += [f"{path.name}: {reason}" for path, reason in others]
+    return kept, left_out
 
 
-def _why_missing(run_dir: Path) -> str:
+def _why_left_out(run_dir: Path, err: SahtError) -> str:
+    if (run_dir / "summary.json").is_file():
+        return f"damaged: {err}"
     try:
         error = json.loads((run_dir / "error.json").read_text())
         return f"failed: {error['type']}: {error['message']}".splitlines()[0]
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
         return "not finished"
 
 
-def _read_run(run_dir: Path) -> pd.DataFrame:
-    """One run's evaluation.csv with its env, learner and seed (from config.json)."""
-    try:
-        run = json.loads((run_dir / "config.json").read_text())["run"]
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise ConfigError(f"{run_dir} has no readable config.json: {err}") from None
-    table = pd.read_csv(run_dir / "evaluation.csv", dtype={"subspace": str})
-    return table.assign(env=run["env"], learner=run["learner"], seed=int(run["seed"]))
+def _runs(sweep_dir: str | Path) -> list[rundir.FinishedRun]:
+    runs, left_out = checked_runs(sweep_dir)
+    if not runs:
+        more = f" (and {len(left_out) - 1} more)" if len(left_out) > 1 else ""
+        why = f"; left out: {left_out[0]}{more}" if left_out else ""
+        raise ConfigError(f"{sweep_dir} has no finished run to report{why}")
+    return runs
 
 
-def load_evaluations(sweep_dir: str | Path) -> pd.DataFrame:
-    """The tidy table of every finished run's evaluation (columns :data:`TIDY_COLUMNS`).
-
-    Raises:
-        ConfigError: ``sweep_dir`` has no ``runs/`` or no finished run.
-    """
-    finished, _ = _finished_runs(Path(sweep_dir))
-    if not finished:
-        raise ConfigError(f"{sweep_dir} has no finished run (no runs/*/summary.json)")
-    table = pd.concat([_read_run(d) for d in finished], ignore_index=True)
-    table = table[list(TIDY_COLUMNS)].astype(
+def _evaluations(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
+    parts = [
+        pd.DataFrame(list(run.rows), columns=list(EVALUATION_COLUMNS)).assign(
+            env=run.env, learner=run.learner, seed=run.seed
+        )
+        for run in runs
+    ]
+    table = pd.concat(parts, ignore_index=True)[list(TIDY_COLUMNS)].astype(
         {"episode": "int64", "seed": "int64", "mean_error": "float64", "mean_raw_error": "float64"}
     )
     return table.sort_values([*RUN_KEYS, "episode"], kind="stable", ignore_index=True)
+
+
+def load_evaluations(sweep_dir: str | Path) -> pd.DataFrame:
+    """The tidy table of every reportable run's evaluation (columns :data:`TIDY_COLUMNS`; see
+    :func:`checked_runs`).
+
+    Raises:
+        ConfigError: ``sweep_dir`` has no ``runs/`` or no run that can be reported.
+    """
+    return _evaluations(_runs(sweep_dir))
 
 
 def final_errors(table: pd.DataFrame) -> pd.DataFrame:
@@ -270,17 +293,15 @@ def plot_environment(table: pd.DataFrame, env: str, path: str | Path) -> Path:
     return path
 
 
-def _read_episodes(run_dir: Path) -> pd.DataFrame | None:
-    """One run's episodes.csv (goal subspace, strategy, length) with its env, learner and seed."""
-    path = run_dir / "episodes.csv"
+def _read_episodes(run: rundir.FinishedRun) -> pd.DataFrame | None:
+    """One run's episodes.csv (goal subspace, strategy, length) with its env, learner and seed
+    (None if the run has none; read_finished_run has checked it is complete)."""
+    path = run.path / "episodes.csv"
     if not path.is_file():
         return None
     episodes = pd.read_csv(path, dtype={"goal_subspace": str, "strategy": str})
-    if not {"episode", "goal_subspace", "strategy", "policy_length"} <= set(episodes.columns):
-        return None
-    run = json.loads((run_dir / "config.json").read_text())["run"]
     episodes = episodes[["episode", "goal_subspace", "strategy", "policy_length"]]
-    return episodes.assign(env=run["env"], learner=run["learner"], seed=int(run["seed"]))
+    return episodes.assign(env=run.env, learner=run.learner, seed=run.seed)
 
 
 def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFrame:
@@ -288,8 +309,11 @@ def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFr
     ``median_length`` (policy length over all episodes of all seeds) and ``teacher_early`` /
     ``teacher_late``, the share of episodes with a teacher strategy in the first and last
     ``fraction`` of each run. Empty when no run has per-episode records."""
-    finished, _ = _finished_runs(Path(sweep_dir))
-    parts = [t for t in (_read_episodes(d) for d in finished) if t is not None and len(t)]
+    return _behaviour_of(_runs(sweep_dir), fraction)
+
+
+def _behaviour_of(runs: list[rundir.FinishedRun], fraction: float = 0.2) -> pd.DataFrame:
+    parts = [t for t in (_read_episodes(run) for run in runs) if t is not None and len(t)]
     if not parts:
         return pd.DataFrame(columns=BEHAVIOUR_COLUMNS)
     episodes = pd.concat(parts, ignore_index=True).dropna(subset=["goal_subspace"])
@@ -331,14 +355,16 @@ LENGTH_COLUMNS = [
 def load_chosen_lengths(sweep_dir: str | Path) -> pd.DataFrame:
     """Every finished run's ``chosen_lengths.csv`` (policy length chosen for each test goal at
     the end of the run) with its env, learner and seed; empty if no run has one."""
-    finished, _ = _finished_runs(Path(sweep_dir))
+    return _chosen_lengths_of(_runs(sweep_dir))
+
+
+def _chosen_lengths_of(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
     parts = []
-    for run_dir in finished:
-        path = run_dir / "chosen_lengths.csv"
+    for run in runs:
+        path = run.path / "chosen_lengths.csv"
         if path.is_file():
-            run = json.loads((run_dir / "config.json").read_text())["run"]
             lengths = pd.read_csv(path, dtype={"test_set": str, "subspace": str})
-            parts.append(lengths.assign(env=run["env"], learner=run["learner"], seed=int(run["seed"])))
+            parts.append(lengths.assign(env=run.env, learner=run.learner, seed=run.seed))
     columns = [*RUN_KEYS, "episode", "test_set", "subspace", "goal_index", "length"]
     if not parts:
         return pd.DataFrame(columns=columns)
@@ -369,7 +395,7 @@ def plot_chosen_lengths(lengths: pd.DataFrame, env: str, learner: str, path: str
     rows = lengths[(lengths["env"] == env) & (lengths["learner"] == learner)]
     test_sets = list(dict.fromkeys(rows["test_set"]))
     top = int(rows["length"].max()) if len(rows) else 1
-    fig, ax = plt.subplots(figsize=(1.2 + 0.9 * (top + 1) * max(1, len(test_sets)) / 3, 3.2))
+    fig, ax = plt.subplots(figsize=(min(10.0, 2.5 + 0.8 * (top + 1)), 3.6))
     width = 0.8 / max(1, len(test_sets))
     for k, name in enumerate(test_sets):
         counts = np.bincount(rows.loc[rows["test_set"] == name, "length"].to_numpy(int), minlength=top + 1)
@@ -496,11 +522,11 @@ def _length_table(summary: pd.DataFrame) -> list[str]:
     return _table(header, body)
 
 
-def _env_section(env: str, tables: dict[str, pd.DataFrame]) -> list[str]:
+def _env_section(env: str, tables: dict[str, pd.DataFrame], figures: bool = True) -> list[str]:
     final = tables["final"][tables["final"]["env"] == env]
     subspaces = list(dict.fromkeys(final["subspace"]))
     episodes = sorted(final["episode"].unique())
-    lines = [f"## {env}", "", f"![{env}]({env}.png)", ""]
+    lines = [f"## {env}", "", *([f"![{env}]({env}.png)", ""] if figures else [])]
     lines += _value_tables(
         f"Final error (episode {', '.join(map(str, episodes))})", final, "mean_error", subspaces
     )
@@ -519,7 +545,10 @@ def _env_section(env: str, tables: dict[str, pd.DataFrame]) -> list[str]:
             "",
             *_length_table(lengths),
             "",
-            *(f"![{lr} lengths]({env}__{lr}__lengths.png)" for lr in dict.fromkeys(lengths["learner"])),
+            *(
+                f"![{lr} lengths]({env}__{lr}__lengths.png)"
+                for lr in (dict.fromkeys(lengths["learner"]) if figures else ())
+            ),
             "",
         ]
     behaviour = tables["behaviour"]
@@ -534,7 +563,11 @@ def _env_section(env: str, tables: dict[str, pd.DataFrame]) -> list[str]:
 
 
 def _markdown(
-    sweep_dir: Path, table: pd.DataFrame, tables: dict[str, pd.DataFrame], missing: list[str]
+    sweep_dir: Path,
+    table: pd.DataFrame,
+    tables: dict[str, pd.DataFrame],
+    missing: list[str],
+    figures: bool = True,
 ) -> str:
     final = tables["final"]
     n_runs = len(final[RUN_KEYS].drop_duplicates())
@@ -555,37 +588,70 @@ def _markdown(
         "",
     ]
     for env in dict.fromkeys(table["env"]):
-        lines += _env_section(env, tables)
+        lines += _env_section(env, tables, figures)
     if missing:
-        lines += ["## Runs not included", "", *(f"- {m}" for m in missing), ""]
+        lines += [
+            "## Runs left out",
+            "",
+            "Not used in any table or figure above (unfinished, failed, damaged, a copy of another "
+            "run, or ending at another episode than the other runs of its environment):",
+            "",
+            *(f"- {m}" for m in missing),
+            "",
+        ]
     return "\n".join(lines)
 
 
-def write_report(sweep_dir: str | Path, out: str | Path | None = None, at: tuple[int, ...] = ()) -> Path:
+def write_report(
+    sweep_dir: str | Path, out: str | Path | None = None, at: tuple[int, ...] = (), figures: bool = True
+) -> Path:
     """Write the tidy table, the figures and ``report.md`` of a sweep; return ``report.md``.
 
     Args:
         sweep_dir: the sweep directory (with ``runs/ENV__LEARNER__SEED/``).
         out: the report directory; ``SWEEP_DIR/report`` if None.
         at: evaluation episodes at which to compare the learners too (e.g. ``(1000, 5000)``).
+        figures: draw the figures (without, only the tables and ``report.md``: faster).
+
+    Every run is checked first (:func:`checked_runs`); those left out are listed with their
+    reason in ``report.md``. Nothing is written outside ``out``, whatever a run's files say.
 
     Raises:
-        ConfigError: ``sweep_dir`` is not a sweep directory or has no finished run.
+        ConfigError: ``sweep_dir`` is not a sweep directory or has no run that can be reported.
+        RunDirectoryError: ``out`` cannot be written.
     """
     sweep_dir = Path(sweep_dir)
     out = Path(out) if out is not None else sweep_dir / "report"
-    table = load_evaluations(sweep_dir)
-    _, missing = _finished_runs(sweep_dir)
+    runs, missing = checked_runs(sweep_dir)
+    if not runs:
+        _runs(sweep_dir)  # raises, naming what was left out
+    rundir.check_output_path(out)
+    try:
+        return _write(sweep_dir, out, runs, missing, at, figures)
+    except OSError as err:
+        raise rundir.system_error(err, "write the report") from err
+
+
+def _inside(out: Path, name: str) -> Path:
+    """``out / name``, refusing any name that is not a plain file name inside ``out``."""
+    path = out / name
+    if not rundir.safe_name(name) or path.resolve().parent != out.resolve():
+        raise ConfigError(f"refusing to write {name!r}: not a plain file name inside {out}")
+    return path
+
+
+def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, ...], figures: bool) -> Path:
+    table = _evaluations(runs)
     out.mkdir(parents=True, exist_ok=True)
     table.to_parquet(out / "evaluation.parquet", index=False)
     table.to_csv(out / "evaluation.csv", index=False)
-    lengths = load_chosen_lengths(sweep_dir)
+    lengths = _chosen_lengths_of(runs)
     tables = {
         "final": final_errors(table),
         "run_means": run_means(table),
         "at": errors_at(table, list(at)),
         "lengths": chosen_length_summary(lengths),
-        "behaviour": behaviour_summary(sweep_dir),
+        "behaviour": _behaviour_of(runs),
     }
     tables["final"].to_csv(out / "final_errors.csv", index=False)
     welch_tests(tables["final"]).to_csv(out / "welch.csv", index=False)
@@ -599,10 +665,12 @@ def write_report(sweep_dir: str | Path, out: str | Path | None = None, at: tuple
         welch_tests(tables["at"], by="episode").to_csv(out / "welch_at.csv", index=False)
     tables["lengths"].to_csv(out / "chosen_lengths.csv", index=False)
     tables["behaviour"].to_csv(out / "behaviour.csv", index=False)
-    for env in dict.fromkeys(table["env"]):
-        plot_environment(table, env, out / f"{env}.png")
-    for env, learner in lengths[["env", "learner"]].drop_duplicates().itertuples(index=False):
-        plot_chosen_lengths(lengths, env, learner, out / f"{env}__{learner}__lengths.png")
+    for env in dict.fromkeys(table["env"]) if figures else ():
+        plot_environment(table, env, _inside(out, f"{env}.png"))
+    for env, learner in (
+        lengths[["env", "learner"]].drop_duplicates().itertuples(index=False) if figures else ()
+    ):
+        plot_chosen_lengths(lengths, env, learner, _inside(out, f"{env}__{learner}__lengths.png"))
     path = out / "report.md"
-    path.write_text(_markdown(sweep_dir, table, tables, missing))
+    path.write_text(_markdown(sweep_dir, table, tables, missing, figures))
     return path

@@ -20,6 +20,7 @@ import dataclasses
 import json
 import logging
 import os
+import re
 import time
 import traceback
 from collections.abc import Iterator
@@ -30,9 +31,10 @@ from pathlib import Path
 from typing import Any
 
 import saht
+from saht import rundir
 from saht.envs.base import Environment
 from saht.envs.registry import make
-from saht.errors import ConfigError
+from saht.errors import ConfigError, SahtError
 from saht.experiment import RunConfig, run_experiment, run_name, write_json
 from saht.learners.registry import make_learner
 from saht.plugins import import_user_modules, resolve_import
@@ -47,6 +49,7 @@ __all__ = [
     "local_cluster",
     "parse_seeds",
     "run_sweep",
+    "scheduler_address",
     "spec_from_options",
 ]
 
@@ -62,7 +65,12 @@ SPEC_KEYS = (
     "eval_every",
     "checkpoint_every",
     "imports",
+    "max_failed_fraction",
+    "outside_box",
 )
+#: Seconds ``--scheduler`` waits to reach an existing Dask scheduler before giving up.
+CONNECT_TIMEOUT = 5.0
+_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx|inproc)://)?\[?[A-Za-z0-9_.:-]+\]?:(\d{1,5})/?$")
 
 #: Dask configuration of the workers saht starts: keep glibc's own malloc trim threshold (Dask's
 #: nanny otherwise sets ``MALLOC_TRIM_THRESHOLD_=65536``, which made numpy-heavy runs 1.8× slower).
@@ -159,6 +167,8 @@ class SweepSpec:
             resumes from its newest checkpoint instead of starting again.
         imports: Python modules imported first, in this process and in every worker, e.g. ones
             that register user environments or learners.
+        max_failed_fraction: every run's limit on failed episodes (see :class:`RunConfig`).
+        outside_box: what every run does with outcomes outside their box (``fail`` or ``clip``).
     """
 
     envs: list[str]
@@ -171,6 +181,8 @@ class SweepSpec:
     eval_every: int = RunConfig.eval_every
     checkpoint_every: int = 0
     imports: list[str] = field(default_factory=list)
+    max_failed_fraction: float = RunConfig.max_failed_fraction
+    outside_box: str = RunConfig.outside_box
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SweepSpec:
@@ -194,6 +206,7 @@ class SweepSpec:
         one_env = isinstance(data["env"], str) and "," not in data["env"]
         envs, learners = _names(data["env"], "env"), _names(data["learners"], "learners")
         config = data.get("env_config")
+        imports = data.get("imports")
         return cls(
             envs=envs,
             learners=learners,
@@ -204,7 +217,9 @@ class SweepSpec:
             episodes=data.get("episodes", RunConfig.episodes),
             eval_every=data.get("eval_every", RunConfig.eval_every),
             checkpoint_every=data.get("checkpoint_every", 0),
-            imports=[resolve_import(n) for n in _names(data["imports"], "imports")] if data.get("imports") else [],
+            imports=[resolve_import(n) for n in _names(imports, "imports")] if imports else [],
+            max_failed_fraction=data.get("max_failed_fraction", RunConfig.max_failed_fraction),
+            outside_box=data.get("outside_box", RunConfig.outside_box),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -231,6 +246,8 @@ class SweepSpec:
                         eval_every=self.eval_every,
                         checkpoint_every=self.checkpoint_every,
                         imports=list(self.imports),
+                        max_failed_fraction=self.max_failed_fraction,
+                        outside_box=self.outside_box,
                     )
                     config.out = str(Path(out) / "runs" / run_name(config))
                     configs.append(config)
@@ -275,11 +292,15 @@ def import_modules(names: list[str]) -> None:
 
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read a sweep specification from a JSON file (not yet validated)."""
+    """Read a sweep specification from a UTF-8 JSON file (not yet validated).
+
+    Raises:
+        ConfigError: the file cannot be read, is not UTF-8 JSON, or is not a specification.
+    """
     try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise ConfigError(f"cannot read sweep file {path}: {err}") from err
+        data = rundir.read_json(Path(path), "sweep file")
+    except SahtError as err:
+        raise ConfigError(str(err)) from None
     return SweepSpec.from_dict(data)
 
 
@@ -339,19 +360,14 @@ def _cores() -> int:
 
 
 def is_finished(config: RunConfig) -> bool:
-    """Whether the run directory holds a finished run of this configuration: a readable
-    ``summary.json`` with the configured number of episodes and a ``config.json`` of the same
-    run (its location aside)."""
+    """Whether the run directory holds a finished run of this configuration: every output
+    complete and consistent (:func:`saht.rundir.read_finished_run`) and a ``config.json`` of the
+    same run (its location aside)."""
     try:
-        summary = json.loads((config.run_dir / "summary.json").read_text())
-    except (OSError, ValueError):
+        rundir.read_finished_run(config.run_dir)
+    except SahtError:
         return False
-    return (
-        isinstance(summary, dict)
-        and "final_error" in summary
-        and summary.get("episodes") == config.episodes
-        and _same_run(config)
-    )
+    return _same_run(config)
 
 
 def _same_run(config: RunConfig) -> bool:
@@ -364,7 +380,9 @@ def _same_run(config: RunConfig) -> bool:
     if not isinstance(written, dict):
         return False
     written.pop("out", None), wanted.pop("out", None)
-    written.setdefault("imports", [])  # runs written before imports were recorded
+    defaults = {"imports": [], "max_failed_fraction": RunConfig.max_failed_fraction, "outside_box": "fail"}
+    for key, value in defaults.items():  # runs written before these keys existed
+        written.setdefault(key, value)
     return written == wanted
 
 
@@ -401,11 +419,10 @@ def _execute(config: RunConfig) -> None:
     from saht.experiment import resume_experiment
 
     out = config.run_dir
-    (out / "summary.json").unlink(missing_ok=True)
     if config.checkpoint_every and _same_run(config) and latest_checkpoint(out / "checkpoints") is not None:
         resume_experiment(out, progress=False)
-    else:
-        run_experiment(config, progress=False)
+    else:  # the sweep owns its run directories: what an earlier attempt left is replaced
+        run_experiment(config, progress=False, overwrite=True)
 
 
 def run_task(run: dict[str, Any], imports: list[str]) -> dict[str, Any]:
@@ -423,7 +440,7 @@ def run_task(run: dict[str, Any], imports: list[str]) -> dict[str, Any]:
         if is_finished(config):
             return {**record, "status": "skipped", "wall_seconds": 0.0}
         _execute(config)
-    except Exception as err:  # a failing run is recorded, the others go on
+    except (Exception, SystemExit) as err:  # a failing run is recorded, the others go on
         return _fail(config, _error(err), {**record, "wall_seconds": time.perf_counter() - start})
     (config.run_dir / "error.json").unlink(missing_ok=True)
     return {**record, "wall_seconds": time.perf_counter() - start}
@@ -438,13 +455,55 @@ def _connect(workers: int | None, scheduler: str | None, client: Any) -> Iterato
         _check_workers(client)
         yield client
     elif scheduler is not None:
-        is_file = Path(scheduler).is_file()
-        with Client(scheduler_file=scheduler) if is_file else Client(scheduler) as remote:
+        with _remote_client(scheduler_address(scheduler)) as remote:
             _check_workers(remote)
             yield remote
     else:
         with local_cluster(workers) as cluster, Client(cluster) as local:
             yield local
+
+
+def scheduler_address(scheduler: str) -> str:
+    """The address of the Dask scheduler that ``--scheduler`` names: an address such as
+    ``tcp://10.0.0.1:8786`` (or ``HOST:PORT``), or a scheduler file holding one.
+
+    Raises:
+        ConfigError: neither a well-formed address nor a readable scheduler file.
+    """
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise ConfigError("--scheduler needs an address such as tcp://HOST:8786 or a scheduler file")
+    path = Path(scheduler)
+    if path.is_file():
+        try:
+            data = rundir.read_json(path, "scheduler file")
+        except SahtError as err:
+            raise ConfigError(str(err)) from None
+        address = data.get("address") if isinstance(data, dict) else None
+        if not isinstance(address, str) or not _ADDRESS.match(address):
+            raise ConfigError(f"scheduler file {path} holds no scheduler address")
+        return address
+    match = _ADDRESS.match(scheduler.strip())
+    if match is None or not 0 < int(match.group(1)) < 65536:
+        raise ConfigError(
+            f"--scheduler {scheduler!r} is neither a scheduler address (tcp://HOST:PORT) nor a scheduler file"
+        )
+    return scheduler.strip()
+
+
+@contextmanager
+def _remote_client(address: str) -> Iterator[Any]:
+    """A client of the scheduler at ``address``, reached within :data:`CONNECT_TIMEOUT` seconds."""
+    from distributed import Client
+
+    try:
+        client = Client(address, timeout=CONNECT_TIMEOUT)
+    except Exception as err:  # OSError, TimeoutError, a comm error: the scheduler is not there
+        detail = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ConfigError(
+            f"cannot reach the Dask scheduler at {address} within {CONNECT_TIMEOUT:g} s: {detail}"
+        ) from None
+    with client:
+        yield client
 
 
 def _worker_environment() -> str | None:
@@ -554,11 +613,24 @@ def run_sweep(
         directory, status (``done``, ``failed`` or ``skipped``), wall seconds, error and worker.
 
     Raises:
-        ConfigError: the spec is invalid.
+        ConfigError: the spec or the scheduler address is invalid, or the scheduler cannot be
+            reached.
+        RunDirectoryError: ``out`` cannot be a directory or written, or another process is
+            running a sweep in it.
     """
     spec.validate()
+    if scheduler is not None and client is None:
+        scheduler_address(scheduler)  # a malformed address is refused before anything is written
     out = Path(out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    rundir.check_output_path(out)
+    try:
+        with rundir.locked(out):
+            return _sweep(spec, out, workers, scheduler, client, progress)
+    except OSError as err:
+        raise rundir.system_error(err, "write the sweep") from err
+
+
+def _sweep(spec: SweepSpec, out: Path, workers, scheduler, client, progress: bool) -> dict[str, Any]:
     configs = spec.run_configs(out)
     status = _Status(spec, out, configs)
     todo = [c for c in configs if not _skip(c, status)]

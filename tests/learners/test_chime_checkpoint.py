@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import saht
-from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
+from saht.checkpoint import content_sha256, latest_checkpoint, load_checkpoint, save_checkpoint
 from saht.errors import CheckpointError
 from saht.evaluation import Evaluator
 from saht.experiment import RunConfig, resume_experiment, run_experiment
@@ -169,7 +169,9 @@ def test_resume_refuses_a_checkpoint_that_does_not_fit(tmp_path):
     path = latest_checkpoint(run_dir / "checkpoints")
     meta = json.loads(path.read_text())
     del meta["state"]["learner"]["chime"]["hierarchy"]["tested"]
+    meta["content_sha256"] = content_sha256(meta)  # resealed: only the state's shape is wrong
     path.write_text(json.dumps(meta))
+    (run_dir / "summary.json").unlink()  # unfinished, so that resume reads the checkpoint
     with pytest.raises(CheckpointError, match=r"does not fit this run.*hierarchy: missing key 'tested'"):
         resume_experiment(run_dir, progress=False)
 

@@ -8,33 +8,120 @@ from saht.envs.base import Environment, Outcomes
 from saht.errors import EnvironmentFailure
 from saht.spaces import Box
 
-__all__ = ["check_environment", "validate_outcomes"]
+__all__ = [
+    "ATTEMPTS",
+    "OUTCOME_TOLERANCE",
+    "OutcomeBounds",
+    "bound_outcomes",
+    "call_environment",
+    "check_environment",
+    "checked_outcome",
+    "validate_outcomes",
+]
 
 
-def validate_outcomes(env: Environment, outcomes: object) -> Outcomes:
-    """Check one ``execute`` result: a dict of known subspaces to finite points of the right shape.
+#: How far (a fraction of each dimension's range) an outcome may lie outside its box before it is
+#: a failure: sensor noise at the edge of a box is not (the simple arm's noisy hand reaches 2 %).
+OUTCOME_TOLERANCE = 0.1
+
+
+class OutcomeBounds:
+    """What :func:`validate_outcomes` does with an outcome outside its subspace's box.
+
+    ``"fail"`` (the default): an outcome more than :data:`OUTCOME_TOLERANCE` of the box's range
+    outside it is an :class:`EnvironmentFailure`, so the episode is recorded as failed;
+    ``"clip"``: any outcome outside the box is moved onto it and counted in :attr:`clipped`. Attach
+    one to an environment with :func:`bound_outcomes` (``saht run --outside-box clip``).
+    """
+
+    MODES = ("fail", "clip")
+
+    def __init__(self, mode: str = "fail") -> None:
+        if mode not in self.MODES:
+            raise ValueError(f"outside_box must be one of {', '.join(self.MODES)}, got {mode!r}")
+        self.mode = mode
+        self.clipped = 0
+
+
+def bound_outcomes(env: Environment, mode: str) -> OutcomeBounds:
+    """Attach a new :class:`OutcomeBounds` of ``mode`` to ``env`` and return it.
+
+    Raises:
+        EnvironmentFailure: ``mode`` is ``"clip"`` and the environment accepts no attribute.
+    """
+    bounds = OutcomeBounds(mode)
+    try:
+        env._saht_outcome_bounds = bounds
+    except (AttributeError, TypeError):
+        if mode != "fail":
+            raise EnvironmentFailure(
+                f"{type(env).__name__} cannot clip outcomes: it accepts no attribute"
+            ) from None
+    return bounds
+
+
+def _bounds(env: Environment) -> OutcomeBounds | None:
+    return getattr(env, "_saht_outcome_bounds", None)
+
+
+def checked_outcome(env: Environment, name: str, value: object, check_box: bool = True) -> np.ndarray:
+    """One outcome of ``execute`` as a float point of its subspace: known subspace, real numbers,
+    the right shape, finite and (with ``check_box``) inside the box (up to
+    :data:`OUTCOME_TOLERANCE`), or clipped onto it when the environment's :class:`OutcomeBounds`
+    say so.
+
+    Raises:
+        EnvironmentFailure: naming the subspace and what is wrong with the outcome.
+    """
+    space = env.outcome_spaces.get(name)
+    if space is None:
+        known = ", ".join(env.outcome_spaces)
+        raise EnvironmentFailure(f"execute() returned unknown outcome subspace {name!r}; known: {known}")
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "biuf":
+            raise TypeError(raw.dtype)
+        arr = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise EnvironmentFailure(f"outcome {name!r} is not real-valued: {value!r:.80}") from None
+    if arr.shape != (space.dim,):
+        raise EnvironmentFailure(f"outcome {name!r} has shape {arr.shape}, expected ({space.dim},)")
+    if not np.isfinite(arr).all():
+        raise EnvironmentFailure(f"outcome {name!r} contains NaN or infinity: {arr.tolist()}")
+    bounds = _bounds(env) if check_box else None
+    clip = bounds is not None and bounds.mode == "clip"
+    if check_box and not clip and _outside(space, arr, OUTCOME_TOLERANCE).any():
+        raise EnvironmentFailure(
+            f"outcome {name!r} {np.round(arr, 6).tolist()} lies outside its box "
+            f"({space.low.tolist()} to {space.high.tolist()})"
+        )
+    if clip and _outside(space, arr).any():
+        bounds.clipped += 1
+        arr = np.clip(arr, space.low, space.high)
+    return arr
+
+
+def validate_outcomes(env: Environment, outcomes: object, check_box: bool = True) -> Outcomes:
+    """Check one ``execute`` result: a dict of known subspaces to finite real points of the right
+    shape inside their boxes (see :func:`checked_outcome`).
+
+    Returns:
+        ``outcomes`` itself, or a copy with the clipped points when some were clipped.
 
     Raises:
         EnvironmentFailure: naming the subspace and what is wrong with it.
     """
     if not isinstance(outcomes, dict):
         raise EnvironmentFailure(f"execute() must return a dict of outcomes, got {type(outcomes).__name__}")
-    spaces = env.outcome_spaces
+    bounds = _bounds(env)
+    clipped = bounds.clipped if bounds is not None else 0
+    result = outcomes
     for name, value in outcomes.items():
-        space = spaces.get(name)
-        if space is None:
-            raise EnvironmentFailure(
-                f"execute() returned unknown outcome subspace {name!r}; known: {', '.join(spaces)}"
-            )
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise EnvironmentFailure(f"outcome {name!r} is not numeric: {value!r:.80}") from None
-        if arr.shape != (space.dim,):
-            raise EnvironmentFailure(f"outcome {name!r} has shape {arr.shape}, expected ({space.dim},)")
-        if not np.isfinite(arr).all():
-            raise EnvironmentFailure(f"outcome {name!r} contains NaN or infinity: {arr.tolist()}")
-    return outcomes
+        arr = checked_outcome(env, name, value, check_box)
+        if bounds is not None and bounds.clipped != clipped:
+            result = dict(outcomes) if result is outcomes else result
+            result[name], clipped = arr, bounds.clipped
+    return result
 
 
 def _check_spaces(env: Environment) -> None:
@@ -72,8 +159,9 @@ def _same_goals(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
 
 
-def _call(env: Environment, what: str, function, *args):
-    """Call one of the environment's methods; its own exceptions become EnvironmentFailure."""
+def call_environment(env: Environment, what: str, function, *args):
+    """Call one of the environment's methods; its own exceptions (``SystemExit`` and
+    ``KeyboardInterrupt`` aside) become one-line EnvironmentFailure naming the class and call."""
     try:
         return function(*args)
     except EnvironmentFailure:
@@ -85,10 +173,19 @@ def _call(env: Environment, what: str, function, *args):
         ) from err
 
 
-def _check_in_box(space: Box, points: np.ndarray, what: str, slack: float = 1e-9) -> None:
+_call = call_environment
+
+
+def _outside(space: Box, points: np.ndarray, slack: float = 1e-9) -> np.ndarray:
+    """Per point (row), whether it lies outside the box by more than ``slack`` of its range."""
     points = np.atleast_2d(points)
     margin = slack * space.range
-    outside = np.any((points < space.low - margin) | (points > space.high + margin), axis=1)
+    return np.any((points < space.low - margin) | (points > space.high + margin), axis=1)
+
+
+def _check_in_box(space: Box, points: np.ndarray, what: str, slack: float = 1e-9) -> None:
+    points = np.atleast_2d(points)
+    outside = _outside(space, points, slack)
     if outside.any():
         first = points[int(outside.argmax())].tolist()
         raise EnvironmentFailure(
@@ -97,25 +194,74 @@ def _check_in_box(space: Box, points: np.ndarray, what: str, slack: float = 1e-9
         )
 
 
-def _rollout(env: Environment, seed: int, primitives: np.ndarray) -> list[Outcomes]:
-    _call(env, f"reset(seed={seed})", env.reset, seed)
-    _call(env, "begin_episode()", env.begin_episode)
-    prefixes = []
-    for primitive in primitives:
-        outcomes = validate_outcomes(env, _call(env, "execute()", env.execute, primitive))
-        for name, value in outcomes.items():
-            _check_in_box(env.outcome_spaces[name], np.asarray(value, dtype=float), "outcomes of execute()")
-        prefixes.append(outcomes)
-    return prefixes
+#: Seeds a check tries before it refuses an environment whose first call after reset raises.
+ATTEMPTS = 3
+
+
+def _rollout(
+    env: Environment, seed: int, primitives: np.ndarray
+) -> tuple[list[Outcomes], EnvironmentFailure | None]:
+    """Reset with ``seed`` and run the primitives; return the outcomes of every prefix, and the
+    failure of the call that raised, if one did (the rollout stops there). An invalid outcome is
+    refused at once (the contract), a call that raises only now and then is not (such episodes
+    fail during learning, counted)."""
+    prefixes: list[Outcomes] = []
+    try:
+        _call(env, f"reset(seed={seed})", env.reset, seed)
+        _call(env, "begin_episode()", env.begin_episode)
+        clip = getattr(_bounds(env), "mode", "fail") == "clip"
+        for primitive in primitives:
+            raw = _call(env, "execute()", env.execute, primitive)
+            outcomes = validate_outcomes(env, raw, check_box=False)
+            for name, value in outcomes.items() if not clip else ():
+                space, point = env.outcome_spaces[name], np.asarray(value, dtype=float)
+                _check_in_box(space, point, "outcomes of execute()", OUTCOME_TOLERANCE)
+            prefixes.append(outcomes)
+    except EnvironmentFailure as failure:
+        if failure.__cause__ is None:  # an invalid outcome, not an exception of the environment
+            raise
+        return prefixes, failure
+    return prefixes, None
+
+
+def _check_rollouts(env: Environment, seed: int, primitives: np.ndarray) -> None:
+    """Random primitives run in sequence give valid outcomes, the same twice from the same seed.
+
+    A rollout whose first call raises is tried again from the next seed, up to :data:`ATTEMPTS`
+    seeds, so that an environment failing on a few calls is accepted whatever the seeds (its
+    failures are counted during learning) and one whose calls always raise is refused."""
+    failure = None
+    for attempt in range(ATTEMPTS):
+        first, failure = _rollout(env, seed + attempt, primitives)
+        if first:
+            second, _ = _rollout(env, seed + attempt, primitives)
+            _compare(first, second, seed + attempt)
+            return
+    raise failure
+
+
+def _compare(first: list[Outcomes], second: list[Outcomes], seed: int) -> None:
+    for k, (a, b) in enumerate(zip(first, second, strict=False)):  # a call may have raised
+        if a.keys() != b.keys() or not all(np.array_equal(a[n], b[n]) for n in a):
+            raise EnvironmentFailure(
+                f"reset(seed={seed}) then the same primitives gave different outcomes at step {k}: "
+                "the environment is not deterministic given its seed"
+            )
 
 
 def _check_observe(env: Environment) -> None:
     """``observe()`` (CHIME's observables), if the environment has it, covers every outcome subspace."""
     if type(env).observe is Environment.observe:
         return
-    _call(env, "reset(seed=0)", env.reset, 0)
-    _call(env, "begin_episode()", env.begin_episode)
-    observed = _call(env, "observe()", env.observe)
+    for attempt in range(ATTEMPTS):  # a call that raises only now and then is not refused
+        try:
+            _call(env, f"reset(seed={attempt})", env.reset, attempt)
+            _call(env, "begin_episode()", env.begin_episode)
+            observed = _call(env, "observe()", env.observe)
+            break
+        except EnvironmentFailure:
+            if attempt == ATTEMPTS - 1:
+                raise
     if not isinstance(observed, dict):
         raise EnvironmentFailure(
             f"observe() must return a dict of observables, got {type(observed).__name__}"
@@ -123,7 +269,7 @@ def _check_observe(env: Environment) -> None:
     missing = [name for name in env.outcome_spaces if name not in observed]
     if missing:
         raise EnvironmentFailure(f"observe() must give every outcome subspace; it lacks {', '.join(missing)}")
-    validate_outcomes(env, {name: observed[name] for name in env.outcome_spaces})
+    validate_outcomes(env, {name: observed[name] for name in env.outcome_spaces}, check_box=False)
 
 
 def _check_teachers(env: Environment, n: int, seed: int, tolerance: float) -> None:
@@ -142,30 +288,41 @@ def _check_teachers(env: Environment, n: int, seed: int, tolerance: float) -> No
             if name not in env.outcome_spaces:
                 raise EnvironmentFailure(f"teacher_subspaces[{kind!r}] names unknown subspace {name!r}")
             demos = _call(env, f"{method}({name!r}, {n}, {seed})", getattr(env, method), name, n, seed)
+            failures = []
             for demo, claimed in demos:
                 space = env.outcome_spaces[name]
                 claimed = space.check(claimed, f"the outcome a {kind} teacher claims for {name!r}")
-                _check_in_box(space, claimed, f"outcomes claimed by the {kind} teacher of {name!r}")
+                if getattr(_bounds(env), "mode", "fail") == "fail":
+                    what = f"outcomes claimed by the {kind} teacher of {name!r}"
+                    _check_in_box(space, claimed, what, OUTCOME_TOLERANCE)
                 if kind == "policy":
-                    _check_policy_demonstration(env, name, np.atleast_2d(demo), claimed, seed, tolerance)
+                    policy = np.atleast_2d(demo)
+                    failures += _check_policy_demonstration(env, name, policy, claimed, seed, tolerance)
                 else:
                     _check_procedure(env, name, demo)
+            if failures and len(failures) == len(demos):  # every replay raised
+                raise failures[-1]
 
 
 def _check_policy_demonstration(
     env, name: str, policy: np.ndarray, claimed: np.ndarray, seed: int, tolerance: float
-) -> None:
+) -> list[EnvironmentFailure]:
+    """Replay one demonstration; return the failure of a call that raised during it ([] if none)."""
     if policy.ndim != 2 or policy.shape[1] != env.policy_space.dim:
         raise EnvironmentFailure(
             f"a policy demonstration for {name!r} has shape {policy.shape}, want (n, {env.policy_space.dim})"
         )
-    reached = _rollout(env, seed, policy)[-1].get(name)
+    prefixes, failure = _rollout(env, seed, policy)
+    if failure is not None:
+        return [failure]
+    reached = prefixes[-1].get(name)
     space = env.outcome_spaces[name]
     if reached is None or space.distance(claimed, np.asarray(reached, dtype=float)) > tolerance:
         raise EnvironmentFailure(
             f"a policy demonstration for {name!r} claims {np.round(claimed, 4).tolist()} but, replayed "
             f"from reset, reaches {None if reached is None else np.round(reached, 4).tolist()}"
         )
+    return []
 
 
 def _check_procedure(env, name: str, procedure) -> None:
@@ -196,8 +353,12 @@ def check_environment(
     ``observe()`` covers every outcome subspace, and that ``n_demonstrations`` of each teacher's
     demonstrations are well formed and, for policy teachers, reach (within
     ``demonstration_tolerance``, normalised) what they claim. Every exception the environment
-    raises becomes an EnvironmentFailure naming the call. The contract is described in
-    ``docs/environments/your-own.md``.
+    raises becomes an EnvironmentFailure naming the call. An invalid outcome is refused at once;
+    a call that raises only now and then is not (the rollout is tried again from another seed
+    when its first call raised, up to :data:`ATTEMPTS` seeds, and a demonstration whose replay
+    raised is skipped), so that whether such an environment is accepted does not depend on which
+    calls the check happens to make: its failures are counted during learning. The contract is
+    described in ``docs/environments/your-own.md``.
 
     Example:
         >>> import saht
@@ -205,17 +366,19 @@ def check_environment(
     """
     if not isinstance(env, Environment):
         raise EnvironmentFailure("the environment must subclass saht.envs.Environment")
+    try:
+        _check_all(env, n_primitives, seed, n_demonstrations, demonstration_tolerance)
+    except EnvironmentFailure:
+        raise
+    except Exception as err:  # e.g. a property of the environment that raises
+        detail = str(err).splitlines()[0] if str(err) else ""
+        raise EnvironmentFailure(f"{type(env).__name__} raised {type(err).__name__}: {detail}") from err
+
+
+def _check_all(env: Environment, n_primitives: int, seed: int, n_demos: int, tolerance: float) -> None:
     _check_spaces(env)
     _check_test_goals(env)
     rng = np.random.default_rng(seed)
-    primitives = env.policy_space.sample(rng, n_primitives)
-    first = _rollout(env, seed, primitives)
-    second = _rollout(env, seed, primitives)
-    for k, (a, b) in enumerate(zip(first, second, strict=True)):
-        if a.keys() != b.keys() or not all(np.array_equal(a[n], b[n]) for n in a):
-            raise EnvironmentFailure(
-                f"reset(seed={seed}) then the same primitives gave different outcomes at step {k}: "
-                "the environment is not deterministic given its seed"
-            )
+    _check_rollouts(env, seed, env.policy_space.sample(rng, n_primitives))
     _check_observe(env)
-    _check_teachers(env, n_demonstrations, seed, demonstration_tolerance)
+    _check_teachers(env, n_demos, seed, tolerance)

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from saht.envs.checker import call_environment
+from saht.errors import EnvironmentFailure
 from saht.seeding import derive_seed
 from saht.strategies.base import FeatureSequence, Strategy
 from saht.strategies.procedural import procedure_sequence
@@ -49,11 +51,8 @@ class _Teacher(Strategy):
         if subspace not in self._demos:
             learner = self.learner
             seed = teacher_stream_seed(learner.params.teacher_seed, self.kind, subspace)
-            ask = getattr(learner.env, f"{self.kind}_demonstrations")
-            demos = list(ask(subspace, learner.params.n_demonstrations, seed))
-            space = learner.env.outcome_spaces[subspace]
-            outcomes = space.normalize(np.array([outcome for _, outcome in demos]))
-            self._demos[subspace] = (demos, outcomes)
+            n = learner.params.n_demonstrations
+            self._demos[subspace] = _ask(learner.env, self.kind, subspace, n, seed)
         return self._demos[subspace]
 
     def nearest_demonstration(self, subspace: str, goal: np.ndarray):
@@ -61,6 +60,22 @@ class _Teacher(Strategy):
         demos, outcomes = self.demonstrations(subspace)
         goal_n = self.learner.env.outcome_spaces[subspace].normalize(goal)
         return demos[int(np.argmin(np.sum((outcomes - goal_n) ** 2, axis=1)))][0]
+
+
+def _ask(env, kind: str, subspace: str, n: int, seed: int) -> tuple[list, np.ndarray]:
+    """The environment's ``n`` demonstrations for ``subspace`` and their normalised outcomes.
+
+    Raises:
+        EnvironmentFailure: naming the call, if the environment raised or returned malformed pairs.
+    """
+    method = f"{kind}_demonstrations"
+    call = f"{method}({subspace!r}, {n}, seed={seed})"
+    demos = call_environment(env, call, lambda: list(getattr(env, method)(subspace, n, seed)))
+    try:
+        outcomes = env.outcome_spaces[subspace].normalize(np.array([outcome for _, outcome in demos]))
+    except (TypeError, ValueError) as err:
+        raise EnvironmentFailure(f"{type(env).__name__}.{call} returned malformed pairs: {err}") from None
+    return demos, outcomes
 
 
 class PolicyTeacher(_Teacher):

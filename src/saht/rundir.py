@@ -1,0 +1,578 @@
+"""Run directories: what one holds, who may write it, how its outputs are replaced, and whether a
+finished run in it can be trusted.
+
+A run directory belongs to one run (one environment × learner × seed and its configuration):
+
+- ``saht run`` refuses a directory that holds a run (any of :data:`RUN_ENTRIES`) unless told to
+  overwrite it, which removes the old run whole (checkpoints and figures included) first;
+- a process writing a run holds an exclusive ``fcntl.flock`` lock on ``RUN_DIR/.lock``
+  (:func:`locked`): a second writer is refused. The kernel releases the lock when the process
+  ends, however it ends, so a killed run never blocks its ``saht resume``;
+- the outputs written at the end of a run (``chosen_lengths.csv``, ``models.json``,
+  ``figures/``, ``summary.json``) are written into ``RUN_DIR/.staging/`` and moved into place only
+  when all are complete, ``summary.json`` last (:func:`publish`): a run is finished exactly when
+  its ``summary.json`` exists;
+- :func:`read_finished_run` reads a finished run and checks every part of it (complete rows, the
+  same run in ``config.json`` and ``summary.json``, errors inside [0, 1]), and
+  :func:`comparable_runs` keeps, of several, those that may be compared (one per run identity,
+  the same final episode per environment). Reports and figures read runs only through them.
+"""
+
+from __future__ import annotations
+
+import csv
+import errno
+import fcntl
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from saht.errors import RunDirectoryError
+
+__all__ = [
+    "CHOSEN_LENGTH_COLUMNS",
+    "EPISODE_COLUMNS",
+    "EVALUATION_COLUMNS",
+    "RUN_ENTRIES",
+    "FinishedRun",
+    "canonical_json",
+    "check_output_path",
+    "comparable_runs",
+    "holds_run",
+    "locked",
+    "publish",
+    "describe",
+    "json_default",
+    "read_evaluation_rows",
+    "read_finished_run",
+    "read_json",
+    "read_text",
+    "refuse_if_locked",
+    "refuse_unless_overwrite",
+    "remove_run",
+    "run_entries",
+    "run_fingerprint",
+    "safe_name",
+    "staging",
+    "system_error",
+]
+
+EVALUATION_COLUMNS = ("episode", "subspace", "mean_error", "mean_raw_error")
+EPISODE_COLUMNS = (
+    "episode",
+    "goal_subspace",
+    "strategy",
+    "policy_length",
+    "procedure",
+    "competence",
+    "mode",
+    "failed",
+)
+CHOSEN_LENGTH_COLUMNS = ("episode", "test_set", "subspace", "goal_index", "length")
+#: What a run writes in its directory; a directory holding any of them holds a run.
+RUN_ENTRIES = (
+    "config.json",
+    "test_goals.npz",
+    "evaluation.csv",
+    "episodes.csv",
+    "chosen_lengths.csv",
+    "models.json",
+    "summary.json",
+    "error.json",
+    "figures",
+    "checkpoints",
+)
+LOCK_NAME = ".lock"
+STAGING_NAME = ".staging"
+#: The largest JSON or CSV file saht reads as an input (a larger one is refused, not read).
+MAX_INPUT_BYTES = 256 * 2**20
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.:+-]{0,99}$")
+
+
+def system_error(err: OSError, what: str) -> RunDirectoryError:
+    """A one-line RunDirectoryError for an operating-system error, e.g. ``cannot write R/x.csv:
+    No space left on device``."""
+    reason = err.strerror or type(err).__name__
+    where = f" {err.filename}" if err.filename else ""
+    return RunDirectoryError(f"cannot {what}{where}: {reason}")
+
+
+# -- reading inputs -------------------------------------------------------------------------------
+def read_text(path: Path, what: str) -> str:
+    """The UTF-8 text of a file given to saht (at most :data:`MAX_INPUT_BYTES`).
+
+    Raises:
+        RunDirectoryError: missing, unreadable, a directory, too large, or not UTF-8 text.
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_INPUT_BYTES + 1)
+    except OSError as err:
+        raise system_error(err, f"read {what}") from None
+    if len(data) > MAX_INPUT_BYTES:
+        raise RunDirectoryError(f"{what} {path} is larger than {MAX_INPUT_BYTES // 2**20} MiB")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise RunDirectoryError(f"{what} {path} is not UTF-8 text (byte {err.start})") from None
+    if "\x00" in text:
+        raise RunDirectoryError(f"{what} {path} is binary, not text")
+    return text.removeprefix("\ufeff")
+
+
+def read_json(path: Path, what: str) -> Any:
+    """The JSON value of a UTF-8 file given to saht.
+
+    Raises:
+        RunDirectoryError: as :func:`read_text`, or the text is not JSON (or nested too deeply).
+    """
+    text = read_text(path, what)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise RunDirectoryError(f"{what} {path} is not valid JSON: {err}") from None
+    except RecursionError:
+        raise RunDirectoryError(f"{what} {path} is nested too deeply to be a saht file") from None
+
+
+def canonical_json(value: Any) -> str:
+    """The canonical JSON text of a JSON value (sorted keys, no spaces), for hashing."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True)
+
+
+def json_default(value: Any) -> Any:
+    """JSON form of the numpy values and tuples found in configurations and summaries."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")
+
+
+def run_fingerprint(config: dict[str, Any]) -> str:
+    """SHA-256 of a run's whole configuration as written in ``config.json`` (the run's options,
+    except its directory, and the resolved environment and learner parameters), the identity
+    that checkpoints and ``summary.json`` carry."""
+    run = {k: v for k, v in config.get("run", {}).items() if k != "out"}
+    body = {"run": run, "resolved": config.get("resolved")}
+    plain = json.loads(json.dumps(body, default=json_default))
+    return hashlib.sha256(canonical_json(plain).encode()).hexdigest()
+
+
+def safe_name(value: Any) -> bool:
+    """Whether ``value`` can be an environment or learner name in a file name (letters, digits,
+    ``_ . : + -``, not starting with a dot, no path separator)."""
+    return isinstance(value, str) and bool(_NAME.match(value)) and ".." not in value
+
+
+# -- ownership ------------------------------------------------------------------------------------
+def check_output_path(path: Path) -> None:
+    """Refuse an output directory that cannot be one: a file, under a file, or a name too long.
+
+    Raises:
+        RunDirectoryError: one line naming the path.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise RunDirectoryError(f"{path} is a file, not a directory; choose another output directory")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise RunDirectoryError(f"{path}: {parent} is a file, not a directory")
+            break
+    if any(len(part.encode()) > 255 for part in path.parts):
+        raise RunDirectoryError(f"{path}: a file name in it is longer than 255 bytes")
+
+
+def run_entries(path: Path) -> list[str]:
+    """The run files and directories present in ``path`` (see :data:`RUN_ENTRIES`)."""
+    path = Path(path)
+    if not path.is_dir():
+        return []
+    return [name for name in RUN_ENTRIES if os.path.lexists(path / name)]
+
+
+def holds_run(path: Path) -> bool:
+    """Whether ``path`` holds (part of) a run."""
+    return bool(run_entries(path))
+
+
+def describe(path: Path) -> str:
+    """A few words on the run in ``path``: ``simple-arm × sagg-riac, seed 4, finished``."""
+    try:
+        run = json.loads((Path(path) / "config.json").read_text())["run"]
+        what = f"{run['env']} × {run['learner']}, seed {run['seed']}"
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        what = ", ".join(run_entries(path))
+    finished = (Path(path) / "summary.json").is_file()
+    return f"{what}, {'finished' if finished else 'unfinished'}"
+
+
+def refuse_if_locked(path: Path) -> None:
+    """Refuse (without touching it) a directory that another process is writing now.
+
+    Raises:
+        RunDirectoryError: naming the process that holds the lock.
+    """
+    try:
+        fd = os.open(Path(path) / LOCK_NAME, os.O_RDONLY)
+    except OSError:
+        return  # no lock file: nobody writes it
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+        raise RunDirectoryError(
+            f"{path} is being written by another saht process (pid {holder or '?'}); wait for it to end"
+        ) from None
+    finally:
+        os.close(fd)
+
+
+def refuse_unless_overwrite(path: Path, overwrite: bool, locked_here: bool = False) -> None:
+    """Refuse (without touching it) a directory that holds a run, unless ``overwrite``, or that
+    another process is writing.
+
+    Args:
+        path: the directory.
+        overwrite: accept a directory that holds a run.
+        locked_here: this process holds the directory's lock (do not check it).
+
+    Raises:
+        RunDirectoryError: ``path`` is not a possible run directory, is being written, or holds
+            a run.
+    """
+    check_output_path(path)
+    if not locked_here:
+        refuse_if_locked(path)
+    if holds_run(path) and not overwrite:
+        raise RunDirectoryError(
+            f"{path} already holds a run ({describe(path)}); use --overwrite to replace it, "
+            "saht resume to continue it, or another --out"
+        )
+
+
+def remove_run(path: Path) -> None:
+    """Remove the run in ``path`` whole (every entry of :data:`RUN_ENTRIES` and staged outputs);
+    other files are left alone."""
+    path = Path(path)
+    for name in (*RUN_ENTRIES, STAGING_NAME):
+        entry = path / name
+        try:
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            elif os.path.lexists(entry):
+                entry.unlink()
+        except OSError as err:
+            raise system_error(err, "remove the old run's") from None
+
+
+@contextmanager
+def locked(path: Path) -> Iterator[Path]:
+    """Hold the run directory's write lock (creating the directory) while the block runs.
+
+    Raises:
+        RunDirectoryError: another process holds the lock, or the directory cannot be written.
+    """
+    path = Path(path)
+    check_output_path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise system_error(err, "write the run directory") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            if err.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise system_error(err, "lock the run directory") from None
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            raise RunDirectoryError(
+                f"{path} is being written by another saht process (pid {holder or '?'}); wait for it to end"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield path
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def staging(path: Path) -> Path:
+    """An empty directory beside the outputs where a run writes its final outputs."""
+    stage = Path(path) / STAGING_NAME
+    shutil.rmtree(stage, ignore_errors=True)
+    stage.mkdir()
+    return stage
+
+
+def publish(path: Path, stage: Path) -> None:
+    """Move every staged output into the run directory, replacing the old ones, ``summary.json``
+    last; then remove the staging directory."""
+    path = Path(path)
+    for name in sorted((p.name for p in stage.iterdir()), key=lambda n: (n == "summary.json", n)):
+        target = path / name
+        if (stage / name).is_dir():
+            shutil.rmtree(target, ignore_errors=True)
+        os.replace(stage / name, target)
+    stage.rmdir()
+    _fsync_directory(path)
+
+
+def _fsync_directory(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+# -- finished runs --------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FinishedRun:
+    """A finished run, read and checked by :func:`read_finished_run`.
+
+    Attributes:
+        path: the run directory.
+        config: ``config.json``.
+        summary: ``summary.json``.
+        rows: ``evaluation.csv`` as ``(episode, test set, mean error, mean raw error)`` rows.
+        fingerprint: :func:`run_fingerprint` of the configuration.
+        results_sha256: SHA-256 of ``evaluation.csv`` (two runs with the same are one run).
+    """
+
+    path: Path
+    config: dict[str, Any]
+    summary: dict[str, Any]
+    rows: tuple[tuple[int, str, float, float], ...]
+    fingerprint: str
+    results_sha256: str
+
+    @property
+    def env(self) -> str:
+        """The run's environment name."""
+        return self.config["run"]["env"]
+
+    @property
+    def learner(self) -> str:
+        """The run's learner name."""
+        return self.config["run"]["learner"]
+
+    @property
+    def seed(self) -> int:
+        """The run's seed."""
+        return self.config["run"]["seed"]
+
+    @property
+    def final_episode(self) -> int:
+        """The episode of the last evaluation."""
+        return self.rows[-1][0]
+
+    @property
+    def name(self) -> str:
+        """``ENV__LEARNER__SEED``."""
+        return f"{self.env}__{self.learner}__{self.seed}"
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _check_config(config: Any) -> dict[str, Any]:
+    run = config.get("run") if isinstance(config, dict) else None
+    if not isinstance(run, dict):
+        raise RunDirectoryError("config.json holds no run configuration")
+    for key in ("env", "learner"):
+        if not safe_name(run.get(key)):
+            raise RunDirectoryError(f"config.json names {key} {run.get(key)!r}, which is not a valid name")
+    for key, low in (("seed", 0), ("episodes", 1), ("eval_every", 1)):
+        if not _is_int(run.get(key)) or run[key] < low:
+            raise RunDirectoryError(f"config.json has {key} {run.get(key)!r}, not an integer >= {low}")
+    return config
+
+
+def _check_summary(summary: Any, config: dict[str, Any], fingerprint: str) -> dict[str, Any]:
+    run = config["run"]
+    if not isinstance(summary, dict) or not isinstance(summary.get("final_error"), dict):
+        raise RunDirectoryError("summary.json is not a saht summary")
+    if not _is_int(summary.get("episodes")) or summary["episodes"] != run["episodes"]:
+        raise RunDirectoryError(
+            f"summary.json says {summary.get('episodes')!r} episodes, config.json {run['episodes']}"
+        )
+    for key in ("env", "learner", "seed"):
+        if summary.get(key) != run[key]:
+            raise RunDirectoryError(
+                f"summary.json is of {key} {summary.get(key)!r}, config.json of {run[key]!r}"
+            )
+    if summary.get("config_sha256", fingerprint) != fingerprint:
+        raise RunDirectoryError("summary.json is of another configuration than config.json")
+    return summary
+
+
+def _number(text: str, line: int, column: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise RunDirectoryError(f"evaluation.csv line {line}: {column} {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise RunDirectoryError(f"evaluation.csv line {line}: {column} is {text!r}")
+    return value
+
+
+def _row(fields: list[str], line: int) -> tuple[int, str, float, float]:
+    if len(fields) != len(EVALUATION_COLUMNS):
+        raise RunDirectoryError(f"evaluation.csv line {line} has {len(fields)} fields, not 4")
+    episode, test_set, error, raw = fields
+    if not episode.isdigit():
+        raise RunDirectoryError(f"evaluation.csv line {line}: episode {episode!r} is not an integer")
+    if not test_set:
+        raise RunDirectoryError(f"evaluation.csv line {line} names no test set")
+    value = _number(error, line, "mean_error")
+    if not 0.0 <= value <= 1.0:
+        raise RunDirectoryError(f"evaluation.csv line {line}: mean_error {error} lies outside [0, 1]")
+    raw_value = _number(raw, line, "mean_raw_error")
+    if raw_value < 0:
+        raise RunDirectoryError(f"evaluation.csv line {line}: mean_raw_error {raw} is negative")
+    return int(episode), test_set, value, raw_value
+
+
+def read_evaluation_rows(path: Path) -> tuple[tuple[int, str, float, float], ...]:
+    """``evaluation.csv``'s rows, each checked: complete (the file ends with a line end), four
+    fields, an integer episode, errors that are numbers (``mean_error`` in [0, 1]), every
+    evaluation with the same test sets, episodes in order.
+
+    Raises:
+        RunDirectoryError: naming the line and what is wrong.
+    """
+    text = read_text(path, "evaluation file")
+    if not text.endswith("\n"):
+        raise RunDirectoryError("evaluation.csv ends in an incomplete row")
+    lines = text[:-1].split("\n")
+    if lines[0] != ",".join(EVALUATION_COLUMNS):
+        raise RunDirectoryError(
+            f"evaluation.csv does not start with the header {','.join(EVALUATION_COLUMNS)}"
+        )
+    if len(lines) < 2:
+        raise RunDirectoryError("evaluation.csv has no evaluation rows")
+    rows = tuple(_row(fields, i + 2) for i, fields in enumerate(csv.reader(lines[1:])))
+    _check_evaluations(rows)
+    return rows
+
+
+def _check_evaluations(rows: tuple[tuple[int, str, float, float], ...]) -> None:
+    groups: dict[int, list[str]] = {}
+    last = -1
+    for episode, test_set, *_ in rows:
+        if episode < last:
+            raise RunDirectoryError(f"evaluation.csv: episode {episode} comes after episode {last}")
+        last = episode
+        groups.setdefault(episode, []).append(test_set)
+    first = next(iter(groups.values()))
+    if len(set(first)) != len(first):
+        raise RunDirectoryError("evaluation.csv repeats a test set within one evaluation")
+    for episode, names in groups.items():
+        if names != first:
+            raise RunDirectoryError(
+                f"evaluation.csv: the evaluation at episode {episode} lacks or adds test sets"
+            )
+
+
+def _check_final(rows, summary: dict[str, Any], episodes: int, every: int) -> None:
+    if rows[-1][0] != episodes:
+        raise RunDirectoryError(f"evaluation.csv ends at episode {rows[-1][0]}, not at {episodes}")
+    expected = sorted({*range(0, episodes, every), episodes})
+    if list(dict.fromkeys(row[0] for row in rows)) != expected:
+        raise RunDirectoryError(f"evaluation.csv lacks or adds evaluations (every {every} episodes expected)")
+    final = {name: error for episode, name, error, _ in rows if episode == episodes}
+    written = summary["final_error"]
+    if set(written) != set(final):
+        raise RunDirectoryError("summary.json's final errors are of other test sets than evaluation.csv's")
+    for name, error in final.items():
+        value = written[name]
+        if not isinstance(value, (int, float)) or not math.isclose(value, error, rel_tol=1e-6, abs_tol=1e-9):
+            raise RunDirectoryError(f"summary.json's final error of {name!r} is not evaluation.csv's")
+
+
+def _check_table(path: Path, header: tuple[str, ...], rows: int | None = None) -> None:
+    """A per-run CSV file other than evaluation.csv, if present: complete rows, its header, and
+    ``rows`` rows when given (runs from before the file existed have none)."""
+    if not path.exists():
+        return
+    text = read_text(path, "run file")
+    if not text.endswith("\n"):
+        raise RunDirectoryError(f"{path.name} ends in an incomplete row")
+    lines = text[:-1].split("\n")
+    if lines[0] != ",".join(header):
+        raise RunDirectoryError(f"{path.name} does not start with the header {','.join(header)}")
+    if rows is not None and len(lines) - 1 != rows:
+        raise RunDirectoryError(f"{path.name} has {len(lines) - 1} rows, not {rows}")
+    for i, fields in enumerate(csv.reader(lines[1:])):
+        if len(fields) != len(header):
+            raise RunDirectoryError(f"{path.name} line {i + 2} has {len(fields)} fields, not {len(header)}")
+
+
+def read_finished_run(path: Path) -> FinishedRun:
+    """Read and check a finished run directory.
+
+    Raises:
+        RunDirectoryError: one line saying what is missing, damaged or inconsistent.
+    """
+    path = Path(path)
+    if not (path / "summary.json").is_file():
+        raise RunDirectoryError("not finished (no summary.json)")
+    config = _check_config(read_json(path / "config.json", "run configuration"))
+    fingerprint = run_fingerprint(config)
+    summary = _check_summary(read_json(path / "summary.json", "run summary"), config, fingerprint)
+    rows = read_evaluation_rows(path / "evaluation.csv")
+    _check_final(rows, summary, config["run"]["episodes"], config["run"]["eval_every"])
+    _check_table(path / "episodes.csv", EPISODE_COLUMNS, config["run"]["episodes"])
+    _check_table(path / "chosen_lengths.csv", CHOSEN_LENGTH_COLUMNS)
+    digest = hashlib.sha256((path / "evaluation.csv").read_bytes()).hexdigest()
+    return FinishedRun(path, config, summary, rows, fingerprint, digest)
+
+
+def comparable_runs(runs: list[FinishedRun]) -> tuple[list[FinishedRun], list[tuple[Path, str]]]:
+    """Of several finished runs, those that may be compared, and each other one with the reason.
+
+    A run identity (env, learner, seed) counts once: a second directory with the same identity,
+    or with byte-identical results, is a copy (the one whose directory is named after its run
+    is kept, else the first). Per environment, the runs compared end at the same episode: the
+    most common final episode (the largest on ties); runs ending elsewhere are left out.
+    """
+    kept: list[FinishedRun] = []
+    left: list[tuple[Path, str]] = []
+    ordered = sorted(runs, key=lambda r: (r.path.name != r.name, str(r.path)))
+    seen: dict[object, FinishedRun] = {}
+    for run in ordered:
+        twin = seen.get((run.env, run.learner, run.seed)) or seen.get(run.results_sha256)
+        if twin is not None:
+            left.append((run.path, f"a copy of {twin.path.name} (same run or the same results)"))
+            continue
+        seen[(run.env, run.learner, run.seed)] = seen[run.results_sha256] = run
+        kept.append(run)
+    final: dict[str, int] = {}
+    for env in dict.fromkeys(r.env for r in kept):
+        counts = Counter(r.final_episode for r in kept if r.env == env)
+        final[env] = max(counts, key=lambda e: (counts[e], e))
+    comparable = [r for r in kept if r.final_episode == final[r.env]]
+    left += [
+        (r.path, f"ends at episode {r.final_episode}; the other runs of {r.env} end at {final[r.env]}")
+        for r in kept
+        if r.final_episode != final[r.env]
+    ]
+    order = {id(r): i for i, r in enumerate(runs)}
+    return sorted(comparable, key=lambda r: order[id(r)]), left
