@@ -102,3 +102,13 @@ def test_sgim_pb_beats_motor_babbling_on_sound2():
     sgim = np.mean([sound2_error("sgim-pb", s) for s in (0, 1)])
     babbling = np.mean([sound2_error("random", s) for s in (0, 1)])
     assert sgim < 0.8 * babbling
+
+
+def test_policy_demonstrations_longer_than_the_learner_can_run_are_left_out():
+    env = saht.make("yumi-table")
+    short = make_learner("sgim-acts", env, seed=0, params={"max_policy_length": 2, "n_demonstrations": 20})
+    teacher = short.strategies["policy-teacher"]
+    demos, outcomes = teacher.demonstrations("object1")
+    assert len(demos) == len(outcomes) == 20 and all(len(p) <= 2 for p, _ in demos)
+    with pytest.raises(ConfigError, match="no demonstration this learner can execute"):
+        teacher.demonstrations("sound2")  # moving both objects takes 4 primitives

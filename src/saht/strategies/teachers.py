@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from saht.envs.checker import call_environment
-from saht.errors import EnvironmentFailure
+from saht.errors import ConfigError, EnvironmentFailure
 from saht.seeding import derive_seed
 from saht.strategies.base import FeatureSequence, Strategy
 from saht.strategies.procedural import procedure_sequence
@@ -52,8 +52,19 @@ class _Teacher(Strategy):
             learner = self.learner
             seed = teacher_stream_seed(learner.params.teacher_seed, self.kind, subspace)
             n = learner.params.n_demonstrations
-            self._demos[subspace] = _ask(learner.env, self.kind, subspace, n, seed)
+            demos, outcomes = _ask(learner.env, self.kind, subspace, n, seed)
+            keep = np.array([self.usable(demo) for demo, _ in demos], dtype=bool)
+            if len(demos) and not keep.any():
+                raise ConfigError(
+                    f"the {self.kind} teacher of {subspace!r} has no demonstration this learner can "
+                    f"execute (at most {learner.longest_policy()} primitives); raise max_policy_length"
+                )
+            self._demos[subspace] = ([d for d, k in zip(demos, keep, strict=True) if k], outcomes[keep])
         return self._demos[subspace]
+
+    def usable(self, demonstration) -> bool:
+        """Whether the learner can execute this demonstration as given (default: always)."""
+        return True
 
     def nearest_demonstration(self, subspace: str, goal: np.ndarray):
         """The demonstration whose outcome is nearest the goal."""
@@ -83,6 +94,11 @@ class PolicyTeacher(_Teacher):
 
     name = "policy-teacher"
     kind = "policy"
+
+    def usable(self, demonstration) -> bool:
+        """A demonstrated policy longer than the learner's longest is left out (cut short, it
+        would not reach the outcome it claims)."""
+        return len(np.atleast_2d(demonstration)) <= self.learner.longest_policy()
 
     def build(self, subspace: str | None, goal: np.ndarray | None) -> FeatureSequence:
         """The nearest demonstration's policy plus ``teacher_noise`` Gaussian noise."""
