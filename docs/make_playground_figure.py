@@ -1,4 +1,4 @@
-"""Draw ``docs/images/playground.png``: CHIME's playground and its test sets (SPEC §7.2, §8).
+"""Draw ``docs/images/playground.png``: CHIME's playground and its test sets (docs/algorithms.md §7, §8).
 
 Usage: ``python docs/make_playground_figure.py``
 """

@@ -1,4 +1,4 @@
-"""Draw ``docs/images/yumi-table.png``: the yumi-table setup seen from above and its sounds (SPEC §7.1).
+"""Draw ``docs/images/yumi-table.png``: the yumi-table setup from above and its sounds (algorithms.md §7).
 
 Panels: (a) the table, the play area, where the tip can touch it (sampled through the reach map),
 the arm's whole reach at table height (sampled uniformly in joint space), the objects' start

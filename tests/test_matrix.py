@@ -1,4 +1,4 @@
-"""Every registered learner on every built-in environment (SPEC §6-7): each combination learns for
+"""Every registered learner on every built-in environment (algorithms.md §6-7): each combination learns for
 200 episodes without a failed episode and is evaluated with finite errors, or, where the world
 lacks what the learner needs, is refused before the first episode in one line."""
 

@@ -1,4 +1,4 @@
-"""CHIME's planner and closed-loop execution (SPEC §5): obstacles, the RRT-like planner, reaching a
+"""CHIME's planner and closed-loop execution (algorithms.md §5): obstacles, the RRT-like planner, reaching a
 goal behind the playground's inner wall through a learned model, and failing cleanly."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Competence of an episode for its goal (SPEC §3)."""
+"""Competence of an episode for its goal (docs/algorithms.md §3)."""
 
 from __future__ import annotations
 

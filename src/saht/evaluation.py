@@ -1,4 +1,4 @@
-"""Evaluation protocol of SPEC §8: fixed test sets, best policy without noise, normalised error."""
+"""The evaluation protocol (docs/algorithms.md §8): fixed test sets, best policy, normalised error."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Procedures of SGIM-PB: sequences of two outcomes (ω_a ∈ Ω_a, ω_b ∈ Ω_b) (SPEC §4).
+"""Procedures of SGIM-PB: sequences of two outcomes (ω_a ∈ Ω_a, ω_b ∈ Ω_b) (docs/algorithms.md §4).
 
 A procedure says "reach ω_a, then reach ω_b". It is executed in one step: each component is
 replaced by the nearest outcome the learner can currently reach, the best known policy for each

@@ -2,7 +2,7 @@
 
 Every space is a named box with bounds. Learners work internally in each space's normalised
 coordinates ([0, 1] per dimension); distances reported to users are normalised distances
-divided by √dim so that they lie in [0, 1] (SPEC §1, §3).
+divided by √dim so that they lie in [0, 1] (docs/algorithms.md §1, §3).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Tests of ``playground``, CHIME's 2-D mobile-robot world (SPEC §7.2)."""
+"""Tests of ``playground``, CHIME's 2-D mobile-robot world (docs/algorithms.md §7)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The playground's own solver and its teachers (SPEC §4): demonstrations reach what they claim
+"""The playground's own solver and its teachers (docs/algorithms.md §4): demonstrations reach what they claim
 from the reset state, fit the learners' n_max, come only from their seed, never hand out a test
 goal, and building them leaves the learner's world alone."""
 

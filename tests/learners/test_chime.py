@@ -1,4 +1,4 @@
-"""The ``chime`` learner (SPEC §5-6): registration, determinism, outputs, evaluation through
+"""The ``chime`` learner (docs/algorithms.md §5-6): registration, determinism, outputs, evaluation through
 closed-loop attempts, and (slow) the discovery of the playground's hierarchy."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""CHIME's models (SPEC §5): local linear regression, model competence, the
+"""CHIME's models (docs/algorithms.md §5): local linear regression, model competence, the
 forward and inverse models, and the hierarchy H's creation rules."""
 
 from __future__ import annotations

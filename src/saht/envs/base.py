@@ -4,7 +4,7 @@ An environment exposes a primitive policy space Π (``policy_space``), named out
 (``outcome_spaces``), ``reset(seed=...)`` and ``execute(primitive)``. A complex policy π ∈ Π^n runs
 primitive after primitive without reset, and after each primitive ``execute`` returns the outcomes
 reached by the prefix executed so far in this episode: a dict from subspace name to a point of that
-subspace. An outcome that did not happen is absent from the dict (SPEC §1-2).
+subspace. An outcome that did not happen is absent from the dict (docs/algorithms.md §1-2).
 
 Some learners need more of a world, stated as small capabilities checked before the first
 episode (``docs/environments/your-own.md``): *teachers* (:class:`TeachingEnvironment`: the
@@ -72,7 +72,7 @@ class Environment(ABC):
 
     @abstractmethod
     def test_goals(self) -> dict[str, np.ndarray]:
-        """The fixed evaluation test sets: test-set name → ``(n_goals, dim)`` goals (SPEC §8).
+        """The fixed evaluation test sets: test-set name → ``(n_goals, dim)`` goals (docs/algorithms.md §8).
 
         A test set's name is its subspace's name unless :meth:`test_set_subspace` says otherwise.
 
@@ -116,7 +116,7 @@ class Environment(ABC):
 
 @runtime_checkable
 class TeachingEnvironment(Protocol):
-    """An environment with teachers (SPEC §4): its own solver demonstrates how to reach goals.
+    """An environment with teachers (docs/algorithms.md §4): its own solver demonstrates how to reach goals.
 
     Attributes:
         teacher_subspaces: ``{"policy": (...), "procedure": (...)}``, the subspaces that have a

@@ -1,4 +1,4 @@
-"""Learners: the SGIM-SAHT episode loop and its named configurations (SPEC §6)."""
+"""Learners: the SGIM-SAHT episode loop and its named configurations (docs/algorithms.md §6)."""
 
 from saht.learners import configurations as _configurations  # noqa: F401 (registers learners)
 from saht.learners import chime as _chime  # noqa: F401 (registers chime)

@@ -1,4 +1,4 @@
-"""``chime``: Continual Hierarchical Intrinsically Motivated Exploration (paper §III, SPEC §5-6).
+"""``chime``: Continual Hierarchical Intrinsically Motivated Exploration (docs/algorithms.md §5-6).
 
 CHIME is the SGIM-SAHT episode loop with a *dynamic* set of models H. Each episode it chooses a
 model M(Ω_i → O_j) with probability ∝ the mean interest of M's own interest map, then a goal ω_g

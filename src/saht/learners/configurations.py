@@ -1,4 +1,4 @@
-"""The named learners of SPEC §6, each a configuration of the one episode loop."""
+"""The named learners of docs/algorithms.md §6, each a configuration of the one episode loop."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
-"""SGIM-ACTS, IM-PB and SGIM-PB (SPEC §6): strategic learners of complex policies.
+"""SGIM-ACTS, IM-PB and SGIM-PB (docs/algorithms.md §6): strategic learners of complex policies.
 
 SGIM-ACTS chooses between autonomous policy exploration and mimicry of policy teachers; IM-PB
-adds autonomous procedural exploration; SGIM-PB uses all four strategies of SPEC §4 (autonomous
+adds autonomous procedural exploration; SGIM-PB uses all four strategies of docs/algorithms.md §4 (autonomous
 policy, autonomous procedural, policy teachers, procedural teachers). The SGIM-PB family weighs
 policy length in competence and inverse look-ups (γ = 1.2) and divides interest by the mean
 policy length, so that it learns simple tasks with short policies first.

@@ -1,4 +1,4 @@
-"""Strategies σ of SGIM-SAHT: processes that build a feature sequence l_f for a goal (SPEC §4)."""
+"""Strategies σ of SGIM-SAHT: processes building a feature sequence l_f for a goal (docs/algorithms.md §4)."""
 
 from __future__ import annotations
 

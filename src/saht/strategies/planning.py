@@ -4,7 +4,7 @@
   correlation tests that create models).
 * :class:`PlanningExploration`: try to reach ω_g with the chosen model M(Ω_i → O_j): plan a
   sequence of observables l_f = [o_1, …, o_n] in Ω_i with the planner, then execute each element
-  recursively through the hierarchy, closed loop (SPEC §4-5). With exploration noise while
+  recursively through the hierarchy, closed loop (docs/algorithms.md §4-5). With exploration noise while
   learning, without in evaluation.
 
 The planning strategy's feature sequence is built *before* the episode starts but planned and

@@ -1,4 +1,4 @@
-"""Autonomous procedural space exploration of SGIM-PB / IM-PB (SPEC §4)."""
+"""Autonomous procedural space exploration of SGIM-PB / IM-PB (docs/algorithms.md §4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Socially guided strategies: mimicry of policy teachers and procedural teachers (SPEC §4).
+"""Socially guided strategies: mimicry of policy teachers and procedural teachers (docs/algorithms.md §4).
 
 Teachers are built by the environment's own solver (it knows its solutions), one per subspace,
 each holding a fixed number of demonstrations. Asking a teacher costs ``teacher_cost`` (interest is

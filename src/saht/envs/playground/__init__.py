@@ -1,11 +1,11 @@
-"""``playground``: CHIME's 2-D mobile-robot world, one package (SPEC §7.2, paper Fig. 3).
+"""``playground``: CHIME's 2-D mobile-robot world, one package (docs/algorithms.md §7, paper Fig. 3).
 
 A round robot drives in a walled arena, pushes two objects and covers two spots to control a
 reward. The package holds, with imports pointing down:
 
 * :mod:`.geometry`: the arena, its walls and bodies, straight drives (pure functions);
 * :mod:`.solver`: the world's own solver, the knowledge behind its policy and procedural
-  teachers (SGIM-ACTS / SGIM-PB's teachers, SPEC §4);
+  teachers (SGIM-ACTS / SGIM-PB's teachers, docs/algorithms.md §4);
 * :mod:`.world`: :class:`Playground`, the environment (pymunk physics, outcomes, test sets,
   teachers).
 

@@ -1,4 +1,4 @@
-"""The ``playground``'s own solver: the knowledge behind its teachers (SGIM-ACTS / SGIM-PB, SPEC §4).
+"""The ``playground``'s own solver: the knowledge behind its teachers (docs/algorithms.md §4).
 
 It knows the world's rules and builds, for a goal outcome, a complex policy that reaches it from
 the reset state, within a budget of ``max_length`` primitives (the learners' n_max, so that every

@@ -1,4 +1,4 @@
-"""``playground``: CHIME's 2-D mobile-robot world (SPEC §7.2, paper Fig. 3).
+"""``playground``: CHIME's 2-D mobile-robot world (docs/algorithms.md §7, paper Fig. 3).
 
 A round robot drives in the arena [−1, 1]² (walls all around, plus an inner wall from (0, −0.5)
 to (0, 0.5), 0.05 thick) and can push two round objects onto two spots. A primitive policy
@@ -23,7 +23,7 @@ starts at (−0.5, 0) facing +x (towards the inner wall); object 1 starts near i
 robot's side and spot 2 at (0.5, 0.4) on the far side, both at least 0.3 from every wall so the
 robot can get behind an object and push it onto them from any direction.
 
-Teachers (*ours*, SPEC §4): the world's solver (:mod:`saht.envs.playground.solver`) demonstrates
+Teachers (*ours*, docs/algorithms.md §4): the world's solver (:mod:`saht.envs.playground.solver`) demonstrates
 robot moves, pushes and spot coverings within the learners' n_max (``max_policy_length``).
 """
 
@@ -324,7 +324,7 @@ class Playground(Environment):
 
     # ------------------------------------------------------------------ test sets
     def test_goals(self) -> dict[str, np.ndarray]:
-        """The fixed test sets (independent of the run's seed), SPEC §8.
+        """The fixed test sets (independent of the run's seed), docs/algorithms.md §8.
 
         * ``robot``: robot positions uniform over the whole free arena (both sides of the wall);
         * ``robot-behind-obstacle``: robot positions on the far side of the inner wall whose
@@ -368,7 +368,7 @@ class Playground(Environment):
         """``robot-behind-obstacle`` goals live in subspace ``robot``; other sets in their own."""
         return "robot" if test_set == "robot-behind-obstacle" else test_set
 
-    # ----------------------------------------------------------------- teachers (SPEC §4)
+    # ----------------------------------------------------------------- teachers (docs/algorithms.md §4)
     @property
     def solver(self) -> PlaygroundSolver:
         """The world's own solver (the teachers' knowledge), simulating in a private noise-free copy."""
