@@ -5,6 +5,7 @@ a damaged directory reruns what is damaged and records each failure."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 from pathlib import Path
@@ -425,3 +426,20 @@ def test_a_sweep_started_again_on_a_damaged_directory(tmp_path):
     for seed in (0, 1, 2):
         lamp = status[f"faulty-lamp__random__{seed}"]
         assert lamp["status"] == "failed" and lamp["error"].startswith("TooManyFailures:")
+
+
+def test_two_learners_with_identical_results_are_not_copies(sweep):
+    run = rundir.read_finished_run(sweep / "runs" / _name("random", 0))
+    config = json.loads(json.dumps(run.config))
+    config["run"]["learner"] = config["resolved"]["learner"]["name"] = "chime"
+    other = dataclasses.replace(run, path=run.path.with_name("chime-twin"), config=config)
+    assert other.results_sha256 == run.results_sha256 and other.setup != run.setup
+    kept, left = rundir.comparable_runs([run, other])
+    assert len(kept) == 2 and left == []
+    copy = dataclasses.replace(
+        run,
+        path=run.path.with_name("edited-seed"),
+        config={**run.config, "run": {**run.config["run"], "seed": 7}},
+    )
+    kept, left = rundir.comparable_runs([run, copy])
+    assert kept == [run] and "a copy of" in left[0][1]

@@ -9,7 +9,7 @@ A run directory belongs to one run (one environment × learner × seed and its c
   (:func:`locked`): a second writer is refused. The kernel releases the lock when the process
   ends, however it ends, so a killed run never blocks its ``saht resume``;
 - the outputs written at the end of a run (``chosen_lengths.csv``, ``models.json``,
-  ``figures/``, ``summary.json``) are written into ``RUN_DIR/.staging/`` and moved into place only
+  ``figures/``, ``final/``, ``summary.json``) are written into ``RUN_DIR/.staging/`` and moved into place only
   when all are complete, ``summary.json`` last (:func:`publish`): a run is finished exactly when
   its ``summary.json`` exists;
 - :func:`read_finished_run` reads a finished run and checks every part of it (complete rows, the
@@ -92,6 +92,7 @@ RUN_ENTRIES = (
     "error.json",
     "figures",
     "checkpoints",
+    "final",
 )
 LOCK_NAME = ".lock"
 STAGING_NAME = ".staging"
@@ -384,8 +385,30 @@ class FinishedRun:
 
     @property
     def name(self) -> str:
-        """``ENV__LEARNER__SEED``."""
-        return f"{self.env}__{self.learner}__{self.seed}"
+        """The default name of the run's directory (:func:`saht.experiment.run_name`):
+        ``ENV__LEARNER__SEED``, with ``__HASH`` when a parameter is not at its default."""
+        from saht.experiment import RunConfig, run_name
+
+        run = self.config["run"]
+        keys = ("env", "env_config", "env_params", "learner", "learner_params", "seed")
+        return run_name(RunConfig(**{k: run[k] for k in keys if k in run}))
+
+    @property
+    def setup(self) -> tuple[str, str, str, str]:
+        """What runs that may be averaged together share (all but the seed): ``(env, its
+        resolved configuration, learner, its resolved parameters)``, the configurations as
+        canonical JSON (those of ``config.json``'s ``resolved`` section, else of its ``run``)."""
+        run, resolved = self.config["run"], self.config.get("resolved")
+        resolved = resolved if isinstance(resolved, dict) else {}
+
+        def params(kind: str, fallback: str) -> str:
+            section = resolved.get(kind)
+            value = section.get("params") if isinstance(section, dict) else None
+            if value is None:
+                value = {"preset": run.get("env_config"), "params": run.get(fallback)}
+            return canonical_json(json.loads(json.dumps(value, default=json_default)))
+
+        return (self.env, params("env", "env_params"), self.learner, params("learner", "learner_params"))
 
 
 def _is_int(value: Any) -> bool:
@@ -548,21 +571,24 @@ def read_finished_run(path: Path) -> FinishedRun:
 def comparable_runs(runs: list[FinishedRun]) -> tuple[list[FinishedRun], list[tuple[Path, str]]]:
     """Of several finished runs, those that may be compared, and each other one with the reason.
 
-    A run identity (env, learner, seed) counts once: a second directory with the same identity,
-    or with byte-identical results, is a copy (the one whose directory is named after its run
-    is kept, else the first). Per environment, the runs compared end at the same episode: the
+    A run identity (:attr:`FinishedRun.setup`, seed) counts once: a second directory with the
+    same identity, or of the same setup with byte-identical results (a copy whose seed was
+    edited; two learners that happen to give the same results are not copies), is a copy (the
+    one whose directory is named after its run, with or without the parameters' hash, is kept,
+    else the first). Per environment, the runs compared end at the same episode: the
     most common final episode (the largest on ties); runs ending elsewhere are left out.
     """
     kept: list[FinishedRun] = []
     left: list[tuple[Path, str]] = []
-    ordered = sorted(runs, key=lambda r: (r.path.name != r.name, str(r.path)))
+    legacy = {id(r): f"{r.env}__{r.learner}__{r.seed}" for r in runs}  # names before the hash
+    ordered = sorted(runs, key=lambda r: (r.path.name not in (r.name, legacy[id(r)]), str(r.path)))
     seen: dict[object, FinishedRun] = {}
     for run in ordered:
-        twin = seen.get((run.env, run.learner, run.seed)) or seen.get(run.results_sha256)
+        twin = seen.get((run.setup, run.seed)) or seen.get((run.setup, run.results_sha256))
         if twin is not None:
             left.append((run.path, f"a copy of {twin.path.name} (same run or the same results)"))
             continue
-        seen[(run.env, run.learner, run.seed)] = seen[run.results_sha256] = run
+        seen[(run.setup, run.seed)] = seen[(run.setup, run.results_sha256)] = run
         kept.append(run)
     final: dict[str, int] = {}
     for env in dict.fromkeys(r.env for r in kept):
