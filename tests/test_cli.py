@@ -105,4 +105,84 @@ def test_lists_and_plot(tmp_path, capsys):
     assert main(["plot", str(a), str(b), "--out", str(tmp_path / "fig.png")]) == 0
     assert (tmp_path / "fig.png").stat().st_size > 1000
     assert main(["plot", str(a), str(b), "--out", str(tmp_path / "log.png"), "--log"]) == 0
-    assert (tmp_path / "log.png").read_bytes() != (tmp_path / "fig.png").read_bytes()
+    assert main(["plot", str(a), str(b), "--out", str(tmp_path / "lin.png"), "--linear"]) == 0
+    assert (tmp_path / "log.png").read_bytes() != (tmp_path / "lin.png").read_bytes()
+    # these errors fall from 0.3 to 0.015: by default, a log axis
+    assert (tmp_path / "log.png").read_bytes() == (tmp_path / "fig.png").read_bytes()
+
+
+def test_version(capsys):
+    import saht
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == f"saht {saht.__version__}"
+
+
+def test_params_lists_defaults_of_learners_and_environments(capsys):
+    assert main(["params", "sagg-riac"]) == 0
+    lines = dict(line.split(None, 1) for line in capsys.readouterr().out.splitlines())
+    assert lines["gamma"] == "1.0" and lines["max_policy_length"] == "null"
+    assert main(["params", "yumi-table"]) == 0
+    lines = dict(line.split(None, 1) for line in capsys.readouterr().out.splitlines())
+    assert lines["object1_start"] == "[0.35, -0.25]"
+    assert main(["params", "simple-arm", "--env-config", "low_dimensional"]) == 0
+    assert dict(line.split(None, 1) for line in capsys.readouterr().out.splitlines())["n_joints"] == "3"
+    assert main(["params", "no-such-thing"]) == 2
+    assert "unknown learner or environment 'no-such-thing'" in capsys.readouterr().err
+
+
+def test_run_help_shows_the_defaults(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default 2000)" in text and "(default 500)" in text and "(default sgim-pb)" in text
+
+
+def test_a_sequence_parameter_given_a_number_is_one_line(tmp_path, capsys):
+    out = tmp_path / "r"
+    argv = [
+        "run",
+        "--env",
+        "yumi-table",
+        "--env-param",
+        "object1_start=0.3",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        "saht: error: parameter 'object1_start' of 'yumi-table' is a list of 2 values, "
+        "e.g. object1_start=[0.35, -0.25]; got 0.3"
+    )
+    assert not out.exists()
+
+
+def test_sweep_learner_params_are_checked_before_anything_is_written(tmp_path, capsys):
+    base = ["sweep", "--env", "simple-arm", "--learners", "random,sagg-riac", "--seeds", "0"]
+    out = tmp_path / "s"
+    assert main([*base, "--learner-param", "gamma=2", "--out", str(out), "--no-progress"]) == 2
+    assert "unknown parameter 'gamma' for learner 'random'" in capsys.readouterr().err
+    assert main([*base, "--learner-param", "sgim-pb:gamma=2", "--out", str(out), "--no-progress"]) == 2
+    assert "'sgim-pb' is not a learner of the sweep" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_sweep_learner_param_names_the_runs(monkeypatch, tmp_path):
+    import saht.sweep
+
+    seen = {}
+
+    def fake_run_sweep(spec, out, **_):
+        seen["spec"] = spec.validate()
+        return {"runs": [], "counts": {}, "wall_seconds": 0.0}
+
+    monkeypatch.setattr(saht.sweep, "run_sweep", fake_run_sweep)
+    argv = ["sweep", "--env", "simple-arm", "--learners", "random,sagg-riac", "--seeds", "0"]
+    assert main([*argv, "--learner-param", "sagg-riac:gamma=2", "--out", str(tmp_path / "s")]) == 0
+    spec = seen["spec"]
+    assert spec.learner_params == {"sagg-riac": {"gamma": 2}}
+    names = [c.run_dir.name for c in spec.run_configs(tmp_path)]
+    assert names[0] == "simple-arm__random__0" and names[1].startswith("simple-arm__sagg-riac__0__")

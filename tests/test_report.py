@@ -15,7 +15,7 @@ import pytest
 from scipy import stats
 
 from saht.cli import main
-from saht.experiment import run_experiment, write_json
+from saht.experiment import RunConfig, run_experiment, run_name, write_json
 from saht.report import TIDY_COLUMNS, behaviour_summary, confidence_band, write_report
 from saht.sweep import SweepSpec
 
@@ -46,6 +46,14 @@ def sweep_dir(tmp_path_factory):
     return root
 
 
+def _run_dir(sweep_dir, env, learner, seed):
+    """The run's directory (the preset of simple-arm is not its default: the name has a hash)."""
+    config = RunConfig(
+        env=env, env_config={"simple-arm": "low_dimensional"}.get(env), learner=learner, seed=seed
+    )
+    return sweep_dir / "runs" / run_name(config)
+
+
 def _final_errors(run_dir):
     """{subspace: mean_error at the last evaluation} read with the csv module."""
     with open(run_dir / "evaluation.csv", newline="") as fh:
@@ -59,7 +67,7 @@ def _samples(sweep_dir, env):
     samples = {}
     for learner in LEARNERS:
         for seed in SEEDS:
-            for sub, value in _final_errors(sweep_dir / "runs" / f"{env}__{learner}__{seed}").items():
+            for sub, value in _final_errors(_run_dir(sweep_dir, env, learner, seed)).items():
                 samples.setdefault((learner, sub), []).append(value)
     return samples
 
@@ -81,7 +89,7 @@ def test_tidy_table_has_every_evaluation_row(sweep_dir):
     table = pd.read_parquet(sweep_dir / "report" / "evaluation.parquet")
     assert tuple(table.columns) == TIDY_COLUMNS
     expected = 0
-    for run_dir in (sweep_dir / "runs").glob("*__*__[0-2]"):
+    for run_dir in (p for p in (sweep_dir / "runs").iterdir() if "__9" not in p.name):
         with open(run_dir / "evaluation.csv") as fh:
             expected += sum(1 for _ in fh) - 1
     assert len(table) == expected == 3 * 2 * 4 * (1 + 5)  # seeds × learners × evals × subspaces
@@ -164,7 +172,7 @@ def test_final_errors_csv_equals_each_runs_summary(sweep_dir):
     final = pd.read_csv(sweep_dir / "report" / "final_errors.csv")
     assert len(final) == 3 * 2 * (1 + 5)
     for (env, learner, seed), rows in final.groupby(["env", "learner", "seed"]):
-        run_dir = sweep_dir / "runs" / f"{env}__{learner}__{seed}"
+        run_dir = _run_dir(sweep_dir, env, learner, seed)
         summary = json.loads((run_dir / "summary.json").read_text())
         assert dict(zip(rows["subspace"], rows["mean_error"], strict=True)) == pytest.approx(
             summary["final_error"], rel=1e-7
@@ -207,7 +215,7 @@ def test_run_means_are_the_area_under_each_error_curve_over_its_length(sweep_dir
     means = pd.read_csv(sweep_dir / "report" / "run_means.csv")
     assert len(means) == 3 * 2 * (1 + 5)
     for row in means.itertuples():
-        x, y = _curve(sweep_dir / "runs" / f"{row.env}__{row.learner}__{row.seed}", row.subspace)
+        x, y = _curve(_run_dir(sweep_dir, row.env, row.learner, row.seed), row.subspace)
         area = sum((x[i + 1] - x[i]) * (y[i] + y[i + 1]) / 2 for i in range(len(x) - 1))
         assert row.mean_error == pytest.approx(area / (x[-1] - x[0]), rel=1e-9)
         logs = [math.log10(v) for v in y]
@@ -222,7 +230,7 @@ def test_run_means_are_the_area_under_each_error_curve_over_its_length(sweep_dir
 def test_report_chosen_lengths_match_each_runs_file(sweep_dir):
     summary = pd.read_csv(sweep_dir / "report" / "chosen_lengths.csv")
     for row in summary.itertuples():
-        path = sweep_dir / "runs" / f"{row.env}__{row.learner}__{row.seed}" / "chosen_lengths.csv"
+        path = _run_dir(sweep_dir, row.env, row.learner, row.seed) / "chosen_lengths.csv"
         with open(path, newline="") as fh:
             lengths = [int(r["length"]) for r in csv.DictReader(fh) if r["test_set"] == row.test_set]
         assert row.goals == len(lengths) > 0
@@ -248,3 +256,32 @@ def test_cli_report_at_episodes(sweep_dir, tmp_path, capsys):
     assert main(["report", str(out), "--at", "ten"]) == 2
     err = capsys.readouterr().err
     assert "expected episodes separated by commas" in err and len(err.strip().splitlines()) == 1
+
+
+def test_one_learner_with_two_settings_is_two_groups_never_one(tmp_path):
+    for length in (1, 2):
+        for seed in (0, 1):
+            config = RunConfig(
+                env="simple-arm",
+                env_config="low_dimensional",
+                learner="random",
+                learner_params={"max_policy_length": length},
+                seed=seed,
+                episodes=60,
+                eval_every=20,
+            )
+            config.out = str(tmp_path / "runs" / run_name(config))
+            run_experiment(config, progress=False)
+    assert len(list((tmp_path / "runs").iterdir())) == 4  # the default names do not collide
+    markdown = write_report(tmp_path).read_text()
+    final = pd.read_csv(tmp_path / "report" / "final_errors.csv")
+    groups = final.groupby("group")["seed"].nunique().to_dict()
+    assert groups == {"random max_policy_length=1": 2, "random max_policy_length=2": 2}
+    assert set(final["learner"]) == {"random"}
+    assert "| random max_policy_length=1 | " in markdown and "| random max_policy_length=2 | " in markdown
+    assert "(n=4)" not in markdown and "bootstrap" in markdown
+    welch = pd.read_csv(tmp_path / "report" / "welch.csv")
+    assert welch[["learner_a", "learner_b", "n_a", "n_b"]].drop_duplicates().values.tolist() == [
+        ["random max_policy_length=1", "random max_policy_length=2", 2, 2]
+    ]
+    assert len(list((tmp_path / "report").glob("simple-arm__random_max_policy_length_*__lengths.png"))) == 2

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import textwrap
 
 import pytest
 
 from saht.cli import main
 from saht.errors import ConfigError
+from saht.experiment import RunConfig, run_name
 from saht.sweep import SweepSpec, is_finished, local_cluster, parse_seeds, run_sweep, run_task
 
 #: A module registering two user environments, imported by the driver and the workers:
@@ -310,6 +312,48 @@ def test_cli_sweep_from_a_file_with_options_overriding_it(tmp_path, capsys):
     record = json.loads((out / "sweep.json").read_text())
     assert record["spec"]["seeds"] == [0, 1] and record["cluster"]["workers"] == 1
     assert sorted(p.name for p in (out / "runs").iterdir()) == [
+        run_name(RunConfig(env="simple-arm", env_config="low_dimensional", learner="random", seed=seed))
+        for seed in (0, 1)
+    ]
+    assert all(p.name.count("__") == 3 for p in (out / "runs").iterdir())  # a non-default preset: hashed
+
+
+def test_default_run_names_carry_a_hash_of_the_non_default_parameters():
+    plain = RunConfig(env="simple-arm", learner="sagg-riac", seed=3)
+    assert run_name(plain) == "simple-arm__sagg-riac__3"
+    # a parameter given at its default value, the default preset named: the same run, the same name
+    assert run_name(
+        RunConfig(env="simple-arm", learner="sagg-riac", seed=3, learner_params={"gamma": 1.0})
+    ) == ("simple-arm__sagg-riac__3")
+    assert run_name(
+        RunConfig(env="simple-arm", env_config="high_dimensional", learner="sagg-riac", seed=3)
+    ) == ("simple-arm__sagg-riac__3")
+    names = {
+        run_name(RunConfig(env="simple-arm", learner="sagg-riac", seed=3, learner_params={"gamma": g}))
+        for g in (1.2, 2, "2.0")  # 2 and "2.0" resolve to the same gamma
+    }
+    assert len(names) == 2 and all(re.fullmatch(r"simple-arm__sagg-riac__3__[0-9a-f]{8}", n) for n in names)
+    env_param = run_name(RunConfig(env="simple-arm", learner="sagg-riac", seed=3, env_params={"noise": 0.01}))
+    preset = run_name(RunConfig(env="simple-arm", env_config="low_dimensional", learner="sagg-riac", seed=3))
+    assert len({env_param, preset, *names}) == 4
+
+
+def test_a_sweep_keeps_an_old_style_directory_of_the_same_run(tmp_path):
+    spec = SweepSpec.from_dict(
+        {"env": "simple-arm", "env_config": "low_dimensional", "learners": "random", "seeds": "0-1"}
+    )
+    configs = spec.run_configs(tmp_path)
+    assert [c.run_dir.name.rsplit("__", 1)[0] for c in configs] == [
         "simple-arm__random__0",
         "simple-arm__random__1",
     ]
+    for config in configs:  # runs written by a saht that named them without the hash
+        legacy = tmp_path / "runs" / f"simple-arm__random__{config.seed}"
+        legacy.mkdir(parents=True)
+        run = {**config.to_dict(), "out": str(legacy)}
+        if config.seed == 1:
+            run["episodes"] = 999  # another run: not taken over
+        (legacy / "config.json").write_text(json.dumps({"run": run}))
+    first, second = spec.run_configs(tmp_path)
+    assert first.run_dir == tmp_path / "runs" / "simple-arm__random__0"
+    assert second.run_dir == configs[1].run_dir != tmp_path / "runs" / "simple-arm__random__1"

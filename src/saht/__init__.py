@@ -6,6 +6,7 @@ their baselines (SAGG-RIAC, SGIM-ACTS, IM-PB, random exploration) and the unifie
 
 from importlib.metadata import PackageNotFoundError, version
 
+from saht.api import LoadedRun, load
 from saht.envs import Environment, check_environment, make
 from saht.spaces import Box
 
@@ -14,4 +15,4 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
-__all__ = ["Box", "Environment", "check_environment", "make", "__version__"]
+__all__ = ["Box", "Environment", "LoadedRun", "check_environment", "load", "make", "__version__"]

@@ -3,7 +3,9 @@ on failed episodes."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from saht.errors import TooManyFailures
 from saht.evaluation import EvaluationResult, Evaluator
@@ -68,14 +70,27 @@ class EvaluationCallback(Callback):
 
 
 class ProgressCallback(Callback):
-    """A tqdm progress bar over episodes, updated every ``every`` episodes."""
+    """A tqdm progress bar over episodes, updated every ``every`` episodes, its rate smoothed
+    over recent updates (a first slow episode does not set the ETA), with the latest mean error
+    over the test sets of ``evaluation`` (an :class:`EvaluationCallback`) when given."""
 
-    def __init__(self, total: int, every: int = 100, description: str = "episodes") -> None:
+    def __init__(
+        self, total: int, every: int = 100, description: str = "episodes", evaluation: Any = None
+    ) -> None:
         super().__init__(every)
         self.total = total
         self.description = description
+        self.evaluation = evaluation
         self._bar = None
         self._shown = 0
+
+    def error(self) -> float | None:
+        """The mean error over the test sets at the latest evaluation (None before one)."""
+        results = getattr(self.evaluation, "results", None)
+        if not results:
+            return None
+        last = results[-1].episode
+        return float(np.mean([r.mean_error for r in results if r.episode == last]))
 
     def on_start(self, learner: Learner) -> None:
         """Open the bar."""
@@ -87,11 +102,19 @@ class ProgressCallback(Callback):
             desc=self.description,
             unit="ep",
             dynamic_ncols=True,
+            smoothing=0.1,
         )
         self._shown = learner.episode
+        self._show_error()
+
+    def _show_error(self) -> None:
+        error = self.error()
+        if self._bar is not None and error is not None:
+            self._bar.set_postfix_str(f"error {error:.4f}", refresh=False)
 
     def _on_episode(self, learner: Learner) -> None:
         if self._bar is not None:
+            self._show_error()
             self._bar.update(learner.episode - self._shown)
             self._shown = learner.episode
 

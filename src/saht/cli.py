@@ -9,6 +9,8 @@ episodes failed than ``--max-failed-fraction`` allows; 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import inspect
 import json
 import sys
 from collections.abc import Sequence
@@ -32,6 +34,15 @@ DEFAULT_RUN: dict[str, Any] = dict(
 
 class _UsageError(Exception):
     """A command line that argparse cannot parse (reported in one line, exit status 2)."""
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Help that shows each option's default, where it has one of its own."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default in (None, [], False, argparse.SUPPRESS) or "%(default)" in (action.help or ""):
+            return action.help or ""
+        return super()._get_help_string(action)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -91,14 +102,22 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="learner parameter (repeatable)",
     )
-    parser.add_argument("--episodes", type=int, help="number of episodes")
-    parser.add_argument("--seed", type=int, help="the run's seed")
-    parser.add_argument("--eval-every", type=int, help="evaluation period in episodes")
-    parser.add_argument("--out", help="run directory (default runs/ENV__LEARNER__SEED)")
+    parser.add_argument(
+        "--episodes", type=int, help=f"number of episodes (default {DEFAULT_RUN['episodes']})"
+    )
+    parser.add_argument("--seed", type=int, help=f"the run's seed (default {DEFAULT_RUN['seed']})")
+    parser.add_argument(
+        "--eval-every", type=int, help=f"evaluation period in episodes (default {DEFAULT_RUN['eval_every']})"
+    )
+    parser.add_argument(
+        "--out",
+        help="run directory (default runs/ENV__LEARNER__SEED, with __HASH of the parameters that are "
+        "not at their defaults)",
+    )
     parser.add_argument(
         "--checkpoint-every",
         type=int,
-        help="save the full state every N episodes (0: never); see `saht resume`",
+        help="save the full state every N episodes (0: never, the default); see `saht resume`",
     )
     parser.add_argument(
         "--max-failed-fraction",
@@ -123,12 +142,15 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``saht`` command."""
+    import saht
+
     parser = _Parser(
         prog="saht",
         description="Intrinsically motivated strategic learning of sequences of motor policies.",
     )
+    parser.add_argument("--version", action="version", version=f"saht {saht.__version__}")
     sub = parser.add_subparsers(dest="command")
-    run = sub.add_parser("run", help="run one learner on one environment")
+    run = sub.add_parser("run", help="run one learner on one environment", formatter_class=_Formatter)
     _add_run_arguments(run)
     resume = sub.add_parser("resume", help="continue a run from its newest checkpoint")
     resume.add_argument("run_dir", type=Path, metavar="RUN_DIR")
@@ -137,21 +159,47 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="plot mean error vs episodes for several runs")
     plot.add_argument("run_dirs", nargs="+", type=Path, metavar="RUN_DIR")
     plot.add_argument("--out", type=Path, required=True, help="figure file (e.g. fig.png)")
-    plot.add_argument("--log", action="store_true", help="logarithmic error axis")
+    scale = plot.add_mutually_exclusive_group()
+    scale.add_argument("--log", action="store_const", const=True, dest="log", help="logarithmic error axis")
+    scale.add_argument("--linear", action="store_const", const=False, dest="log", help="linear error axis")
+    plot.add_argument(
+        "--band",
+        choices=("ci", "minmax", "sd", "none"),
+        default="ci",
+        help="band around the mean over seeds: 95%% bootstrap interval of the mean (ci), min-max, "
+        "mean ± sd, or none",
+    )
     sub.add_parser("envs", help="list registered environments")
     sub.add_parser("learners", help="list registered learners")
+    params = sub.add_parser(
+        "params", help="list a learner's or an environment's parameters and their defaults"
+    )
+    params.add_argument("name", metavar="NAME", help="a registered learner or environment name")
+    params.add_argument("--env-config", help="the environment's named configuration (default: its default)")
+    _add_import_argument(params)
     _add_sweep_parsers(sub)
+    _add_render_parser(sub)
     return parser
 
 
 def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
     """``saht sweep`` and ``saht report`` (see docs/sweeps.md)."""
-    sweep = sub.add_parser("sweep", help="run every env x learner x seed combination on Dask")
+    sweep = sub.add_parser(
+        "sweep", help="run every env x learner x seed combination on Dask", formatter_class=_Formatter
+    )
     sweep.add_argument("--file", type=Path, help="JSON sweep specification (options override it)")
     sweep.add_argument("--env", help="environment name, or several separated by commas")
     sweep.add_argument("--env-config", help="named environment configuration (preset)")
     _add_env_param_argument(sweep)
     sweep.add_argument("--learners", help="learner names separated by commas")
+    sweep.add_argument(
+        "--learner-param",
+        type=_key_value,
+        action="append",
+        default=[],
+        metavar="[LEARNER:]KEY=VALUE",
+        help="learner parameter of every learner of the sweep, or of LEARNER only (repeatable)",
+    )
     sweep.add_argument("--seeds", help="seeds, e.g. 0-9 or 0,3,5-7")
     sweep.add_argument("--episodes", type=int, help="episodes per run")
     sweep.add_argument("--eval-every", type=int, help="evaluation period in episodes")
@@ -274,7 +322,7 @@ def _cmd_resume(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from saht.plots import plot_runs
 
-    print(plot_runs(args.run_dirs, args.out, log_scale=args.log))
+    print(plot_runs(args.run_dirs, args.out, log_scale=args.log, band=args.band))
     return 0
 
 
@@ -298,6 +346,34 @@ def _cmd_learners(_: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_params(args: argparse.Namespace) -> int:
+    """Each parameter of a learner or an environment with its default value."""
+    from saht.envs.registry import env_spec, registered, resolve_config
+    from saht.learners import registered_learners
+    from saht.learners.registry import resolve_params
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
+    name = args.name
+    if name in registered_learners():
+        defaults = dataclasses.asdict(resolve_params(name))
+        for key in registered_learners()[name].parameters:
+            print(f"{key:22s} {json.dumps(defaults[key], default=list)}")
+        return 0
+    if name in registered() or ":" in name:
+        env_spec(name)
+        values = resolve_config(name, args.env_config)
+        signature = inspect.signature(env_spec(name).factory).parameters
+        for key, parameter in signature.items():
+            default = values.get(key, parameter.default)
+            shown = "(required)" if default is inspect.Parameter.empty else json.dumps(default, default=list)
+            print(f"{key:22s} {shown}")
+        return 0
+    raise ConfigError(
+        f"unknown learner or environment {name!r}; see saht learners and saht envs for the registered names"
+    )
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from saht.sweep import run_sweep, spec_from_options
 
@@ -313,6 +389,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         checkpoint_every=args.checkpoint_every,
         imports=args.imports or None,
     )
+    for key, value in args.learner_param:
+        learner, _, name = key.rpartition(":")
+        if learner and learner not in spec.learners:
+            raise ConfigError(f"--learner-param {key}: {learner!r} is not a learner of the sweep")
+        for each in [learner] if learner else spec.learners:
+            spec.learner_params[each] = {**spec.learner_params.get(each, {}), name: value}
     record = run_sweep(
         spec,
         args.out,
@@ -335,14 +417,43 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_render_parser(sub: argparse._SubParsersAction) -> None:
+    """``saht render`` (see docs/tutorial.md)."""
+    render = sub.add_parser("render", help="animate a run's best policy for a goal as a GIF")
+    render.add_argument("run_dir", type=Path, metavar="RUN")
+    render.add_argument("--subspace", required=True, help="the goal's outcome subspace")
+    render.add_argument("--goal", required=True, metavar="X,Y", help="the goal, numbers separated by commas")
+    render.add_argument("--out", type=Path, required=True, help="GIF file to write")
+    render.add_argument("--fps", type=float, default=2.0, help="frames per second (default 2)")
+    render.add_argument("--seed", type=int, default=0, help="the environment's reset seed (default 0)")
+    render.add_argument("--dpi", type=int, default=72, help="resolution (default 72)")
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    import saht
+    from saht.render import render
+
+    try:
+        goal = [float(x) for x in args.goal.split(",")]
+    except ValueError:
+        raise ConfigError(f"--goal must be numbers separated by commas, got {args.goal!r}") from None
+    if args.dpi < 10:
+        raise ConfigError(f"--dpi must be at least 10, got {args.dpi}")
+    path = render(saht.load(args.run_dir), args.subspace, goal, args.out, args.fps, args.seed, args.dpi)
+    print(path)
+    return 0
+
+
 COMMANDS = {
     "run": _cmd_run,
     "resume": _cmd_resume,
     "plot": _cmd_plot,
     "envs": _cmd_envs,
     "learners": _cmd_learners,
+    "params": _cmd_params,
     "sweep": _cmd_sweep,
     "report": _cmd_report,
+    "render": _cmd_render,
 }
 
 

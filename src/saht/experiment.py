@@ -3,7 +3,8 @@
 A run directory holds ``config.json`` (everything needed to rerun), ``test_goals.npz``,
 ``evaluation.csv`` (``episode, subspace, mean_error, mean_raw_error``), ``episodes.csv`` (one row
 per episode), ``chosen_lengths.csv`` (the length of the policy chosen for every test goal at the
-end, the paper's Fig. 7 measure), ``summary.json`` and ``figures/``.
+end, the paper's Fig. 7 measure), ``summary.json``, ``figures/`` and ``final/`` (the learner's
+final state, read by :func:`saht.load`).
 
 ``evaluation.csv`` and ``episodes.csv`` grow as the run goes: at every evaluation, its rows and
 those of every episode since are appended and flushed, so a killed run keeps every row up to its
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -54,6 +56,8 @@ __all__ = [
 
 #: Failed episodes are not counted against ``max_failed_fraction`` before this many episodes.
 FAILURE_LIMIT_MINIMUM = 100
+#: The directory of a run's final state (a checkpoint of its last episode, see :func:`saht.load`).
+FINAL_STATE = "final"
 
 
 @dataclass
@@ -69,7 +73,8 @@ class RunConfig:
         episodes: number of episodes.
         seed: the run's seed.
         eval_every: evaluation period in episodes.
-        out: run directory; ``runs/ENV__LEARNER__SEED`` if None.
+        out: run directory; ``runs/ENV__LEARNER__SEED`` if None (with ``__HASH`` of the
+            parameters that differ from their defaults, see :func:`run_name`).
         checkpoint_every: save the full state every this many episodes (0: never); a multiple
             of the environment's ``reset_every``.
         imports: modules or ``.py`` files imported before the run is built (they register user
@@ -161,8 +166,53 @@ class RunConfig:
 
 
 def run_name(config: RunConfig) -> str:
-    """``env__learner__seed`` (STYLE 11)."""
-    return f"{config.env}__{config.learner}__{config.seed}"
+    """``ENV__LEARNER__SEED`` (STYLE 11) when every environment and learner parameter is at its
+    default, else ``ENV__LEARNER__SEED__HASH`` with :func:`params_hash` of those that are not:
+    two runs that differ in a parameter never share a default directory."""
+    base = f"{config.env}__{config.learner}__{config.seed}"
+    changed = non_default_params(
+        config.env, config.env_config, config.env_params, config.learner, config.learner_params
+    )
+    return f"{base}__{params_hash(changed)}" if changed else base
+
+
+def params_hash(changed: dict[str, Any]) -> str:
+    """8 hex digits of the SHA-256 of the canonical JSON of ``changed``."""
+    plain = json.loads(json.dumps(changed, default=rundir.json_default))
+    return hashlib.sha256(rundir.canonical_json(plain).encode()).hexdigest()[:8]
+
+
+def non_default_params(
+    env: str, env_config: str | None, env_params: dict[str, Any], learner: str, learner_params: dict[str, Any]
+) -> dict[str, Any]:
+    """The environment and learner parameters of a run that differ from their defaults, as
+    ``{"env": {...}, "learner": {...}}`` (sections without one are left out): the resolved
+    configuration of the environment (preset and parameters) against that of its default preset,
+    the resolved learner parameters against the learner's defaults. Parameters that cannot be
+    resolved (an unknown name, a bad value: the run will be refused) count as given."""
+
+    def plain(value: Any) -> Any:
+        return json.loads(json.dumps(value, default=rundir.json_default))
+
+    changed: dict[str, Any] = {}
+    try:
+        default, now = plain(resolve_config(env, None)), plain(resolve_config(env, env_config, **env_params))
+        env_changed = {k: v for k, v in now.items() if k not in default or default[k] != v}
+    except Exception:  # the run is refused later, naming the problem
+        given = env_params if isinstance(env_params, dict) else {"env_params": env_params}
+        env_changed = {**({"env_config": env_config} if env_config is not None else {}), **given}
+    try:
+        default = plain(dataclasses.asdict(resolve_params(learner, None)))
+        now = plain(dataclasses.asdict(resolve_params(learner, learner_params)))
+        learner_changed = {k: v for k, v in now.items() if default.get(k) != v}
+    except Exception:
+        given = learner_params if isinstance(learner_params, dict) else {"learner_params": learner_params}
+        learner_changed = dict(given)
+    if env_changed:
+        changed["env"] = env_changed
+    if learner_changed:
+        changed["learner"] = learner_changed
+    return changed
 
 
 def write_json(path: Path, data: Any) -> None:
@@ -651,6 +701,11 @@ def _check_test_goals(run: _Run) -> None:
         )
 
 
+def evaluation_seed(seed: int) -> int:
+    """The base seed of a run's evaluation resets (test goal ``i`` meets ``reset(seed=base + i)``)."""
+    return int(np.random.SeedSequence([seed, 1]).generate_state(1)[0] % 2**31)
+
+
 def _learn(
     run: _Run, restored: _Restored | None, progress: bool, extra_callbacks: list[Callback] | None
 ) -> dict:
@@ -658,7 +713,7 @@ def _learn(
     out = config.run_dir
     test_goals = call_environment(env, "test_goals()", env.test_goals)
     _write_atomic(out / "test_goals.npz", lambda fh: save_test_goals(fh, test_goals), binary=True)
-    eval_seed = int(np.random.SeedSequence([config.seed, 1]).generate_state(1)[0] % 2**31)
+    eval_seed = evaluation_seed(config.seed)
     evaluation = EvaluationCallback(Evaluator(run.eval_env, test_goals, eval_seed), config.eval_every)
     clock = _Clock()
     if restored is not None:
@@ -680,7 +735,8 @@ def _learn(
             CheckpointCallback(config.checkpoint_every, out, evaluation, clock, identity, run.bounds)
         )
     if progress:
-        callbacks.append(ProgressCallback(config.episodes, description=run_name(config)))
+        bar = ProgressCallback(config.episodes, description=run_name(config), evaluation=evaluation)
+        callbacks.append(bar)
     live.open(learner)
     try:
         learner.learn(config.episodes, callbacks)
@@ -690,6 +746,26 @@ def _learn(
     finally:
         live.close()
     return _finish(run, evaluation, clock)
+
+
+def save_final_state(
+    directory: Path, run: _Run, evaluation: EvaluationCallback, clock: tuple[float, float]
+) -> Path | None:
+    """The learner's state at the end of the run, a checkpoint of its last episode in
+    ``directory`` (``RUN_DIR/final/``, staged with the other final outputs), bound to the run like
+    every checkpoint; :func:`saht.load` reads it. Nothing is written (None is returned) for a
+    learner that cannot save its state (a user's learner without ``state()``)."""
+    try:
+        learner_state = run.learner.state()
+    except CheckpointError:
+        return None
+    state = {
+        "learner": learner_state,
+        "evaluation": [dataclasses.asdict(r) for r in evaluation.results],
+        "clock": list(clock),
+        "clipped": [b.clipped for b in run.bounds],
+    }
+    return save_checkpoint(directory, run.learner.episode, state, run=run_identity(run.written))
 
 
 def _finish(run: _Run, evaluation: EvaluationCallback, clock: _Clock) -> dict[str, Any]:
@@ -711,7 +787,8 @@ def _finish(run: _Run, evaluation: EvaluationCallback, clock: _Clock) -> dict[st
         "config_sha256": rundir.run_fingerprint(run.written),
     }
     summary = summarise(config, learner, evaluation.results, wall, cpu, extra)
-    write_run_figures(stage, learner, evaluation.results)
+    write_run_figures(stage, learner, evaluation.results, config.env)
+    save_final_state(stage / FINAL_STATE, run, evaluation, (wall, cpu))
     write_json(stage / "summary.json", summary)
     (out / "error.json").unlink(missing_ok=True)
     rundir.publish(out, stage)

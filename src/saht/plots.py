@@ -3,6 +3,7 @@ the procedure-use matrix (the discovered hierarchy)."""
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 from pathlib import Path
 
@@ -17,6 +18,11 @@ from saht import rundir
 from saht.errors import ConfigError, SahtError
 
 __all__ = [
+    "BANDS",
+    "error_band",
+    "group_runs",
+    "setup_labels",
+    "spans_decades",
     "write_run_figures",
     "plot_runs",
     "read_evaluation",
@@ -69,6 +75,8 @@ def plot_evaluation(results, path: Path, title: str) -> None:
         ax.plot([e for e, _ in points], [m for _, m in points], marker=".", label=name)
     ax.set_xlabel("episodes")
     ax.set_ylabel("mean error (normalised)")
+    if spans_decades(np.array([r.mean_error for r in results])):
+        ax.set_yscale("log")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -156,14 +164,15 @@ def plot_procedure_matrix(learner, path: Path) -> None:
     plt.close(fig)
 
 
-def write_run_figures(run_dir: Path, learner, results) -> None:
-    """All figures of one run into ``run_dir/figures``."""
+def write_run_figures(run_dir: Path, learner, results, env_name: str | None = None) -> None:
+    """All figures of one run into ``run_dir/figures``, titled with the environment's registered
+    name ``env_name`` (its class name if None)."""
     figures = Path(run_dir) / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     plot_evaluation(
         results,
         figures / "evaluation.png",
-        f"{learner.name} on {type(learner.env).__name__}, seed {learner.seed}",
+        f"{learner.name} on {env_name or type(learner.env).__name__}, seed {learner.seed}",
     )
     if len(learner.log.strategies) > 1:
         plot_strategy_choice(learner, figures / "strategies.png")
@@ -176,11 +185,10 @@ def write_run_figures(run_dir: Path, learner, results) -> None:
 
 
 def _finished_runs(run_dirs: list[Path]) -> list[rundir.FinishedRun]:
-    """The finished runs to plot, each checked; they must be comparable (one per run identity,
-    the same final episode).
+    """The finished runs to plot, each checked, one per run identity.
 
     Raises:
-        ConfigError: naming the first run that is missing, damaged, a copy or ends elsewhere.
+        ConfigError: naming the first run that is missing, damaged or a copy of another.
     """
     runs = []
     for run_dir in run_dirs:
@@ -189,15 +197,118 @@ def _finished_runs(run_dirs: list[Path]) -> list[rundir.FinishedRun]:
         except SahtError as err:
             raise ConfigError(f"{run_dir}: {err}") from None
     _, left_out = rundir.comparable_runs(runs)
-    if left_out:
-        path, reason = left_out[0]
-        raise ConfigError(f"{path}: {reason}; plot runs that can be compared")
-    final = {r.final_episode for r in runs}
-    if len(final) > 1:
-        raise ConfigError(f"the runs end at different episodes ({', '.join(map(str, sorted(final)))})")
-    if len({tuple(dict.fromkeys(row[0] for row in r.rows)) for r in runs}) > 1:
-        raise ConfigError("the runs were evaluated at different episodes (another --eval-every)")
+    for path, reason in left_out:
+        if reason.startswith("a copy"):
+            raise ConfigError(f"{path}: {reason}; plot runs that can be compared")
     return runs
+
+
+#: What ``band`` may be in :func:`plot_runs` and ``saht report``: its legend title.
+BANDS = {
+    "ci": "mean, 95 % bootstrap CI of the mean",
+    "minmax": "mean, min-max over seeds",
+    "sd": "mean ± sd over seeds",
+    "none": "mean over seeds",
+}
+
+#: Resamples of the bootstrap interval (seeded: a figure is the same every time).
+BOOTSTRAP_RESAMPLES = 2000
+
+
+def error_band(values: np.ndarray, band: str = "ci") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over seeds (rows) of errors in [0, 1] and the band around it, per column.
+
+    ``ci``: the percentile 2.5-97.5 interval of the mean over :data:`BOOTSTRAP_RESAMPLES`
+    resamples of the seeds (fixed seed 0); ``minmax``: the seeds' range; ``sd``: mean ± sample sd;
+    ``none``: the mean. Every band is clipped to [0, 1], the error's range; with one seed the
+    band is the mean.
+
+    Returns:
+        ``(mean, low, high)``.
+
+    Raises:
+        ConfigError: an unknown ``band``.
+    """
+    if band not in BANDS:
+        raise ConfigError(f"band must be one of {', '.join(BANDS)}, got {band!r}")
+    values = np.asarray(values, dtype=float)
+    mean = values.mean(axis=0)
+    n = values.shape[0]
+    if n < 2 or band == "none":
+        return mean, mean, mean
+    if band == "minmax":
+        low, high = values.min(axis=0), values.max(axis=0)
+    elif band == "sd":
+        sd = values.std(axis=0, ddof=1)
+        low, high = mean - sd, mean + sd
+    else:
+        rng = np.random.default_rng(0)
+        picks = rng.integers(0, n, size=(BOOTSTRAP_RESAMPLES, n))
+        means = values[picks].mean(axis=1)
+        low, high = np.percentile(means, [2.5, 97.5], axis=0)
+    return mean, np.clip(low, 0.0, 1.0), np.clip(high, 0.0, 1.0)
+
+
+def _plain(text: str) -> dict:
+    return json.loads(text) if text else {}
+
+
+def setup_labels(runs: list[rundir.FinishedRun]) -> dict[tuple, str]:
+    """A label per setup (:attr:`~saht.rundir.FinishedRun.setup`) of ``runs``: the learner, the
+    environment when there are several, and the parameters whose values differ between setups
+    (``sagg-riac gamma=2``); the learner's name alone when nothing else differs."""
+    setups = list(dict.fromkeys(r.setup for r in runs))
+    envs = {s[0] for s in setups}
+    params = {s: (_plain(s[1]), _plain(s[3])) for s in setups}
+    differing: list[tuple[int, str]] = []
+    for i in (0, 1):
+        keys = sorted({k for p in params.values() for k in p[i]})
+        for key in keys:
+            values = {json.dumps(p[i].get(key), sort_keys=True) for p in params.values()}
+            if len(values) > 1:
+                differing.append((i, key))
+    labels = {}
+    for s in setups:
+        parts = [s[2], *([f"on {s[0]}"] if len(envs) > 1 else [])]
+        parts += [f"{key}={_short(params[s][i].get(key))}" for i, key in differing]
+        labels[s] = " ".join(parts)
+    return labels
+
+
+def _short(value) -> str:
+    return value if isinstance(value, str) else json.dumps(value)
+
+
+def group_runs(runs: list[rundir.FinishedRun]) -> dict[str, list[rundir.FinishedRun]]:
+    """The runs by setup (all but the seed the same), keyed by :func:`setup_labels`."""
+    labels = setup_labels(runs)
+    groups: dict[str, list[rundir.FinishedRun]] = defaultdict(list)
+    for run in runs:
+        groups[labels[run.setup]].append(run)
+    return dict(groups)
+
+
+def _shared_episodes(label: str, runs: list[rundir.FinishedRun]) -> None:
+    """Refuse, in one line, runs of one setup that were not evaluated at the same episodes."""
+    first = runs[0]
+    episodes = tuple(dict.fromkeys(row[0] for row in first.rows))
+    for run in runs[1:]:
+        if tuple(dict.fromkeys(row[0] for row in run.rows)) != episodes:
+            why = (
+                f"end at different episodes ({first.final_episode} and {run.final_episode})"
+                if run.final_episode != first.final_episode
+                else "were evaluated at different episodes (another --eval-every)"
+            )
+            raise ConfigError(
+                f"{first.path} and {run.path} are runs of one setup ({label}) but {why}; plot them separately"
+            )
+
+
+def spans_decades(values: np.ndarray) -> bool:
+    """Whether positive errors span a factor of 10 or more (then a log axis reads better)."""
+    values = np.asarray(values, dtype=float)
+    positive = values[values > 0]
+    return len(positive) > 1 and positive.max() >= 10 * positive.min()
 
 
 #: The figure formats ``saht plot --out`` writes (by file suffix); others are refused.
@@ -216,49 +327,79 @@ def _figure_path(out: Path) -> Path:
 
 
 def plot_runs(
-    run_dirs: list[Path], out: Path, test_sets: tuple[str, ...] | None = None, log_scale: bool = False
+    run_dirs: list[Path],
+    out: Path,
+    test_sets: tuple[str, ...] | None = None,
+    log_scale: bool | None = None,
+    band: str = "ci",
 ) -> Path:
-    """Mean error per test set vs episodes, one line per learner with a min–max band over seeds
-    (the paper's Fig. 5-6); only the named ``test_sets`` when given; a logarithmic error axis
-    with ``log_scale`` (errors that fall from 1 to 10⁻³ stay readable).
+    """Mean error per test set vs episodes (the paper's Fig. 5-6), one line per setup: runs are
+    averaged only when they share environment, its configuration, learner and parameters (all
+    but the seed; :func:`group_runs`), and are labelled by the learner and what differs between
+    setups. The band is ``band`` (:func:`error_band`; named in the legend's title); only the
+    named ``test_sets`` when given; a logarithmic error axis with ``log_scale``, linear with
+    False, and when None logarithmic where a test set's errors span a decade or more.
 
-    Every run is checked first (finished, complete rows, one per run identity, the same final
-    episode); the figure's format is its suffix.
+    Every run is checked first (finished, complete rows, one per run identity); the runs of one
+    setup must share their evaluation episodes; the figure's format is its suffix.
 
     Raises:
-        ConfigError: a run cannot be plotted, or the format is unknown (nothing is written).
+        ConfigError: a run cannot be plotted, runs of one setup were evaluated at different
+            episodes, the band or the format is unknown (nothing is written).
     """
     out = _figure_path(out)
-    groups: dict[str, list[dict]] = defaultdict(list)
-    for run in _finished_runs(run_dirs):
-        groups[run.learner].append(_curves(run.rows))
-    found = sorted({name for runs in groups.values() for run in runs for name in run})
+    if band not in BANDS:
+        raise ConfigError(f"--band must be one of {', '.join(BANDS)}, got {band!r}")
+    groups = group_runs(_finished_runs(run_dirs))
+    for label, runs in groups.items():
+        _shared_episodes(label, runs)
+    curves = {label: [_curves(run.rows) for run in runs] for label, runs in groups.items()}
+    found = list(dict.fromkeys(name for runs in curves.values() for run in runs for name in run))
     test_sets = found if test_sets is None else [t for t in test_sets if t in found]
+    if not test_sets:
+        raise ConfigError(f"the runs have none of these test sets; they have {', '.join(found)}")
+    envs = list(dict.fromkeys(run.env for runs in groups.values() for run in runs))
     fig, axes = _grid(len(test_sets))
     for ax, name in zip(axes, test_sets, strict=False):
-        for label, runs in groups.items():
-            curves = [run[name] for run in runs if name in run]
-            if not curves:
+        drawn = []
+        for label, runs in curves.items():
+            per_run = [run[name] for run in runs if name in run]
+            if not per_run:
                 continue
-            n = min(len(c[0]) for c in curves)
-            episodes = curves[0][0][:n]
-            values = np.array([c[1][:n] for c in curves])
-            mean = values.mean(axis=0)
-            (line,) = ax.plot(episodes, mean, label=f"{label} (n={len(curves)})")
-            ax.fill_between(
-                episodes, values.min(axis=0), values.max(axis=0), color=line.get_color(), alpha=0.2
-            )
+            episodes = per_run[0][0]
+            values = np.array([c[1] for c in per_run])
+            mean, low, high = error_band(values, band)
+            (line,) = ax.plot(episodes, mean, label=f"{label} (n={len(per_run)})")
+            if band != "none" and len(per_run) > 1:
+                ax.fill_between(episodes, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
+            drawn.append(values)
         ax.set_title(name)
         ax.set_xlabel("episodes")
-        if log_scale:
+        if log_scale or (
+            log_scale is None and drawn and spans_decades(np.concatenate([v.ravel() for v in drawn]))
+        ):
             ax.set_yscale("log")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("mean error (normalised)")
-    axes[0].legend(fontsize=7)
+    fig.suptitle(", ".join(envs), fontsize=10)
     fig.tight_layout()
+    handles = {}
+    for ax in axes[: len(test_sets)]:
+        for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(text, handle)
+    fig.legend(
+        list(handles.values()),
+        list(handles),
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncol=min(2, len(handles)),
+        fontsize=7,
+        title=BANDS[band],
+        title_fontsize=7,
+    )
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=120)
+        fig.savefig(out, dpi=120, bbox_inches="tight")
     except OSError as err:
         raise rundir.system_error(err, "write the figure") from None
     finally:

@@ -1,6 +1,11 @@
 """Reports of a sweep: one tidy table of every run's evaluation, a comparison figure per
 environment, and the final-error statistics with Welch's t-tests between learners.
 
+Runs are grouped by setup (:func:`run_groups`): environment and its configuration, learner and
+its parameters, all but the seed; every table has a ``group`` column (the learner's name, with
+the parameters that differ when one learner has several setups) and compares groups, never
+averaging runs of different setups.
+
 ``write_report(SWEEP_DIR)`` writes ``SWEEP_DIR/report/``:
 
 - ``evaluation.parquet`` and ``evaluation.csv``: columns ``env, learner, seed, episode,
@@ -17,8 +22,9 @@ environment, and the final-error statistics with Welch's t-tests between learner
   ``chosen_lengths.csv``, the mean length of the policies chosen for the test goals at the end of
   the run and the share of each length (the paper's Fig. 7), and ``ENV__LEARNER__lengths.png``,
   a histogram of those lengths per test set;
-- ``ENV.png``: mean error per subspace vs episodes, one line per learner, the mean over seeds
-  and its 95 % Student-t confidence interval (mean ± t₀.₉₇₅,ₙ₋₁ · sd / √n);
+- ``ENV.png``: mean error per subspace vs episodes, one line per group, the mean over seeds
+  and its 95 % bootstrap interval (:func:`saht.plots.error_band`, clipped to [0, 1]; a log axis
+  where errors span a decade);
 - ``behaviour.csv``: per env × learner × goal subspace, from the runs' ``episodes.csv``: the
   median policy length over all episodes of all seeds, and the share of episodes spent on teacher
   strategies in the first and in the last fifth of the runs ("teachers are asked early"), with
@@ -33,6 +39,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import re
 import warnings
 from pathlib import Path
 
@@ -46,6 +53,7 @@ from scipy import stats
 
 from saht import rundir
 from saht.errors import ConfigError, SahtError
+from saht.plots import BANDS, BOOTSTRAP_RESAMPLES, error_band, setup_labels, spans_decades
 from saht.rundir import EVALUATION_COLUMNS
 
 __all__ = [
@@ -58,6 +66,7 @@ __all__ = [
     "errors_at",
     "final_errors",
     "load_chosen_lengths",
+    "run_groups",
     "run_means",
     "load_evaluations",
     "plot_environment",
@@ -65,8 +74,8 @@ __all__ = [
     "write_report",
 ]
 
-TIDY_COLUMNS = ("env", "learner", "seed", "episode", "subspace", "mean_error", "mean_raw_error")
-RUN_KEYS = ["env", "learner", "seed"]
+TIDY_COLUMNS = ("env", "learner", "seed", "episode", "subspace", "mean_error", "mean_raw_error", "group")
+RUN_KEYS = ["env", "learner", "group", "seed"]
 BEHAVIOUR_COLUMNS = [
     "env",
     "learner",
@@ -75,6 +84,7 @@ BEHAVIOUR_COLUMNS = [
     "teacher_early",
     "teacher_late",
     "episodes",
+    "group",
 ]
 
 
@@ -123,10 +133,24 @@ def _runs(sweep_dir: str | Path) -> list[rundir.FinishedRun]:
     return runs
 
 
+def run_groups(runs: list[rundir.FinishedRun]) -> dict[Path, str]:
+    """Each run's group (by its directory): runs of one environment share a group when they
+    share its configuration, the learner and its parameters (all but the seed); the group is
+    named by the learner, and by the parameters that differ when one learner has several setups
+    (:func:`saht.plots.setup_labels`)."""
+    groups: dict[Path, str] = {}
+    for env in dict.fromkeys(r.env for r in runs):
+        of_env = [r for r in runs if r.env == env]
+        labels = setup_labels(of_env)
+        groups.update({r.path: labels[r.setup] for r in of_env})
+    return groups
+
+
 def _evaluations(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
+    groups = run_groups(runs)
     parts = [
         pd.DataFrame(list(run.rows), columns=list(EVALUATION_COLUMNS)).assign(
-            env=run.env, learner=run.learner, seed=run.seed
+            env=run.env, learner=run.learner, seed=run.seed, group=groups[run.path]
         )
         for run in runs
     ]
@@ -162,7 +186,7 @@ def run_means(table: pd.DataFrame) -> pd.DataFrame:
         with one evaluation gets that evaluation's value.
     """
     rows = []
-    for (env, learner, seed, subspace), run in table.groupby([*RUN_KEYS, "subspace"], sort=False):
+    for (env, learner, group, seed, subspace), run in table.groupby([*RUN_KEYS, "subspace"], sort=False):
         run = run.sort_values("episode")
         x = run["episode"].to_numpy(dtype=float)
         y = run["mean_error"].to_numpy(dtype=float)
@@ -170,6 +194,7 @@ def run_means(table: pd.DataFrame) -> pd.DataFrame:
             {
                 "env": env,
                 "learner": learner,
+                "group": group,
                 "seed": seed,
                 "subspace": subspace,
                 "first_episode": int(x[0]),
@@ -196,8 +221,9 @@ def errors_at(table: pd.DataFrame, episodes: list[int]) -> pd.DataFrame:
 
 def error_summary(final: pd.DataFrame, value: str = "mean_error", by: str | None = None) -> pd.DataFrame:
     """Mean, sample standard deviation (ddof 1) and number of seeds of ``value`` (default: the
-    final error), per env × learner × subspace (× ``by``, e.g. ``"episode"``)."""
-    keys = ["env", "learner", "subspace", *([by] if by else [])]
+    final error), per env × group (learner and its parameters) × subspace (× ``by``, e.g.
+    ``"episode"``)."""
+    keys = ["env", "learner", "group", "subspace", *([by] if by else [])]
     grouped = final.groupby(keys, sort=False)[value]
     return grouped.agg(mean="mean", sd=lambda v: v.std(ddof=1), n="count").reset_index()
 
@@ -212,18 +238,19 @@ def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
 
 
 def welch_tests(final: pd.DataFrame, value: str = "mean_error", by: str | None = None) -> pd.DataFrame:
-    """Welch's t-test of ``value`` (default: the final error) between every pair of learners,
-    per env × subspace (× ``by``, e.g. ``"episode"``).
+    """Welch's t-test of ``value`` (default: the final error) between every pair of groups
+    (learners, or one learner's setups: see :func:`run_groups`), per env × subspace (× ``by``,
+    e.g. ``"episode"``).
 
     Returns:
-        Columns ``env, subspace, [by,] learner_a, learner_b, n_a, n_b, t, p`` (``nan`` where a
-        learner has fewer than two seeds or both samples are constant); ``t < 0`` when
-        ``learner_a``'s values are lower.
+        Columns ``env, subspace, [by,] learner_a, learner_b, n_a, n_b, t, p``, the groups in
+        ``learner_a``/``learner_b`` (``nan`` where a group has fewer than two seeds or both
+        samples are constant); ``t < 0`` when ``learner_a``'s values are lower.
     """
     keys = ["env", "subspace", *([by] if by else [])]
     rows = []
     for group_key, group in final.groupby(keys, sort=False):
-        samples = {k: g[value].to_numpy() for k, g in group.groupby("learner", sort=False)}
+        samples = {k: g[value].to_numpy() for k, g in group.groupby("group", sort=False)}
         for a, b in itertools.combinations(samples, 2):
             t, p = _welch(samples[a], samples[b])
             rows.append(
@@ -264,28 +291,36 @@ def _axes(n: int) -> tuple[plt.Figure, list[plt.Axes]]:
     return fig, list(axes.ravel()[:n])
 
 
-def _draw_learner(ax: plt.Axes, rows: pd.DataFrame, learner: str) -> None:
+def _draw_learner(ax: plt.Axes, rows: pd.DataFrame, learner: str, band: str = "ci") -> np.ndarray:
     curves = rows.pivot_table(index="seed", columns="episode", values="mean_error")
     curves = curves.dropna(axis=1)  # episodes every seed reached
-    mean, low, high = confidence_band(curves.to_numpy())
+    mean, low, high = error_band(curves.to_numpy(), band)
     (line,) = ax.plot(curves.columns, mean, label=f"{learner} (n={len(curves)})")
-    ax.fill_between(curves.columns, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
+    if band != "none" and len(curves) > 1:
+        ax.fill_between(curves.columns, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
+    return curves.to_numpy().ravel()
 
 
-def plot_environment(table: pd.DataFrame, env: str, path: str | Path) -> Path:
-    """Mean error per subspace vs episodes on ``env``: one line per learner, mean over seeds
-    with its 95 % t-interval band."""
+def plot_environment(table: pd.DataFrame, env: str, path: str | Path, band: str = "ci") -> Path:
+    """Mean error per subspace vs episodes on ``env``: one line per group (learner and its
+    parameters, :func:`run_groups`), mean over seeds with the ``band`` of
+    :func:`saht.plots.error_band` (default its 95 % bootstrap interval of the mean, clipped to
+    [0, 1]); a logarithmic error axis where a subspace's errors span a decade or more."""
     rows = table[table["env"] == env]
     subspaces = list(dict.fromkeys(rows["subspace"]))
     fig, axes = _axes(len(subspaces))
     for ax, subspace in zip(axes, subspaces, strict=True):
-        for learner, group in rows[rows["subspace"] == subspace].groupby("learner", sort=False):
-            _draw_learner(ax, group, learner)
+        drawn = [
+            _draw_learner(ax, group, name, band)
+            for name, group in rows[rows["subspace"] == subspace].groupby("group", sort=False)
+        ]
         ax.set_title(f"{env}: {subspace}")
         ax.set_xlabel("episodes")
+        if drawn and spans_decades(np.concatenate(drawn)):
+            ax.set_yscale("log")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("mean error (normalised)")
-    axes[0].legend(fontsize=7, title="mean, 95 % t-interval", title_fontsize=7)
+    axes[0].legend(fontsize=7, title=BANDS[band], title_fontsize=7)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
@@ -304,6 +339,11 @@ def _read_episodes(run: rundir.FinishedRun) -> pd.DataFrame | None:
     return episodes.assign(env=run.env, learner=run.learner, seed=run.seed)
 
 
+def _with_groups(parts: list[tuple[rundir.FinishedRun, pd.DataFrame]], runs) -> list[pd.DataFrame]:
+    groups = run_groups(runs)
+    return [table.assign(group=groups[run.path]) for run, table in parts]
+
+
 def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFrame:
     """What each learner did, from its runs' ``episodes.csv``: per env × learner × goal subspace,
     ``median_length`` (policy length over all episodes of all seeds) and ``teacher_early`` /
@@ -313,7 +353,8 @@ def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFr
 
 
 def _behaviour_of(runs: list[rundir.FinishedRun], fraction: float = 0.2) -> pd.DataFrame:
-    parts = [t for t in (_read_episodes(run) for run in runs) if t is not None and len(t)]
+    read = [(run, _read_episodes(run)) for run in runs]
+    parts = _with_groups([(r, t) for r, t in read if t is not None and len(t)], runs)
     if not parts:
         return pd.DataFrame(columns=BEHAVIOUR_COLUMNS)
     episodes = pd.concat(parts, ignore_index=True).dropna(subset=["goal_subspace"])
@@ -331,7 +372,7 @@ def _behaviour_of(runs: list[rundir.FinishedRun], fraction: float = 0.2) -> pd.D
 
 
 def _behaviour(episodes: pd.DataFrame) -> pd.DataFrame:
-    keys = ["env", "learner", "goal_subspace"]
+    keys = ["env", "learner", "group", "goal_subspace"]
     grouped = episodes.groupby(keys, sort=False)
     summary = grouped.agg(median_length=("policy_length", "median"), episodes=("episode", "size"))
     summary["teacher_early"] = episodes[episodes["early"]].groupby(keys, sort=False)["teacher"].mean()
@@ -349,6 +390,7 @@ LENGTH_COLUMNS = [
     "median_length",
     "share_length_1",
     "share_none",
+    "group",
 ]
 
 
@@ -364,7 +406,8 @@ def _chosen_lengths_of(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
         path = run.path / "chosen_lengths.csv"
         if path.is_file():
             lengths = pd.read_csv(path, dtype={"test_set": str, "subspace": str})
-            parts.append(lengths.assign(env=run.env, learner=run.learner, seed=run.seed))
+            parts.append((run, lengths.assign(env=run.env, learner=run.learner, seed=run.seed)))
+    parts = _with_groups(parts, runs)
     columns = [*RUN_KEYS, "episode", "test_set", "subspace", "goal_index", "length"]
     if not parts:
         return pd.DataFrame(columns=columns)
@@ -390,9 +433,11 @@ def chosen_length_summary(lengths: pd.DataFrame) -> pd.DataFrame:
 
 
 def plot_chosen_lengths(lengths: pd.DataFrame, env: str, learner: str, path: str | Path) -> Path:
-    """Histogram of the policy lengths ``learner`` chose for each test set's goals at the end of
-    its runs on ``env`` (all seeds pooled; share of goals per length, 0 = no policy)."""
-    rows = lengths[(lengths["env"] == env) & (lengths["learner"] == learner)]
+    """Histogram of the policy lengths ``learner`` (a group when ``lengths`` has a ``group``
+    column, see :func:`run_groups`) chose for each test set's goals at the end of its runs on
+    ``env`` (all seeds pooled; share of goals per length, 0 = no policy)."""
+    column = "group" if "group" in lengths.columns else "learner"
+    rows = lengths[(lengths["env"] == env) & (lengths[column] == learner)]
     test_sets = list(dict.fromkeys(rows["test_set"]))
     top = int(rows["length"].max()) if len(rows) else 1
     fig, ax = plt.subplots(figsize=(min(10.0, 2.5 + 0.8 * (top + 1)), 3.6))
@@ -433,10 +478,9 @@ def _table(header: list[str], body: list[list[str]]) -> list[str]:
 
 def _summary_table(summary: pd.DataFrame, subspaces: list[str]) -> list[str]:
     cells = {
-        (r.learner, r.subspace): f"{_number(r.mean)} ± {_number(r.sd)} (n={r.n})"
-        for r in summary.itertuples()
+        (r.group, r.subspace): f"{_number(r.mean)} ± {_number(r.sd)} (n={r.n})" for r in summary.itertuples()
     }
-    learners = list(dict.fromkeys(summary["learner"]))
+    learners = list(dict.fromkeys(summary["group"]))
     body = [[lr, *(cells.get((lr, s), "–") for s in subspaces)] for lr in learners]
     return _table(["learner", *subspaces], body)
 
@@ -451,7 +495,7 @@ def _welch_table(tests: pd.DataFrame, subspaces: list[str]) -> list[str]:
 def _behaviour_table(rows: pd.DataFrame) -> list[str]:
     body = [
         [
-            r.learner,
+            r.group,
             r.goal_subspace,
             _number(r.median_length, 3),
             _number(r.teacher_early, 2),
@@ -497,7 +541,7 @@ def _value_tables(
 
 def _length_table(summary: pd.DataFrame) -> list[str]:
     body = []
-    for (learner, test_set), g in summary.groupby(["learner", "test_set"], sort=False):
+    for (learner, test_set), g in summary.groupby(["group", "test_set"], sort=False):
         sd = g["mean_length"].std(ddof=1) if len(g) > 1 else math.nan
         body.append(
             [
@@ -546,8 +590,8 @@ def _env_section(env: str, tables: dict[str, pd.DataFrame], figures: bool = True
             *_length_table(lengths),
             "",
             *(
-                f"![{lr} lengths]({env}__{lr}__lengths.png)"
-                for lr in (dict.fromkeys(lengths["learner"]) if figures else ())
+                f"![{lr} lengths]({_lengths_figure(env, lr)})"
+                for lr in (dict.fromkeys(lengths["group"]) if figures else ())
             ),
             "",
         ]
@@ -575,10 +619,15 @@ def _markdown(
         f"# Sweep report: {sweep_dir.resolve().name}",
         "",
         (
-            f"{n_runs} finished runs; learners: {', '.join(dict.fromkeys(table['learner']))}. "
+            f"{n_runs} finished runs; learners: {', '.join(dict.fromkeys(table['group']))}. "
+            "Runs are averaged only within one setup (environment and its configuration, learner "
+            "and its parameters); a learner with several setups is named with the parameters "
+            "that differ. "
             "Errors are the normalised mean distances to the test goals (lower is better). "
-            "Figures: mean over seeds with its 95 % Student-t confidence interval "
-            "(mean ± t₀.₉₇₅,ₙ₋₁·sd/√n). Tables: mean ± sample sd (ddof 1) over "
+            "Figures: mean over seeds with the 95 % bootstrap interval of the mean "
+            f"({BOOTSTRAP_RESAMPLES} resamples of the seeds, percentiles 2.5-97.5, clipped to "
+            "[0, 1]); a logarithmic error axis where errors span a decade. "
+            "Tables: mean ± sample sd (ddof 1) over "
             "seeds; p-values of Welch's unequal-variance t-test "
             "(`scipy.stats.ttest_ind(equal_var=False)`), not corrected for multiple tests; "
             "– where the test is undefined (fewer than two seeds or constant samples). "
@@ -632,6 +681,11 @@ def write_report(
         raise rundir.system_error(err, "write the report") from err
 
 
+def _lengths_figure(env: str, group: str) -> str:
+    """``ENV__GROUP__lengths.png``, the group's spaces and signs made file-name safe."""
+    return f"{env}__{re.sub(r'[^A-Za-z0-9_.:+-]+', '_', group)}__lengths.png"
+
+
 def _inside(out: Path, name: str) -> Path:
     """``out / name``, refusing any name that is not a plain file name inside ``out``."""
     path = out / name
@@ -667,10 +721,8 @@ def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, 
     tables["behaviour"].to_csv(out / "behaviour.csv", index=False)
     for env in dict.fromkeys(table["env"]) if figures else ():
         plot_environment(table, env, _inside(out, f"{env}.png"))
-    for env, learner in (
-        lengths[["env", "learner"]].drop_duplicates().itertuples(index=False) if figures else ()
-    ):
-        plot_chosen_lengths(lengths, env, learner, _inside(out, f"{env}__{learner}__lengths.png"))
+    for env, group in lengths[["env", "group"]].drop_duplicates().itertuples(index=False) if figures else ():
+        plot_chosen_lengths(lengths, env, group, _inside(out, _lengths_figure(env, group)))
     path = out / "report.md"
     path.write_text(_markdown(sweep_dir, table, tables, missing, figures))
     return path

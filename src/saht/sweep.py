@@ -229,8 +229,9 @@ class SweepSpec:
         return {key: data[key] for key in SPEC_KEYS}
 
     def run_configs(self, out: str | Path) -> list[RunConfig]:
-        """One RunConfig per run, directory ``out/runs/ENV__LEARNER__SEED``, seeds outermost
-        (so that a partly finished sweep has every learner on its first seeds)."""
+        """One RunConfig per run, directory ``out/runs/`` + :func:`~saht.experiment.run_name`
+        (``ENV__LEARNER__SEED``, with ``__HASH`` when a parameter is not at its default), seeds
+        outermost (so that a partly finished sweep has every learner on its first seeds)."""
         configs = []
         for seed in self.seeds:
             for env in self.envs:
@@ -249,7 +250,7 @@ class SweepSpec:
                         max_failed_fraction=self.max_failed_fraction,
                         outside_box=self.outside_box,
                     )
-                    config.out = str(Path(out) / "runs" / run_name(config))
+                    config.out = str(_run_dir(Path(out) / "runs", config))
                     configs.append(config)
         return configs
 
@@ -280,6 +281,18 @@ class SweepSpec:
                 raise
             log.info("environment %s raised %r when built; its runs will fail", name, cause)
             return None
+
+
+def _run_dir(runs: Path, config: RunConfig) -> Path:
+    """``runs/`` + :func:`~saht.experiment.run_name`; a run with non-default parameters that an
+    earlier saht wrote under the name without the parameters' hash keeps that directory."""
+    name = run_name(config)
+    legacy = runs / f"{config.env}__{config.learner}__{config.seed}"
+    if name != legacy.name and not (runs / name).exists() and (legacy / "config.json").is_file():
+        config.out = str(legacy)
+        if _same_run(config):
+            return legacy
+    return runs / name
 
 
 def import_modules(names: list[str]) -> None:
@@ -540,9 +553,15 @@ def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="seconds")
 
 
+def _key(config: RunConfig) -> str:
+    """A run's name in ``sweep.json``: ``ENV__LEARNER__SEED``, unique within a sweep (its
+    directory, ``dir``, adds the hash of non-default parameters)."""
+    return f"{config.env}__{config.learner}__{config.seed}"
+
+
 def _entry(config: RunConfig, out: Path) -> dict[str, Any]:
     return {
-        "name": run_name(config),
+        "name": _key(config),
         "env": config.env,
         "learner": config.learner,
         "seed": config.seed,
@@ -646,7 +665,7 @@ def _sweep(spec: SweepSpec, out: Path, workers, scheduler, client, progress: boo
 def _skip(config: RunConfig, status: _Status) -> bool:
     if not is_finished(config):
         return False
-    status.index[run_name(config)].update(status="skipped", wall_seconds=0.0)
+    status.index[_key(config)].update(status="skipped", wall_seconds=0.0)
     return True
 
 
@@ -677,7 +696,7 @@ def _run_all(
     try:
         for future in as_completed(futures):
             record = _result(future, futures[future])
-            status.update(run_name(futures[future]), record)
+            status.update(_key(futures[future]), record)
             failed += record["status"] == "failed"
             bar.set_postfix(failed=failed, refresh=False)
             bar.update()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import difflib
 import inspect
+import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -98,8 +99,35 @@ def resolve_config(name: str, preset: str | None = None, **overrides: Any) -> di
     for key in overrides:
         if not isinstance(key, str) or key not in valid:
             raise _unknown(f"parameter of {name!r}", key, valid)
+    _check_shapes(name, overrides)
     kwargs.update(overrides)
     return kwargs
+
+
+def _check_shapes(name: str, overrides: dict[str, Any]) -> None:
+    """A parameter whose default is a sequence (e.g. ``object1_start=(0.35, -0.25)``) given a
+    single number, or the reverse, is refused in one line naming the expected form."""
+    defaults = {
+        key: p.default
+        for key, p in inspect.signature(env_spec(name).factory).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+    for key, value in overrides.items():
+        default = defaults.get(key)
+        if isinstance(default, (tuple, list)) and not isinstance(value, (tuple, list)):
+            example = json.dumps(list(default))
+            raise ConfigError(
+                f"parameter {key!r} of {name!r} is a list of {len(default)} values, e.g. {key}={example}; "
+                f"got {value!r}"
+            )
+        if (
+            isinstance(default, (int, float))
+            and not isinstance(default, bool)
+            and isinstance(value, (list, tuple))
+        ):
+            raise ConfigError(
+                f"parameter {key!r} of {name!r} is a number, e.g. {key}={default!r}; got {value!r}"
+            )
 
 
 def make(name: str, preset: str | None = None, **overrides: Any) -> Environment:

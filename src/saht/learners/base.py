@@ -420,3 +420,75 @@ class Learner:
     def best_policy(self, subspace: str, goal: np.ndarray) -> np.ndarray | None:
         """The learner's best policy for ``goal``, without exploration noise (for evaluation)."""
         return self.memory.best_policy(subspace, goal, self.params.gamma, self.params.candidates)
+
+    # -- using what was learned (saht.load) ----------------------------------------------------
+    def _goal(self, subspace: str, goal) -> np.ndarray:
+        space = self.env.outcome_spaces.get(subspace)
+        if space is None:
+            known = ", ".join(self.env.outcome_spaces)
+            raise ConfigError(f"unknown outcome subspace {subspace!r}; known: {known}")
+        point = np.asarray(goal, dtype=float)
+        if point.shape != (space.dim,) or not np.isfinite(point).all():
+            raise ConfigError(f"a goal of {subspace!r} is {space.dim} finite numbers, got {goal!r}")
+        return point
+
+    def policy_for(self, subspace: str, goal) -> np.ndarray | None:
+        """The best complex policy for ``goal`` in ``subspace``, without exploration noise, as an
+        ``(n, primitive dim)`` array; None if the learner knows none. For closed-loop learners
+        (CHIME, ``saht``): the primitives their :meth:`reach` runs from the environment's reset
+        state (``reset(seed=0)``), planned in a private copy of the environment.
+
+        Raises:
+            ConfigError: an unknown subspace or a goal of the wrong size.
+        """
+        return self.best_policy(subspace, self._goal(subspace, goal))
+
+    def reach(self, subspace: str, goal, env: Environment | None = None, seed: int = 0) -> np.ndarray | None:
+        """Try to reach ``goal`` in ``subspace`` as evaluation does: ``env.reset(seed=seed)``, then
+        the best policy open loop (memory-based learners) or the closed-loop attempt (CHIME,
+        ``saht``), without noise and without learning.
+
+        Args:
+            subspace: the outcome subspace of the goal.
+            goal: the goal.
+            env: the environment to act on (default: the learner's own, which is then reset
+                before the next learning episode).
+            seed: the reset's seed (the evaluation of test goal ``i`` uses its base seed + ``i``,
+                see :meth:`saht.api.LoadedRun.goal_seed`).
+
+        Returns:
+            The outcome reached in ``subspace``, or None when none was (no policy, the subspace
+            absent from the outcomes, or not a valid point of it).
+
+        Raises:
+            ConfigError: an unknown subspace or a goal of the wrong size.
+            EnvironmentFailure: the environment raised.
+        """
+        from saht.envs.checker import checked_outcome
+
+        point = self._goal(subspace, goal)
+        if env is None:
+            env, self._needs_reset = self.env, True
+        try:
+            if hasattr(self, "attempt"):
+                env.reset(seed=seed)
+                env.begin_episode()
+                outcomes = self.attempt(env, subspace, point) or {}
+            else:
+                policy = self.best_policy(subspace, point)
+                if policy is None or len(policy) == 0:
+                    return None
+                env.reset(seed=seed)
+                env.begin_episode()
+                outcomes = {}
+                for primitive in policy:
+                    outcomes = env.execute(primitive)
+        except Exception as err:
+            raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
+        reached = outcomes.get(subspace) if isinstance(outcomes, dict) else None
+        if reached is None:
+            return None
+        try:
+            return checked_outcome(env, subspace, reached)
+        except EnvironmentFailure:
+            return None

@@ -1,0 +1,282 @@
+"""Pictures of learning: an animated GIF of what a loaded learner does for one goal.
+
+:func:`render` resets a fresh instance of the run's environment, lets the learner reach the goal
+(:meth:`saht.learners.base.Learner.reach`: the best policy open loop, or CHIME's and ``saht``'s
+closed-loop attempt) and draws one frame for the reset state and one after every primitive:
+
+- ``yumi-table``: a top view (table, play area, objects, the tip's path, the touched points, the
+  sounds as bars) and a side view (x-z, the table's height) of each primitive's tip path;
+- ``playground``: the arena, the inner wall, the spots, the robot (with its heading), the objects
+  and the robot's track;
+- ``simple-arm``: the arm's links in the posture of each primitive and the hand's track.
+
+The goal is drawn in every view where its subspace lives.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from saht.errors import ConfigError
+
+__all__ = ["Frame", "record", "render", "RENDERED"]
+
+#: The registered environments :func:`render` draws.
+RENDERED = ("simple-arm", "yumi-table", "playground")
+
+
+@dataclass
+class Frame:
+    """What one frame shows: the world after ``index`` primitives.
+
+    Attributes:
+        index: primitives executed.
+        outcomes: the outcomes since the episode began (empty before the first primitive).
+        world: environment-specific positions (see :func:`_snapshot`).
+    """
+
+    index: int
+    outcomes: dict[str, np.ndarray]
+    world: dict[str, Any] = field(default_factory=dict)
+
+
+class _Recorder:
+    """The environment as the learner sees it, recording a :class:`Frame` after each primitive."""
+
+    def __init__(self, env) -> None:
+        self._env = env
+        self.frames: list[Frame] = []
+        self._tips: list[np.ndarray] = []
+        if hasattr(env, "tip_path") and hasattr(env, "step"):  # the YuMi table: keep each tip path
+            step = env.step
+
+            def recording_step(state, primitive, rng=None):
+                tips = step(state, primitive, rng)
+                self._tips.append(np.array(tips))
+                return tips
+
+            env.step = recording_step
+
+    def reset(self, seed=None):
+        self._env.reset(seed=seed)
+        self.frames = [Frame(0, {}, _snapshot(self._env, None))]
+        self._tips = []
+
+    def execute(self, primitive):
+        outcomes = self._env.execute(primitive)
+        tips = self._tips[-1] if self._tips else None
+        world = _snapshot(self._env, tips)
+        world["primitive"] = np.array(primitive, dtype=float)
+        self.frames.append(Frame(len(self.frames), dict(outcomes), world))
+        return outcomes
+
+    def __getattr__(self, name: str):
+        return getattr(self._env, name)
+
+
+def _snapshot(env, tips: np.ndarray | None) -> dict[str, Any]:
+    """The positions a frame draws, read from the environment after a primitive."""
+    kind = _kind(env)
+    if kind == "yumi-table":
+        return {"tip": env.tip, "objects": env.objects, "tips": tips}
+    if kind == "playground":
+        return {
+            "robot": np.array(env._robot.position, dtype=float),
+            "heading": float(env.robot_heading),
+            "objects": np.array([b.position for b in env._objects], dtype=float),
+        }
+    hand = env.observe()["hand"] if hasattr(env, "observe") else None
+    return {"hand": hand}
+
+
+def _kind(env) -> str:
+    from saht.envs.playground import Playground
+    from saht.envs.simple_arm import SimpleArm
+    from saht.envs.yumi_table import YumiTable
+
+    for kind, cls in (("yumi-table", YumiTable), ("playground", Playground), ("simple-arm", SimpleArm)):
+        if isinstance(env, cls):
+            return kind
+    raise ConfigError(f"saht render draws {', '.join(RENDERED)}; {type(env).__name__} is not one of them")
+
+
+def record(learner, env, subspace: str, goal, seed: int = 0) -> tuple[list[Frame], np.ndarray | None]:
+    """Let ``learner`` reach ``goal`` on ``env`` (reset with ``seed``), recording every primitive.
+
+    Returns:
+        The frames (the reset state, then one per primitive) and the outcome reached (or None:
+        then, if the learner knows no policy, the reset state is the only frame).
+    """
+    _kind(env)
+    recorder = _Recorder(env)
+    reached = learner.reach(subspace, goal, env=recorder, seed=seed)
+    if not recorder.frames:  # no policy known: the reset state alone
+        recorder.reset(seed=seed)
+    return recorder.frames, reached
+
+
+def render(
+    run,
+    subspace: str,
+    goal,
+    out: str | Path,
+    fps: float = 2.0,
+    seed: int = 0,
+    dpi: int = 72,
+) -> Path:
+    """Write an animated GIF of ``run``'s learner reaching ``goal`` in ``subspace``.
+
+    Args:
+        run: a :class:`saht.api.LoadedRun`.
+        subspace: the goal's outcome subspace.
+        goal: the goal.
+        out: the GIF file to write.
+        fps: frames per second.
+        seed: the environment's reset seed.
+        dpi: resolution (the figure is 8 × 4 inches for the YuMi table, 4 × 4 otherwise).
+
+    Returns:
+        The path written. The GIF has one frame for the reset state and one per primitive.
+
+    Raises:
+        ConfigError: an environment :func:`render` does not draw, a bad goal or ``fps``.
+    """
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.figure import Figure
+
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise ConfigError(f"fps must be a positive number, got {fps!r}")
+    env = type(run.env)(**run.env.get_config())  # a fresh instance: the run's learner is untouched
+    kind = _kind(env)
+    goal = run.learner._goal(subspace, goal)
+    frames, reached = record(run.learner, env, subspace, goal, seed)
+    space = env.outcome_spaces[subspace]
+    error = 1.0 if reached is None else float(space.distance(goal, reached))
+    title = f"{run.config['run']['learner']} · {subspace} goal {np.round(goal, 2).tolist()}"
+
+    wide = kind == "yumi-table"
+    fig = Figure(figsize=(8 if wide else 4, 4), dpi=dpi)
+    axes = fig.subplots(1, 2) if wide else [fig.subplots()]
+    draw = {"yumi-table": _draw_yumi, "playground": _draw_playground, "simple-arm": _draw_arm}[kind]
+
+    def update(i: int):
+        for ax in axes:
+            ax.clear()
+        draw(axes, env, frames, i, subspace, goal)
+        shown = "" if i < len(frames) - 1 else f" · error {error:.3f}"
+        fig.suptitle(f"{title}\nprimitive {i}/{len(frames) - 1}{shown}", fontsize=8)
+        return []
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    animation = FuncAnimation(fig, update, frames=len(frames), blit=False)
+    animation.save(str(out), writer=PillowWriter(fps=fps), dpi=dpi)
+    return out
+
+
+def _goal_marker(ax, goal) -> None:
+    ax.plot(goal[0], goal[1], marker="*", color="tab:red", markersize=12, linestyle="none", label="goal")
+
+
+def _arm_points(lengths: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """The arm's joint positions from its base to its hand (forward kinematics, link by link)."""
+    cumulative = np.cumsum(angles)
+    links = lengths[:, None] * np.column_stack([np.cos(cumulative), np.sin(cumulative)])
+    return np.vstack([[0.0, 0.0], np.cumsum(links, axis=0)])
+
+
+def _draw_arm(axes, env, frames: list[Frame], i: int, subspace: str, goal) -> None:
+    ax = axes[0]
+    angles = frames[i].world.get("primitive", np.zeros(env.n_joints))
+    points = _arm_points(env.lengths, angles)
+    hands = np.array([f.world["hand"] for f in frames[1 : i + 1] if f.world.get("hand") is not None])
+    if len(hands):
+        ax.plot(hands[:, 0], hands[:, 1], "o:", color="tab:blue", markersize=3, label="hand")
+    ax.plot(points[:, 0], points[:, 1], "-o", color="0.2", linewidth=2, markersize=3)
+    if subspace == "hand":
+        _goal_marker(ax, goal)
+    ax.set_xlim(-1.05, 1.05)
+    ax.set_ylim(-1.05, 1.05)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=6)
+
+
+def _draw_yumi(axes, env, frames: list[Frame], i: int, subspace: str, goal) -> None:
+    from matplotlib.patches import Circle, Rectangle
+
+    top, side = axes
+    lo, hi = np.array(env.play_low), np.array(env.play_high)
+    xy_lo, xy_hi = np.array(env.workspace_xy_low), np.array(env.workspace_xy_high)
+    top.add_patch(Rectangle(xy_lo, *(xy_hi - xy_lo), color="0.93", zorder=0))
+    top.add_patch(Rectangle(lo, *(hi - lo), fill=False, edgecolor="0.5", linestyle="--", label="play area"))
+    paths = [f.world["tips"] for f in frames[1 : i + 1] if f.world.get("tips") is not None]
+    for k, tips in enumerate(paths):
+        current = k == len(paths) - 1
+        style = {"color": "tab:blue", "alpha": 1.0 if current else 0.35, "linewidth": 1.5 if current else 1}
+        top.plot(tips[:, 0], tips[:, 1], **style)
+        side.plot(tips[:, 0], tips[:, 2], **style)
+        touching = tips[:, 2] <= env.table_height + env.contact_margin
+        top.plot(tips[touching, 0], tips[touching, 1], ".", color="tab:orange", markersize=3)
+    world = frames[i].world
+    for k, centre in enumerate(world["objects"]):
+        top.add_patch(Circle(centre, env.object_radius, color=("tab:green", "tab:purple")[k], alpha=0.8))
+        top.annotate(f"object{k + 1}", centre, fontsize=6, ha="center", va="center")
+    top.plot(*world["tip"][:2], "k+", markersize=8)
+    outcomes = frames[i].outcomes
+    if "touch" in outcomes:
+        top.plot(*outcomes["touch"], "x", color="tab:orange", markersize=8, label="touch")
+    if subspace in ("touch", "object1", "object2"):
+        _goal_marker(top, goal)
+    sounds = [
+        f"{name} {np.round(outcomes[name], 2).tolist()}" for name in ("sound1", "sound2") if name in outcomes
+    ]
+    if subspace in ("sound1", "sound2"):
+        sounds.append(f"goal {np.round(goal, 2).tolist()}")
+    top.text(0.02, 0.02, "\n".join(sounds) or "no sound", transform=top.transAxes, fontsize=6, va="bottom")
+    top.set_xlim(xy_lo[0], xy_hi[0])
+    top.set_ylim(xy_lo[1], xy_hi[1])
+    top.set_aspect("equal")
+    top.set_title("top view (x, y)", fontsize=7)
+    side.axhline(env.table_height, color="0.4", linewidth=2)
+    side.axhspan(env.table_height - 0.05, env.table_height, color="0.85")
+    side.plot(world["tip"][0], world["tip"][2], "k+", markersize=8)
+    side.set_xlim(xy_lo[0], xy_hi[0])
+    side.set_ylim(env.table_height - 0.05, env.workspace_top)
+    side.set_title("side view (x, z), table height", fontsize=7)
+    for ax in axes:
+        ax.tick_params(labelsize=6)
+
+
+def _draw_playground(axes, env, frames: list[Frame], i: int, subspace: str, goal) -> None:
+    from matplotlib.patches import Circle, Rectangle
+
+    from saht.envs.playground import geometry
+
+    ax = axes[0]
+    half = geometry.ARENA_HALF_WIDTH
+    ax.add_patch(Rectangle((-half, -half), 2 * half, 2 * half, fill=False, edgecolor="0.2", linewidth=2))
+    (x0, y0), (x1, y1) = geometry.INNER_WALL
+    ax.plot([x0, x1], [y0, y1], color="0.2", linewidth=3)
+    for spot in env.spots:
+        ax.add_patch(Circle(spot, geometry.SPOT_RADIUS, color="gold", alpha=0.5))
+    track = np.array([f.world["robot"] for f in frames[: i + 1]])
+    ax.plot(track[:, 0], track[:, 1], "o:", color="tab:blue", markersize=2)
+    world = frames[i].world
+    for k, centre in enumerate(world["objects"]):
+        ax.add_patch(Circle(centre, geometry.OBJECT_RADIUS, color=("tab:green", "tab:purple")[k]))
+    robot, heading = world["robot"], world["heading"]
+    ax.add_patch(Circle(robot, geometry.ROBOT_RADIUS, color="tab:blue"))
+    ax.plot(*np.array([robot, robot + 0.1 * np.array([math.cos(heading), math.sin(heading)])]).T, "k-")
+    if subspace in ("robot", "object1", "object2"):
+        _goal_marker(ax, goal)
+    elif "reward" in frames[i].outcomes:
+        ax.text(-half, half + 0.02, f"reward {float(frames[i].outcomes['reward'][0]):.2f}", fontsize=6)
+    ax.set_xlim(-half - 0.05, half + 0.05)
+    ax.set_ylim(-half - 0.05, half + 0.1)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=6)
