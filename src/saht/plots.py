@@ -1,4 +1,4 @@
-"""Figures of SPEC §8 from runs: error curves with seed bands, strategy and policy-length choice,
+"""Figures of runs (docs/algorithms.md §8): error curves with seed bands, strategy and policy-length choice,
 the procedure-use matrix (the discovered hierarchy)."""
 
 from __future__ import annotations

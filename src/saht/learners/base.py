@@ -1,4 +1,4 @@
-"""The SGIM-SAHT episode loop (the paper's Algorithm 1, SPEC §2), shared by every learner.
+"""The SGIM-SAHT episode loop (the paper's Algorithm 1, docs/algorithms.md §2), shared by every learner.
 
 Each episode: select a goal ω_g, a subspace and a strategy σ; build a feature sequence l_f with σ;
 execute it primitive after primitive, observing the outcomes of every prefix; store them in the
@@ -33,7 +33,7 @@ __all__ = ["LearnerParams", "GoalSource", "UniformGoals", "NoGoals", "Learner", 
 
 @dataclass(frozen=True)
 class LearnerParams:
-    """Hyper-parameters of the episode loop and its strategies (SPEC §3-4 defaults).
+    """Hyper-parameters of the episode loop and its strategies (docs/algorithms.md §3-4 defaults).
 
     Attributes:
         max_policy_length: n_max, the longest complex policy drawn by random exploration
