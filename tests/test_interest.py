@@ -95,3 +95,31 @@ def test_strategy_cost_and_availability():
 def test_bad_interest_config(kwargs):
     with pytest.raises(ConfigError):
         InterestConfig(**kwargs)
+
+
+def test_clip_unit_equals_np_clip_bit_for_bit():
+    from saht.interest import _clip_unit
+
+    rng = np.random.default_rng(5)
+    cases = [rng.random(3) * 1.4 - 0.2 for _ in range(200)]
+    cases += [np.array([-0.0, 0.5]), np.array([0.0, 1.0]), np.array([np.nan, 0.2]), np.array([0.2, np.nan])]
+    for goal in cases:
+        clipped = _clip_unit(goal)
+        assert clipped.tobytes() == np.clip(goal, 0.0, 1.0).tobytes() and clipped is not goal
+
+
+def test_interesting_pick_follows_cumulative_interest():
+    spaces = {"a": Box("a", [0, 0], [1, 1])}
+    imap = InterestMap(spaces, ["s"], config=InterestConfig(top_regions=3))
+    rng = np.random.default_rng(0)
+    for _ in range(400):  # grow a few leaves with different progress
+        sel = imap.select(rng)
+        imap.update(sel, float(sel.goal_normalized[0] > 0.5) * rng.random(), 1)
+    flat = imap._interest[: len(imap._leaves)].ravel()
+    for seed in range(50):
+        mine, reference = np.random.default_rng(seed), np.random.default_rng(seed)
+        picked = imap._pick_interesting(mine)
+        top = np.argpartition(flat, flat.size - 3)[flat.size - 3 :]
+        weights = flat[top]
+        pick = np.searchsorted(np.cumsum(weights), reference.random() * weights.sum(), side="right")
+        assert picked == divmod(int(top[min(int(pick), 2)]), imap._interest.shape[1])

@@ -107,3 +107,98 @@ def test_batched_queries_are_exact_across_tree_and_buffer():
         assert np.array_equal(i1[0], i[0])
         _, single = index.query(queries[0], k)
         assert np.array_equal(single, i[0])
+
+
+def _grid_and_reference(monkeypatch, points):
+    """Two indexes over the same points: one answering from the grid, one by the reference."""
+    import saht.memory as memory
+
+    monkeypatch.setattr(memory, "_GRID_FROM", 1)
+    grid, reference = NearestNeighbourIndex(2, min_buffer=16), NearestNeighbourIndex(2, min_buffer=16)
+    reference._grid_usable = False
+    for i, p in enumerate(points):
+        if i % 3:
+            grid.add(p)
+            reference.add(p)
+        else:
+            grid.extend(p[None])
+            reference.extend(p[None])
+    return grid, reference
+
+
+@pytest.mark.parametrize("kind", ["uniform", "clustered", "lattice"])
+def test_grid_queries_equal_the_reference_search_bit_for_bit(monkeypatch, kind):
+    rng = np.random.default_rng(7)
+    if kind == "uniform":
+        points = rng.random((3000, 2))
+    elif kind == "clustered":
+        points = rng.normal(0.3, 0.01, (3000, 2)) + (rng.random((3000, 1)) < 0.2) * 0.5
+    else:  # exact duplicates and equal distances everywhere
+        points = rng.integers(0, 40, (3000, 2)) / 39.0
+    grid, reference = _grid_and_reference(monkeypatch, points)
+    for _ in range(400):
+        far = rng.random() < 0.3
+        q = rng.random(2) * 3 - 1 if far else points[rng.integers(len(points))] + rng.normal(0, 1e-3, 2)
+        k = int(rng.integers(1, 12))
+        d_grid, i_grid = grid.query(q, k)
+        d_ref, i_ref = reference.query(q, k)
+        assert d_grid.tobytes() == d_ref.tobytes() and i_grid.tolist() == i_ref.tolist()
+    assert grid._grid_queries > 0 and reference._grid is None
+
+
+def test_grid_hands_tied_queries_to_the_reference(monkeypatch):
+    points = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]] * 60)
+    grid, reference = _grid_and_reference(monkeypatch, points)
+    d, i = grid.query(np.zeros(2), 3)  # 60 points at distance 0, tied at the 3rd
+    assert i.tolist() == reference.query(np.zeros(2), 3)[1].tolist() and grid._grid_misses >= 1
+    assert d.tolist() == [0.0, 0.0, 0.0]
+
+
+def test_plane_grid_search_finds_the_nearest_and_everything_as_near():
+    from saht.plane_grid import PlaneGrid
+
+    rng = np.random.default_rng(3)
+    points = rng.random((500, 2)) ** 3  # dense near the origin, sparse far from it
+    grid = PlaneGrid(points[:200])
+    for p in points[200:]:
+        grid.add(float(p[0]), float(p[1]))
+    for _ in range(200):
+        q = rng.random(2) * 2 - 0.5
+        below, need = int(rng.integers(10, 500)), int(rng.integers(1, 8))
+        found = grid.search(float(q[0]), float(q[1]), need, below, 10_000)
+        s = np.sum((points - q) ** 2, axis=1)
+        bound = np.sort(s[:below])[need - 1]
+        got = {i for _, i in found}
+        assert set(np.argsort(s[:below], kind="stable")[:need].tolist()) <= got | {
+            i for i in range(below) if s[i] == bound
+        }
+        assert {i for i in range(len(points)) if s[i] <= bound} <= got
+
+
+def test_plane_grid_gives_up_beyond_its_budget():
+    from saht.plane_grid import PlaneGrid
+
+    grid = PlaneGrid(np.zeros((300, 2)))
+    assert grid.search(0.0, 0.0, 5, 300, budget=100) is None
+    assert len(grid.search(0.0, 0.0, 5, 300, budget=1000)) == 300
+
+
+def test_batch_queries_use_a_tree_over_the_scheduled_points():
+    rng = np.random.default_rng(4)
+    index = NearestNeighbourIndex(3, min_buffer=16)
+    points = rng.random((1000, 3))
+    index.extend(points[:500])
+    for p in points[500:]:
+        index.add(p)
+    queries = rng.random((20, 3))
+    dist, _ = index.query_batch(queries, 4)
+    brute = np.linalg.norm(points[None] - queries[:, None], axis=2)
+    assert np.allclose(dist, np.sort(brute, axis=1)[:, :4])
+    assert index._tree_size == index._n_tree > 0
+
+
+def test_append_prefix_pads_with_zeros():
+    arr = GrowingArray((3, 2), capacity=1)
+    arr.append_prefix(np.ones((3, 2)), 3)
+    arr.append_prefix(np.full((1, 2), 5.0), 1)
+    assert arr.data[1].tolist() == [[5.0, 5.0], [0.0, 0.0], [0.0, 0.0]] and len(arr) == 2

@@ -10,6 +10,8 @@ two sides. Each episode a (subspace, region, strategy) and a goal are chosen in 
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -57,6 +59,15 @@ class InterestConfig:
                 f"interest map: mode_probabilities must be 3 non-negative numbers summing to 1, "
                 f"got {self.mode_probabilities}"
             )
+
+
+def _clip_unit(goal: np.ndarray) -> np.ndarray:
+    """``np.clip(goal, 0, 1)`` (a new array), without the call when ``goal`` is inside already."""
+    if isinstance(goal, np.ndarray) and goal.dtype == np.float64:
+        values = goal.tolist()
+        if min(values) >= 0.0 and max(values) <= 1.0:
+            return goal.copy()
+    return np.clip(goal, 0.0, 1.0)
 
 
 def progress(values: Sequence[float], window: int) -> float:
@@ -165,6 +176,8 @@ class InterestMap:
         for i, name in enumerate(self._subspace_names):
             for s in avail.get(name, ()):
                 self._available[i, self._strategy_index[s]] = True
+        self._available_lists = self._available.tolist()
+        self._cost_list = self._costs.tolist()
         self._mode2_pairs = np.argwhere(self._available)
         if len(self._mode2_pairs) == 0:
             raise ConfigError("interest map: no strategy is available on any subspace")
@@ -188,24 +201,34 @@ class InterestMap:
         self._refresh(region)
 
     def _refresh(self, region: Region) -> None:
-        row = self._interest[region.leaf_id]
-        subspace_index = self._leaves[region.leaf_id][0]
-        window = self.config.window
-        for s, (comps, lengths) in enumerate(region.per_strategy):
-            if not self._available[subspace_index, s] or len(comps) < 2:
-                row[s] = 0.0
-                continue
-            value = progress(comps, window) / self._costs[s]
+        """Recompute the interest of every strategy in ``region``."""
+        for s in range(len(region.per_strategy)):
+            self._refresh_one(region, s)
+
+    def _refresh_one(self, region: Region, s: int) -> None:
+        """Recompute the interest of (``region``, strategy ``s``) from its competences."""
+        comps, lengths = region.per_strategy[s]
+        if len(comps) < 2 or not self._available_lists[self._leaves[region.leaf_id][0]][s]:
+            value = 0.0
+        else:
+            window = self.config.window
+            value = progress(comps, window) / self._cost_list[s]
             if self.config.divide_by_length:
                 recent = lengths[-window:]
                 value /= sum(recent) / len(recent)
-            row[s] = value
+        self._interest[region.leaf_id, s] = value
 
     def leaf(self, subspace: str, goal_normalized: np.ndarray) -> Region:
         """The leaf region of ``subspace`` that contains a normalised goal."""
-        region = self.roots[subspace]
-        while region.children is not None:
-            region = region.child_for(goal_normalized)
+        return self._leaf_of(self.roots[subspace], np.asarray(goal_normalized, dtype=float).tolist())
+
+    @staticmethod
+    def _leaf_of(region: Region, goal: list[float]) -> Region:
+        """The leaf under ``region`` containing ``goal`` (a list of floats: cheap comparisons)."""
+        children = region.children
+        while children is not None:
+            region = children[0] if goal[region.split_dim] < region.split_value else children[1]
+            children = region.children
         return region
 
     def leaves(self, subspace: str | None = None) -> list[Region]:
@@ -229,10 +252,10 @@ class InterestMap:
     def update(self, selection: Selection, competence: float, policy_length: int = 1) -> None:
         """Record an episode's competence for its goal and strategy; split the region if full."""
         strategy = self._strategy_index[selection.strategy]
-        goal = np.clip(selection.goal_normalized, 0.0, 1.0)
-        region = self.leaf(selection.subspace, goal)
+        goal = _clip_unit(selection.goal_normalized)
+        region = self._leaf_of(self.roots[selection.subspace], goal.tolist())
         region.add(goal, competence, strategy, policy_length)
-        self._refresh(region)
+        self._refresh_one(region, strategy)
         if len(region) > max(self.config.max_points, region.next_split):
             self._split(region)
 
@@ -382,15 +405,18 @@ class InterestMap:
         return self._selection(int(subspace_index), int(strategy), rng.random(dim), 2)
 
     def _pick_interesting(self, rng: np.random.Generator) -> tuple[int, int] | None:
+        """A (leaf, strategy) among the ``top_regions`` most interesting, drawn by interest."""
         flat = self._interest[: len(self._leaves)].ravel()
-        k = min(self.config.top_regions, flat.size)
-        top = np.argpartition(flat, flat.size - k)[flat.size - k :]
+        size = flat.size
+        k = min(self.config.top_regions, size)
+        top = np.argpartition(flat, size - k)[size - k :]
         weights = flat[top]
-        total = weights.sum()
+        total = float(weights.sum())
         if not total > 0:
             return None
-        pick = np.searchsorted(np.cumsum(weights), rng.random() * total, side="right")
-        choice = int(top[min(int(pick), k - 1)])
+        cumulative = list(itertools.accumulate(weights.tolist()))  # np.cumsum's sequential sums
+        pick = bisect.bisect_right(cumulative, rng.random() * total)
+        choice = int(top[min(pick, k - 1)])
         return divmod(choice, self._interest.shape[1])
 
     def _lowest_competence_goal(self, region: Region, rng: np.random.Generator) -> np.ndarray:

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
+from saht.plane_grid import PlaneGrid
 from saht.spaces import Box
 
 __all__ = ["GrowingArray", "NearestNeighbourIndex", "PolicyIndex", "EpisodicMemory"]
@@ -44,6 +45,20 @@ class GrowingArray:
         self._n += 1
         return self._n - 1
 
+    def append_prefix(self, rows: np.ndarray, n: int) -> int:
+        """Store one row whose first ``n`` sub-rows are ``rows`` and the rest zeros; return its index.
+
+        (A complex policy of ``n`` primitives padded to the longest length, without building the
+        padded row first.)
+        """
+        if self._n == len(self._data):
+            self._grow(self._n + 1)
+        target = self._data[self._n]
+        target[:n] = rows
+        target[n:] = 0.0
+        self._n += 1
+        return self._n - 1
+
     def extend(self, rows: np.ndarray) -> None:
         """Store several rows at once."""
         rows = np.asarray(rows, dtype=self._data.dtype)
@@ -68,12 +83,77 @@ class GrowingArray:
         self._data = bigger
 
 
+class _Ranges:
+    """``[1, ..., k]`` (intp) for every k, made once: the tree's ``k`` argument in :meth:`query`."""
+
+    def __init__(self) -> None:
+        self._ranges: list[np.ndarray] = []
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        while len(self._ranges) <= k:
+            self._ranges.append(np.arange(1, len(self._ranges) + 1, dtype=np.intp))
+        return self._ranges[k]
+
+
+_RANGES = _Ranges()
+_ARANGE = np.arange(1 << 16)
+
+
+def _arange(start: int, stop: int) -> np.ndarray:
+    """``np.arange(start, stop)`` (intp), from a cached range when it is short enough."""
+    if stop <= len(_ARANGE):
+        return _ARANGE[start:stop]
+    return np.arange(start, stop)
+
+
+_GRID_FROM = 1 << 16  # fewer points before n_tree: the reference search is cheaper (measured)
+_GRID_MAX_K = 64  # larger k: the reference search
+_GRID_BUDGET = 4096  # points a grid search may look at before it hands over
+
+
+def _reference_selection(found: list, k: int, n_tree: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The reference search's result from the grid's points, or None if it depends on tie order.
+
+    ``found`` holds (squared distance, index) of the ``k + 1`` nearest points before ``n_tree``
+    and of every point as near as those. The tree would return the ``k`` nearest before
+    ``n_tree`` (unless the ``k``-th is tied with the next: the tree's own order would decide) with
+    squared distances computed from its distances; with the buffer points (index ≥ ``n_tree``) as
+    near, the ``k`` smallest (unless tied at the ``k``-th: the selection's order would decide),
+    ordered by (squared distance, index).
+    """
+    tree = sorted(pair for pair in found if pair[1] < n_tree)
+    if tree[k - 1][0] == tree[k][0]:
+        return None
+    chosen = []
+    for s, i in tree[:k]:
+        d = math.sqrt(s)
+        chosen.append((d * d, i))
+    limit = chosen[-1][0]
+    chosen.extend(pair for pair in found if pair[1] >= n_tree and pair[0] <= limit)
+    chosen.sort()
+    if len(chosen) > k and chosen[k - 1][0] == chosen[k][0]:
+        return None
+    del chosen[k:]
+    dist = np.array([math.sqrt(d2) for d2, _ in chosen])
+    return dist, np.array([i for _, i in chosen], dtype=np.intp)
+
+
 class NearestNeighbourIndex:
     """Exact k-nearest-neighbour index over a growing set of low-dimensional points.
 
-    Points up to ``n_tree`` live in a cKDTree; newer ones in a brute-force buffer. The tree is
-    rebuilt when the buffer exceeds ``rebuild_factor·√n`` points (at least ``min_buffer``, at most
-    ``max_buffer``), which keeps both the amortised rebuild cost and the buffer scan small.
+    The reference search: points up to ``n_tree`` live in a cKDTree, newer ones in a brute-force
+    buffer; ``n_tree`` moves to the end when the buffer exceeds ``rebuild_factor·√n`` points (at
+    least ``min_buffer``, at most ``max_buffer``). That schedule, and the candidates it gives (the
+    tree's ``k`` nearest and every buffer point), define every result, ties included. The tree
+    itself is built only when a search needs it (the same points give the same tree).
+
+    Once the tree would hold 2^16 points (below that the reference search costs less), single
+    2-D queries (:meth:`query`) are answered from a :class:`~saht.plane_grid.PlaneGrid` that
+    grows with the points and is never rebuilt whole, with exactly the reference result: the
+    grid finds the ``k + 1`` nearest points before ``n_tree`` (what the tree would return, and
+    whether the ``k``-th is tied with the next) and the newer points as near as those; the rare
+    query whose result would depend on how the tree or the selection orders equal distances is
+    answered by the reference search. So the cost per query stays flat up to 10^6 points.
 
     Args:
         dim: dimension of the points.
@@ -89,8 +169,13 @@ class NearestNeighbourIndex:
         self.rebuild_factor = rebuild_factor
         self._points = GrowingArray((dim,))
         self._tree: cKDTree | None = None
+        self._tree_size = 0
         self._n_tree = 0
         self._buffer_limit = min_buffer
+        self._grid: PlaneGrid | None = None
+        self._grid_usable = dim == 2
+        self._grid_queries = 0
+        self._grid_misses = 0
 
     def __len__(self) -> int:
         return len(self._points)
@@ -105,20 +190,35 @@ class NearestNeighbourIndex:
         index = self._points.append(point)
         if index + 1 - self._n_tree > self._buffer_limit:
             self._rebuild()
+        if self._grid is not None:
+            self._grid_add(index)
         return index
 
     def extend(self, points: np.ndarray) -> None:
         """Insert several points."""
+        start = len(self._points)
         self._points.extend(points)
         if len(self._points) - self._n_tree > self._buffer_limit:
             self._rebuild()
+        for index in range(start, len(self._points)):
+            if self._grid is None:
+                break
+            self._grid_add(index)
 
     def _rebuild(self) -> None:
+        """Move ``n_tree`` to the end (the reference schedule); the tree is built when needed."""
         n = len(self._points)
-        self._tree = cKDTree(self._points.data.copy(), balanced_tree=False, compact_nodes=False)
         self._n_tree = n
         limit = int(self.rebuild_factor * math.sqrt(n))
         self._buffer_limit = min(self.max_buffer, max(self.min_buffer, limit))
+
+    def _current_tree(self) -> cKDTree:
+        """The cKDTree over the first ``n_tree`` points (built on first use after they moved)."""
+        if self._tree is None or self._tree_size != self._n_tree:
+            points = self._points.data[: self._n_tree].copy()
+            self._tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+            self._tree_size = self._n_tree
+        return self._tree
 
     def state(self) -> dict:
         """Points and rebuild schedule (the tree is rebuilt over the same points on load)."""
@@ -134,40 +234,79 @@ class NearestNeighbourIndex:
         self._n_tree = int(state["n_tree"])
         self._buffer_limit = int(state["buffer_limit"])
         self._tree = None
-        if self._n_tree:
-            points = self._points.data[: self._n_tree].copy()
-            self._tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+        self._grid = None
 
     def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points to ``q``: (Euclidean distances, indices), nearest first.
 
         Ties are broken by insertion order. Returns fewer than ``k`` when the index holds fewer
-        points.
+        points. The tree's squared distances (its distances squared) and the buffer's go through
+        one selection of the ``k`` smallest (see the class).
         """
-        n = len(self._points)
-        k = min(k, n)
+        n = self._points._n
+        if k > n:
+            k = n
         if k == 0:
             return np.empty(0), np.empty(0, dtype=np.intp)
-        n_tree = self._n_tree
+        if self._grid_usable and self._n_tree >= _GRID_FROM and k < _GRID_MAX_K and type(q) is np.ndarray:
+            found = self._grid_query(q, k)
+            if found is not None:
+                return found
+        return self._reference_query(q, k)
+
+    def _reference_query(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`query` by the reference search (tree's ``k`` nearest + the whole buffer)."""
+        n, n_tree = self._points._n, self._n_tree
         diff = self._points._data[n_tree:n] - q
         d2 = np.einsum("ij,ij->i", diff, diff)
-        idx = np.arange(n_tree, n)
         if n_tree:
-            tree_d, tree_i = self._tree.query(q, k=range(1, min(k, n_tree) + 1))
+            tree_d, tree_i = self._current_tree().query(q, k=_RANGES[k if k < n_tree else n_tree])
             d2 = np.concatenate((tree_d * tree_d, d2))
-            idx = np.concatenate((tree_i, idx))
+            idx = np.concatenate((tree_i, _arange(n_tree, n)))
+        else:
+            idx = _arange(0, n)
         if len(d2) > k:
             keep = np.argpartition(d2, k - 1)[:k]
             d2, idx = d2[keep], idx[keep]
         order = np.lexsort((idx, d2))
         return np.sqrt(d2[order]), idx[order]
 
+    # -- the grid ------------------------------------------------------------------------------
+    def _grid_add(self, index: int) -> None:
+        x, y = self._points._data[index].tolist()
+        try:
+            self._grid.add(x, y)
+        except ValueError:  # a point the grid cannot hold: the reference search from now on
+            self._grid, self._grid_usable = None, False
+        else:
+            if len(self._grid) > 4 * max(self._grid.built_size, 256):
+                self._grid = None  # laid anew at the next query, for the larger set
+
+    def _grid_query(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """:meth:`query` from the grid, or None when the reference search must answer."""
+        if self._grid is None:
+            try:
+                self._grid = PlaneGrid(self._points.data)
+            except ValueError:
+                self._grid_usable = False
+                return None
+        qx, qy = q.tolist()
+        n_tree = self._n_tree
+        self._grid_queries += 1
+        found = self._grid.search(qx, qy, k + 1, n_tree, _GRID_BUDGET)
+        result = None if found is None else _reference_selection(found, k, n_tree)
+        if result is None:
+            self._grid_misses += 1
+            if self._grid_misses > 64 and 4 * self._grid_misses > self._grid_queries:
+                self._grid, self._grid_usable = None, False  # too many ties here: stop trying
+        return result
+
     def _query_one(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`query_batch` for a single point (1-D arithmetic, less overhead)."""
         n, n_tree = len(self._points), self._n_tree
         parts_d, parts_i = [], []
         if n_tree:
-            d, i = self._tree.query(q, k=min(k, n_tree))
+            d, i = self._current_tree().query(q, k=min(k, n_tree))
             parts_d.append(np.atleast_1d(d))
             parts_i.append(np.atleast_1d(i))
         if n > n_tree:
@@ -207,7 +346,7 @@ class NearestNeighbourIndex:
             return self._query_one(q[0], k)
         if n_tree:
             kt = min(k, n_tree)
-            d, i = self._tree.query(q, k=kt)
+            d, i = self._current_tree().query(q, k=kt)
             if kt == 1:
                 d, i = d[:, None], i[:, None]
             if n == n_tree:
@@ -278,9 +417,15 @@ class _SubspaceMemory:
         self.space = space
         self.index = NearestNeighbourIndex(space.dim)
         self.point_ids = GrowingArray((), dtype=np.int64)
+        self.low, self.range = space.low, space.range
+        self.sqrt_dim = math.sqrt(space.dim)
+
+    def normalize(self, point: np.ndarray) -> np.ndarray:
+        """``space.normalize(point)`` for one point (the same arithmetic, fewer calls)."""
+        return (np.asarray(point, dtype=float) - self.low) / self.range
 
     def add(self, outcome: np.ndarray, point_id: int) -> None:
-        self.index.add(self.space.normalize(outcome))
+        self.index.add(self.normalize(outcome))
         self.point_ids.append(point_id)
 
 
@@ -326,15 +471,14 @@ class EpisodicMemory:
         ``prefix_outcomes[k]`` are the outcomes of the prefix of length k + 1.
         """
         n = len(policy)
-        padded = np.zeros((self.max_policy_length, self.policy_space.dim))
-        padded[:n] = policy
-        row = self._policies.append(padded)
+        row = self._policies.append_prefix(policy, n)
         self._policy_lengths.append(n)
+        subspaces = self._subspaces
         for k, outcomes in enumerate(prefix_outcomes):
             point_id = self._point_policy.append(row)
             self._point_length.append(k + 1)
             for name, outcome in outcomes.items():
-                self._subspaces[name].add(outcome, point_id)
+                subspaces[name].add(outcome, point_id)
         if self._primitive_index is not None:
             for primitive in policy:
                 self._primitive_index.add(primitive)
@@ -368,8 +512,13 @@ class EpisodicMemory:
             (normalised distances divided by √dim, outcome indices in ``subspace``).
         """
         sub = self._subspaces[subspace]
-        dist, idx = sub.index.query(sub.space.normalize(goal), k)
-        return dist / math.sqrt(sub.space.dim), idx
+        dist, idx = sub.index.query(sub.normalize(goal), k)
+        return dist / sub.sqrt_dim, idx
+
+    def nearest_point(self, subspace: str, outcome: int) -> int:
+        """The data point of stored outcome ``outcome`` of ``subspace`` (:meth:`choose_point`'s
+        choice when γ = 1 and the outcome is the nearest)."""
+        return int(self._subspaces[subspace].point_ids._data[outcome])
 
     def choose_point(
         self,

@@ -211,6 +211,9 @@ class SimpleArm(Environment):
 
     def forward(self, angles: np.ndarray) -> np.ndarray:
         """Noise-free hand position(s) for joint angles of shape ``(n_joints,)`` or ``(m, n)``."""
+        if isinstance(angles, np.ndarray) and angles.ndim == 1:  # one posture: the same sums, fewer calls
+            cumulative = angles.cumsum()
+            return np.array((np.cos(cumulative) @ self.lengths, np.sin(cumulative) @ self.lengths))
         cumulative = np.cumsum(angles, axis=-1)
         return np.stack([np.cos(cumulative) @ self.lengths, np.sin(cumulative) @ self.lengths], axis=-1)
 

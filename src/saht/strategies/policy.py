@@ -56,15 +56,20 @@ class AutonomousPolicyExploration(Strategy):
         learner = self.learner
         params = learner.params
         memory = learner.memory
-        k = max(params.random_neighbours, params.candidates if params.gamma != 1.0 else 1)
-        dist, idx = memory.nearest(subspace, goal, k)
+        weighted = params.gamma != 1.0
+        n_random = params.random_neighbours
+        n = params.candidates if weighted else 1
+        dist, idx = memory.nearest(subspace, goal, n_random if n_random > n else n)
         if len(dist) == 0:
             return self._random()
-        mean_distance = float(dist[: params.random_neighbours].mean())
+        near = dist[:n_random]
+        mean_distance = float(np.add.reduce(near)) / len(near)  # ndarray.mean(), fewer calls
         if learner.rng.random() < random_probability(mean_distance, params.random_error, params.random_scale):
             return self._random()
-        n = params.candidates if params.gamma != 1.0 else 1
-        point, _ = memory.choose_point(subspace, dist[:n], idx[:n], params.gamma)
+        if weighted:
+            point, _ = memory.choose_point(subspace, dist[:n], idx[:n], params.gamma)
+        else:
+            point = memory.nearest_point(subspace, int(idx[0]))
         return FeatureSequence(learner.perturb(memory.point_policy(point)), info={"random": False})
 
     def _random(self) -> FeatureSequence:

@@ -16,6 +16,7 @@ within ``solver_tolerance`` of their goal are kept.
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -58,6 +59,11 @@ class YumiSolver:
         self.table_grid = table_grid
         self.press_height = env.table_height + env.contact_margin / 2
         self._reachable: tuple[np.ndarray, np.ndarray] | None = None
+        # Runs from the reset state that every goal repeats (the world is deterministic without
+        # noise, and a run never modifies the state it starts from): computed once.
+        self._start_press: dict[int, tuple[np.ndarray, WorldState]] = {}
+        self._start_touch: dict[int, Solution | None] = {}
+        self._placement_terms: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
     # ----------------------------------------------------------------- where the arm can touch
     def _raster(self) -> tuple[np.ndarray, np.ndarray]:
@@ -85,11 +91,29 @@ class YumiSolver:
         """Whether the tip can press the table at ``xy`` ``(m, 2)`` (and one grid step around)."""
         env = self.env
         ok = self._raster()[1]
+        if isinstance(xy, np.ndarray) and xy.shape == (2,) and xy.dtype == np.float64:
+            return np.array([self._can_touch_one(xy.tolist(), ok)])
         xy = np.atleast_2d(xy)
         inside = np.all((xy >= env.play_low) & (xy <= env.play_high), axis=1)
         index = np.rint((xy - env.play_low) / self.table_grid).astype(int)
         index = np.clip(index, 0, np.array(ok.shape) - 1)
         return inside & ok[index[:, 0], index[:, 1]]
+
+    def _can_touch_one(self, xy: list[float], ok: np.ndarray) -> bool:
+        """:meth:`can_touch` of one point, in Python floats (the same arithmetic and rounding:
+        ``round`` rounds half to even as ``np.rint`` does)."""
+        (x0, y0), (x1, y1) = self._play_box
+        x, y = xy
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            return False
+        i = min(max(round((x - x0) / self.table_grid), 0), ok.shape[0] - 1)
+        j = min(max(round((y - y0) / self.table_grid), 0), ok.shape[1] - 1)
+        return bool(ok[i, j])
+
+    @cached_property
+    def _play_box(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        low, high = np.asarray(self.env.play_low, dtype=float), np.asarray(self.env.play_high, dtype=float)
+        return (float(low[0]), float(low[1])), (float(high[0]), float(high[1]))
 
     # ----------------------------------------------------------------- primitives
     def _primitive(
@@ -145,8 +169,7 @@ class YumiSolver:
         """2-primitive policy (press, drag) putting object ``index`` (0 or 1) on ``target``."""
         state = self.env.start_state() if state is None else state
         target = np.asarray(target, dtype=float)
-        press = self.press_primitive(state.objects[index])
-        pressed, _ = self.env.run(press, state)
+        press, pressed = self._press(index, state)
         if pressed.holding.state != index:
             return None
         offset = pressed.objects[index] - pressed.tip[:2]
@@ -166,6 +189,28 @@ class YumiSolver:
                 break
         return self._finish([press, best[1]], state)
 
+    def _press(self, index: int, state: WorldState) -> tuple[np.ndarray, WorldState]:
+        """The press on object ``index`` from ``state`` and the state it leaves (from the reset
+        state: run once)."""
+        start = self._is_start(state)
+        if start and index in self._start_press:
+            return self._start_press[index]
+        press = self.press_primitive(state.objects[index])
+        pressed, _ = self.env.run(press, state)
+        if start:
+            self._start_press[index] = (press, pressed)
+        return press, pressed
+
+    def _is_start(self, state: WorldState) -> bool:
+        """Whether ``state`` is the reset state (equal in every field)."""
+        start = self.env.start_state()
+        same = np.array_equal(state.tip, start.tip) and np.array_equal(state.objects, start.objects)
+        same = same and state.holding.state == start.holding.state and state.holding.offset is None
+        same = same and state.last_touch is None and np.array_equal(state.episode_objects, start.objects)
+        return bool(same and (state.joints is None) == (start.joints is None)) and (
+            state.joints is None or np.array_equal(state.joints, start.joints)
+        )
+
     def sound1(self, sound: np.ndarray, state: WorldState | None = None) -> Solution | None:
         """2-primitive policy making ``sound`` (pitch, intensity): object 1 to the right place."""
         p1 = self.env.sounds.sound1_inverse(np.asarray(sound, dtype=float))
@@ -184,19 +229,32 @@ class YumiSolver:
         state = self.env.start_state() if state is None else state
         env, points = self.env, self.reachable_points
         o1, o2 = state.objects
-        clearance = 2 * env.object_radius + 0.01
+        free, from_o1 = self._placement_base(points, o1, o2)
         out = []
         for v in env.sounds.sound2_offsets(np.asarray(sound, dtype=float)):
             p2 = points + v
-            ok = self.can_touch(p2) & (np.linalg.norm(points - o2, axis=1) >= clearance)
-            ok &= np.linalg.norm(points - o1, axis=1) > 0.01
-            ok &= np.linalg.norm(p2 - o2, axis=1) > 0.01
+            to_o2 = np.linalg.norm(p2 - o2, axis=1)
+            ok = self.can_touch(p2) & free
+            ok &= to_o2 > 0.01
             if ok.any():
-                cost = np.linalg.norm(points - o1, axis=1) + np.linalg.norm(p2 - o2, axis=1)
+                cost = from_o1 + to_o2
                 k = int(np.where(ok, cost, np.inf).argmin())
                 out.append((cost[k], points[k], p2[k]))
         out.sort(key=lambda item: item[0])
         return [(p1, p2) for _, p1, p2 in out[:n_best]]
+
+    def _placement_base(self, points: np.ndarray, o1: np.ndarray, o2: np.ndarray):
+        """Per placement p1 of ``points``: whether it is clear of object 2 and moves object 1,
+        and its distance from object 1 (cached per object positions)."""
+        key = np.concatenate([o1, o2]).tobytes()
+        if key not in self._placement_terms:
+            clearance = 2 * self.env.object_radius + 0.01
+            from_o1 = np.linalg.norm(points - o1, axis=1)
+            free = (np.linalg.norm(points - o2, axis=1) >= clearance) & (from_o1 > 0.01)
+            if len(self._placement_terms) > 64:
+                self._placement_terms.clear()
+            self._placement_terms[key] = (free, from_o1)
+        return self._placement_terms[key]
 
     def sound2(self, sound: np.ndarray, state: WorldState | None = None) -> Solution | None:
         """4-primitive policy making chord ``sound``: move object 1, then object 2."""
@@ -295,7 +353,9 @@ class YumiSolver:
         the solver, so that solving them again gives the same policies.
         """
         start = self.env.start_state()
-        first = self.touch(start.objects[index], start)
+        if index not in self._start_touch:
+            self._start_touch[index] = self.touch(start.objects[index], start)
+        first = self._start_touch[index]
         if first is None or first[1].holding.state != index:
             return None
         pressed = first[1]

@@ -20,6 +20,7 @@ Rules (*ours*, after SGIM-PB's simulated RFID table):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -133,6 +134,10 @@ class SoundMaps:
     max_distance: float
 
     def _ranges(self) -> tuple[float, float, float, float]:
+        """sound1's angle and distance ranges over the play area (computed once per map)."""
+        return _sound_ranges(self)
+
+    def _compute_ranges(self) -> tuple[float, float, float, float]:
         lo, hi, c = np.array(self.play_low), np.array(self.play_high), np.array(self.centre)
         corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]) - c
         angles = np.arctan2(corners[:, 1], corners[:, 0])
@@ -169,3 +174,8 @@ class SoundMaps:
         s = np.sqrt(np.clip(sound[1], 0.0, 1.0))
         c = np.sqrt(1.0 - s * s)
         return dist * np.array([[c, s], [-c, s], [c, -s], [-c, -s]])
+
+
+@lru_cache(maxsize=64)
+def _sound_ranges(maps: SoundMaps) -> tuple[float, float, float, float]:
+    return maps._compute_ranges()

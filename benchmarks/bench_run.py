@@ -1,0 +1,116 @@
+"""Whole ``saht run`` commands: CPU time and peak memory, against a baseline commit side by side.
+
+Each case is one CLI run (imports, teachers, learning, evaluation, outputs and figures), timed as
+a subprocess (its own CPU time and ``ru_maxrss``). With ``--baseline REV`` every case runs under
+both that commit's interpreter and this checkout's, interleaved, and the table gives
+current / baseline ratios and whether the run's result files are byte-identical.
+
+    python benchmarks/bench_run.py --baseline REV [--cases arm-sagg-riac,arm-random-goal]
+                                   [--episodes N] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import filecmp
+import statistics
+import sys
+from pathlib import Path
+
+from baseline import add_baseline_arguments, baseline_python, child_usage, ratio_summary, scratch_dir
+
+CASES = {
+    "arm-sagg-riac": ("--env simple-arm --env-config high_dimensional --learner sagg-riac", 40000),
+    "arm-random-goal": ("--env simple-arm --env-config high_dimensional --learner random-goal", 40000),
+    "yumi-sgim-pb": ("--env yumi-table --learner sgim-pb", 25000),
+    "playground-chime": ("--env playground --learner chime", 25000),
+    "playground-saht": ("--env playground --learner saht", 5000),
+    "arm-im-pb": ("--env simple-arm --env-config low_dimensional --learner im-pb", 20000),
+}
+RESULT_FILES = ("evaluation.csv", "episodes.csv", "chosen_lengths.csv", "models.json")
+
+
+def run_argv(python: Path, case: str, episodes: int | None, out: Path) -> list[str]:
+    """The ``saht run`` command line of ``case`` under ``python``'s virtualenv."""
+    options, default_episodes = CASES[case]
+    return [
+        str(python.parent / "saht"),
+        "run",
+        *options.split(),
+        "--episodes",
+        str(episodes or default_episodes),
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+
+
+def identical(a: Path, b: Path) -> bool:
+    """Whether two run directories hold byte-identical result files."""
+    names = [n for n in RESULT_FILES if (a / n).exists() or (b / n).exists()]
+    return all((a / n).exists() and (b / n).exists() and filecmp.cmp(a / n, b / n, False) for n in names)
+
+
+def measure_case(case: str, pythons: dict[str, Path], episodes: int | None, repeats: int) -> dict:
+    """Interleaved runs of one case under each interpreter, each into its own run directory.
+
+    Returns:
+        ``{"results": label -> [Measured], "outs": label -> [run directory]}``.
+    """
+    scratch = scratch_dir()
+    results: dict[str, list] = {label: [] for label in pythons}
+    outs: dict[str, list[Path]] = {label: [] for label in pythons}
+    for i in range(repeats):
+        for label, python in pythons.items():
+            out = scratch / f"{case}-{label}-{i}"
+            measured = child_usage(run_argv(python, case, episodes, out))
+            results[label].append(measured)
+            outs[label].append(out)
+            print(
+                f"  {case} [{i + 1}/{repeats}] {label}: {measured.cpu:.2f} CPU-s, "
+                f"{measured.maxrss_mib:.0f} MiB",
+                file=sys.stderr,
+                flush=True,
+            )
+    return {"results": results, "outs": outs}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", default="arm-sagg-riac,arm-random-goal", help=", ".join(CASES))
+    parser.add_argument("--episodes", type=int, help="override every case's episodes")
+    add_baseline_arguments(parser)
+    args = parser.parse_args()
+    pythons = {"current": Path(sys.executable)}
+    if args.baseline:
+        pythons = {
+            "baseline": baseline_python(args.baseline, args.baseline_dir, args.baseline_venv),
+            **pythons,
+        }
+    print(
+        "| case | episodes | " + " | ".join(f"{k} CPU-s | {k} MiB" for k in pythons) + " | ratio CPU | "
+        "ratio MiB | identical |"
+    )
+    print("|---|---:|" + "---:|---:|" * len(pythons) + "---:|---:|---|")
+    for case in args.cases.split(","):
+        done = measure_case(case, pythons, args.episodes, args.repeats)
+        res, outs = done["results"], done["outs"]
+        cells = " | ".join(
+            f"{statistics.median(m.cpu for m in res[k]):.2f} | {max(m.maxrss_mib for m in res[k]):.0f}"
+            for k in pythons
+        )
+        if args.baseline:
+            cpu = ratio_summary([m.cpu for m in res["current"]], [m.cpu for m in res["baseline"]])
+            mem = ratio_summary(
+                [m.maxrss_mib for m in res["current"]], [m.maxrss_mib for m in res["baseline"]]
+            )
+            pairs = zip(outs["baseline"], outs["current"], strict=True)
+            same = "yes" if all(identical(a, b) for a, b in pairs) else "NO"
+        else:
+            cpu = mem = same = "-"
+        episodes = args.episodes or CASES[case][1]
+        print(f"| {case} | {episodes:,} | {cells} | {cpu} | {mem} | {same} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
