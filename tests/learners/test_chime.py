@@ -36,7 +36,7 @@ def test_babbles_until_the_first_model_then_uses_it(short_run):
     assert first.spec.label == "robot→wheels|heading" and first.created_episode >= 10
     choice = learner.model_choice.data
     assert len(choice) == 600 and np.all(choice[:10] == -1)  # motor babbling while H is empty
-    assert np.all(choice[first.created_episode + 1:] >= 0)
+    assert np.all(choice[first.created_episode + 1 :] >= 0)
     assert learner.transitions.before["robot"].data.shape == (len(learner.transitions), 2)
     assert learner.memory.n_points == len(learner.transitions)  # one data point per primitive
 
@@ -54,8 +54,14 @@ def test_same_seed_same_bits():
 def test_outputs_models_json_and_figures(short_run, tmp_path):
     short_run.write_outputs(tmp_path)
     data = json.loads((tmp_path / "models.json").read_text())
-    keys = {"outcome_space", "input_space", "context_space", "created_episode",
-            "disabled_episode", "competence"}
+    keys = {
+        "outcome_space",
+        "input_space",
+        "context_space",
+        "created_episode",
+        "disabled_episode",
+        "competence",
+    }
     assert data["models"] and all(keys <= set(m) for m in data["models"])
     assert data["models"][0]["context_space"] == ["heading"]
     short_run.write_figures(tmp_path)
@@ -91,8 +97,9 @@ def test_run_directory_and_report(tmp_path, capsys):
     from saht.models.report import discovery, main
 
     out = tmp_path / "run"
-    run_experiment(RunConfig(env="playground", learner="chime", episodes=60, eval_every=60,
-                             out=str(out)), progress=False)
+    run_experiment(
+        RunConfig(env="playground", learner="chime", episodes=60, eval_every=60, out=str(out)), progress=False
+    )
     assert (out / "models.json").is_file()
     assert (out / "figures" / "model_graph.png").is_file()
     found = discovery(out)
@@ -119,8 +126,13 @@ def test_discovers_robot_then_object_then_spot_models():
     objects = min(first.get(("object1", "robot"), 1e9), first.get(("object2", "robot"), 1e9))
     spots = min(first.get(("reward", "object1"), 1e9), first.get(("reward", "object2"), 1e9))
     assert robot < objects < spots < 15000
-    expected = {("robot", "wheels"), ("object1", "robot"), ("object2", "robot"),
-                ("reward", "object1"), ("reward", "object2")}
+    expected = {
+        ("robot", "wheels"),
+        ("object1", "robot"),
+        ("object2", "robot"),
+        ("reward", "object1"),
+        ("reward", "object2"),
+    }
     assert learner.hierarchy.edges() <= expected
     env = saht.make("playground")
     result = Evaluator(env, {"reward": env.test_goals()["reward"]}, seed=1).evaluate(learner)[0]

@@ -94,8 +94,9 @@ class ModelGoals:
             learner = self.learner
             record = learner.hierarchy.records[index]
             space = learner.observer.spaces[record.spec.outcome]
-            self.maps[index] = InterestMap({space.name: space}, ["random", "autonomous"],
-                                           config=learner.params.interest_config())
+            self.maps[index] = InterestMap(
+                {space.name: space}, ["random", "autonomous"], config=learner.params.interest_config()
+            )
         return self.maps[index]
 
     def select(self, rng: np.random.Generator) -> Selection:
@@ -112,8 +113,9 @@ class ModelGoals:
         index = active[min(pick, len(active) - 1)]
         self.learner.current_model = records[index]
         chosen = self.map_for(index).select(rng)
-        return ModelSelection(**{f.name: getattr(chosen, f.name)
-                                 for f in dataclasses.fields(Selection)}, model=index)
+        return ModelSelection(
+            **{f.name: getattr(chosen, f.name) for f in dataclasses.fields(Selection)}, model=index
+        )
 
     def update(self, selection: Selection, competence: float, policy_length: int) -> None:
         """Record the episode's competence in its model's map."""
@@ -162,16 +164,26 @@ class ChimeLearner(Learner):
             strategies, goal source and registered name (default: CHIME's own).
     """
 
-    def __init__(self, env: Environment, params: LearnerParams | None = None, seed: int = 0,
-                 chime: ChimeParams | None = None, strategies: list[Strategy] | None = None,
-                 goals=None, name: str = "chime") -> None:
+    def __init__(
+        self,
+        env: Environment,
+        params: LearnerParams | None = None,
+        seed: int = 0,
+        chime: ChimeParams | None = None,
+        strategies: list[Strategy] | None = None,
+        goals=None,
+        name: str = "chime",
+    ) -> None:
         self.chime = chime or ChimeParams()
         self.observer = Observer(env)
-        self.transitions = TransitionLog(self.observer.spaces, env.policy_space,
-                                         self.chime.change_threshold)
-        self.hierarchy = ModelHierarchy(self.transitions, self.observer.spaces,
-                                        self.observer.context_only, self.chime.hierarchy,
-                                        self.chime.model)
+        self.transitions = TransitionLog(self.observer.spaces, env.policy_space, self.chime.change_threshold)
+        self.hierarchy = ModelHierarchy(
+            self.transitions,
+            self.observer.spaces,
+            self.observer.context_only,
+            self.chime.hierarchy,
+            self.chime.model,
+        )
         self.planner = Planner(self.chime.planner)
         self.obstacles: dict[str, ObstacleMap] = {}
         self.model_choice = GrowingArray((), dtype=np.int16)
@@ -208,9 +220,14 @@ class ChimeLearner(Learner):
 
     def _run_closed_loop(self, strategy: PlanningExploration, sequence: FeatureSequence) -> None:
         record = sequence.info["model"]
-        executor = strategy.executor(self._act, self.observer.normalise(self._state),
-                                     self.obstacles, self.rng, self.plan_budget(),
-                                     self.params.exploration_noise)
+        executor = strategy.executor(
+            self._act,
+            self.observer.normalise(self._state),
+            self.obstacles,
+            self.rng,
+            self.plan_budget(),
+            self.params.exploration_noise,
+        )
         strategy.run(executor, record.spec.outcome, sequence.info["goal"], record)
         sequence.info["plans"] = executor.plans
 
@@ -246,21 +263,32 @@ class ChimeLearner(Learner):
         self._prefix.append(outcomes)
         self._executed.append(primitive)
         after_n = self.observer.normalise(after)
-        for space in self._monitor(self.observer.normalise(before), primitive, after_n,
-                                   self.obstacles):
+        for space in self._monitor(self.observer.normalise(before), primitive, after_n, self.obstacles):
             self.transitions.mark_failed(row, space)
         return after_n
 
-    def _monitor(self, before: dict[str, np.ndarray], primitive: np.ndarray,
-                 after: dict[str, np.ndarray], obstacles: dict[str, ObstacleMap]) -> list[str]:
+    def _monitor(
+        self,
+        before: dict[str, np.ndarray],
+        primitive: np.ndarray,
+        after: dict[str, np.ndarray],
+        obstacles: dict[str, ObstacleMap],
+    ) -> list[str]:
         good = self.chime.hierarchy.disable_threshold
         models = [r.model for r in self.hierarchy.active if r.history and r.history[-1][1] >= good]
-        return monitor_transition(models, before, self.env.policy_space.normalize(primitive),
-                                  after, obstacles, self.chime.execution,
-                                  self.chime.planner.obstacle_radius)
+        return monitor_transition(
+            models,
+            before,
+            self.env.policy_space.normalize(primitive),
+            after,
+            obstacles,
+            self.chime.execution,
+            self.chime.planner.obstacle_radius,
+        )
 
-    def after_store(self, selection: Selection, sequence: FeatureSequence,
-                    prefix_outcomes: list[Outcomes]) -> None:
+    def after_store(
+        self, selection: Selection, sequence: FeatureSequence, prefix_outcomes: list[Outcomes]
+    ) -> None:
         """Give the models the new transitions; run H's creation/adaptation/disabling round."""
         self.model_choice.append(getattr(selection, "model", -1))
         self.hierarchy.sync()
@@ -336,8 +364,9 @@ class ChimeLearner(Learner):
         """
         return self._attempt(env, subspace, goal)[0]
 
-    def _attempt(self, env: Environment, subspace: str,
-                 goal: np.ndarray) -> tuple[Outcomes, list[np.ndarray]]:
+    def _attempt(
+        self, env: Environment, subspace: str, goal: np.ndarray
+    ) -> tuple[Outcomes, list[np.ndarray]]:
         last: list[Outcomes] = [{}]
         executed: list[np.ndarray] = []
         strategy = self.planning
@@ -354,12 +383,13 @@ class ChimeLearner(Learner):
 
         digest = zlib.crc32(np.asarray(goal, dtype=float).tobytes())
         rng = np.random.default_rng([self.seed, self.episode, digest])
-        executor = strategy.executor(act, state[0], obstacles, rng, self.chime.eval_budget, 0.0,
-                                     learning=False)
+        executor = strategy.executor(
+            act, state[0], obstacles, rng, self.chime.eval_budget, 0.0, learning=False
+        )
         self._reach_in_attempt(executor, subspace, goal)
         if not executed:
             fallback = self.memory.best_policy(subspace, goal)
-            for primitive in (fallback if fallback is not None else []):
+            for primitive in fallback if fallback is not None else []:
                 act(primitive)
         return last[0], executed
 
@@ -400,8 +430,9 @@ class ChimeLearner(Learner):
         for record in self.hierarchy.records:
             status = "" if record.active else f", disabled {record.disabled_episode}"
             comp = record.history[-1][1] if record.history else float("nan")
-            lines.append(f"{record.spec.label} created {record.created_episode}{status} "
-                         f"(competence {comp:.2f})")
+            lines.append(
+                f"{record.spec.label} created {record.created_episode}{status} (competence {comp:.2f})"
+            )
         return "\n".join(lines)
 
 
@@ -410,14 +441,26 @@ def build_chime(env: Environment, params: LearnerParams, seed: int) -> Learner:
     return ChimeLearner(env, params, seed)
 
 
-CHIME_PARAMETERS = ("max_policy_length", "exploration_noise", "window", "max_points", "n_cuts",
-                    "min_width", "top_regions", "mode_probabilities", "mode3_noise")
+CHIME_PARAMETERS = (
+    "max_policy_length",
+    "exploration_noise",
+    "window",
+    "max_points",
+    "n_cuts",
+    "min_width",
+    "top_regions",
+    "mode_probabilities",
+    "mode3_noise",
+)
 
-register_learner(LearnerSpec(
-    "chime", build_chime,
-    "CHIME: models M(Ω_i → O_j) created online, per-model interest maps, planning (random "
-    "primitives + autonomous exploration with planning)",
-    defaults={"max_policy_length": 12},
-    parameters=CHIME_PARAMETERS,
-    requires=("observe",),
-))
+register_learner(
+    LearnerSpec(
+        "chime",
+        build_chime,
+        "CHIME: models M(Ω_i → O_j) created online, per-model interest maps, planning (random "
+        "primitives + autonomous exploration with planning)",
+        defaults={"max_policy_length": 12},
+        parameters=CHIME_PARAMETERS,
+        requires=("observe",),
+    )
+)

@@ -49,18 +49,35 @@ class PlanningExploration(Strategy):
         info = {"closed_loop": self, "goal": goal, "model": record}
         return FeatureSequence(np.zeros((0, learner.env.policy_space.dim)), info=info)
 
-    def executor(self, act: Callable[[np.ndarray], dict[str, np.ndarray]],
-                 state: dict[str, np.ndarray], obstacles: dict[str, ObstacleMap],
-                 rng: np.random.Generator, budget: int, noise: float,
-                 learning: bool = True) -> Executor:
+    def executor(
+        self,
+        act: Callable[[np.ndarray], dict[str, np.ndarray]],
+        state: dict[str, np.ndarray],
+        obstacles: dict[str, ObstacleMap],
+        rng: np.random.Generator,
+        budget: int,
+        noise: float,
+        learning: bool = True,
+    ) -> Executor:
         """An executor over the learner's hierarchy and planner (``learning=False``: an
         evaluation attempt, which leaves the models untouched)."""
         learner = self.learner
-        return Executor(learner.hierarchy, learner.planner, act, state, obstacles, rng, budget,
-                        noise, params=learner.chime.execution, learning=learning)
+        return Executor(
+            learner.hierarchy,
+            learner.planner,
+            act,
+            state,
+            obstacles,
+            rng,
+            budget,
+            noise,
+            params=learner.chime.execution,
+            learning=learning,
+        )
 
-    def run(self, executor: Executor, subspace: str, goal: np.ndarray,
-            record: ModelRecord | None = None) -> bool:
+    def run(
+        self, executor: Executor, subspace: str, goal: np.ndarray, record: ModelRecord | None = None
+    ) -> bool:
         """Plan l_f for ``goal`` (raw units of ``subspace``) and execute it; whether reached."""
         space = self.learner.observer.spaces[subspace]
         return executor.reach(subspace, space.normalize(goal), record)
