@@ -125,3 +125,18 @@ def test_planning_is_skipped_with_few_points():
     record = hierarchy.add(ModelSpec("robot", "wheels", ("heading",)), episode=0)
     plan = Planner().plan(record.model, np.array([0.2, 0.5]), np.array([0.8, 0.5]), rng)
     assert plan.status == "direct" and len(plan) == 1
+
+
+def test_a_primitive_is_never_run_beyond_the_budget():
+    """Setting a model's contexts can use up the budget before its own primitive (a CHIME run on
+    the YuMi table executed 13 primitives with a budget of 12 and overflowed its memory)."""
+    from types import SimpleNamespace
+
+    from saht.planning import Executor
+
+    ran = []
+    executor = Executor(None, None, lambda p: ran.append(p) or {}, {}, {}, np.random.default_rng(0), budget=2)
+    executor.used = 2
+    model = SimpleNamespace(spec=None, feature_is_primitive=True, feature_space=None)
+    assert executor._produce(model, np.zeros(2), frozenset()) is False
+    assert ran == [] and executor.used == 2

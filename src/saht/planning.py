@@ -534,6 +534,8 @@ class Executor:
         """Produce the inverse model's feature: run the primitive or reach the lower outcome."""
         spec = model.spec
         if model.feature_is_primitive:
+            if self.exhausted:  # setting the contexts may have used up the budget
+                return False
             self.run_primitive(model.feature_space.denormalize(feature))
             return True
         current = self.state[spec.feature]
