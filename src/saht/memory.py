@@ -16,7 +16,6 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from saht.plane_grid import PlaneGrid
 from saht.spaces import Box
 
 __all__ = ["GrowingArray", "NearestNeighbourIndex", "PolicyIndex", "EpisodicMemory"]
@@ -106,54 +105,15 @@ def _arange(start: int, stop: int) -> np.ndarray:
     return np.arange(start, stop)
 
 
-_GRID_FROM = 1 << 16  # fewer points before n_tree: the reference search is cheaper (measured)
-_GRID_MAX_K = 64  # larger k: the reference search
-_GRID_BUDGET = 4096  # points a grid search may look at before it hands over
-
-
-def _reference_selection(found: list, k: int, n_tree: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """The reference search's result from the grid's points, or None if it depends on tie order.
-
-    ``found`` holds (squared distance, index) of the ``k + 1`` nearest points before ``n_tree``
-    and of every point as near as those. The tree would return the ``k`` nearest before
-    ``n_tree`` (unless the ``k``-th is tied with the next: the tree's own order would decide) with
-    squared distances computed from its distances; with the buffer points (index ≥ ``n_tree``) as
-    near, the ``k`` smallest (unless tied at the ``k``-th: the selection's order would decide),
-    ordered by (squared distance, index).
-    """
-    tree = sorted(pair for pair in found if pair[1] < n_tree)
-    if tree[k - 1][0] == tree[k][0]:
-        return None
-    chosen = []
-    for s, i in tree[:k]:
-        d = math.sqrt(s)
-        chosen.append((d * d, i))
-    limit = chosen[-1][0]
-    chosen.extend(pair for pair in found if pair[1] >= n_tree and pair[0] <= limit)
-    chosen.sort()
-    if len(chosen) > k and chosen[k - 1][0] == chosen[k][0]:
-        return None
-    del chosen[k:]
-    dist = np.array([math.sqrt(d2) for d2, _ in chosen])
-    return dist, np.array([i for _, i in chosen], dtype=np.intp)
-
-
 class NearestNeighbourIndex:
     """Exact k-nearest-neighbour index over a growing set of low-dimensional points.
 
-    The reference search: points up to ``n_tree`` live in a cKDTree, newer ones in a brute-force
-    buffer; ``n_tree`` moves to the end when the buffer exceeds ``rebuild_factor·√n`` points (at
-    least ``min_buffer``, at most ``max_buffer``). That schedule, and the candidates it gives (the
-    tree's ``k`` nearest and every buffer point), define every result, ties included. The tree
-    itself is built only when a search needs it (the same points give the same tree).
-
-    Once the tree would hold 2^16 points (below that the reference search costs less), single
-    2-D queries (:meth:`query`) are answered from a :class:`~saht.plane_grid.PlaneGrid` that
-    grows with the points and is never rebuilt whole, with exactly the reference result: the
-    grid finds the ``k + 1`` nearest points before ``n_tree`` (what the tree would return, and
-    whether the ``k``-th is tied with the next) and the newer points as near as those; the rare
-    query whose result would depend on how the tree or the selection orders equal distances is
-    answered by the reference search. So the cost per query stays flat up to 10^6 points.
+    Points up to ``n_tree`` live in a cKDTree; newer ones in a brute-force buffer. ``n_tree`` moves
+    to the end when the buffer exceeds ``rebuild_factor·√n`` points (at least ``min_buffer``, at
+    most ``max_buffer``), which keeps both the amortised rebuild cost and the buffer scan small.
+    The tree is built only when a query needs it (over the same points it is the same tree, so
+    results do not depend on when), so an index that is not queried between two moves of
+    ``n_tree`` builds no tree for the first.
 
     Args:
         dim: dimension of the points.
@@ -172,10 +132,6 @@ class NearestNeighbourIndex:
         self._tree_size = 0
         self._n_tree = 0
         self._buffer_limit = min_buffer
-        self._grid: PlaneGrid | None = None
-        self._grid_usable = dim == 2
-        self._grid_queries = 0
-        self._grid_misses = 0
 
     def __len__(self) -> int:
         return len(self._points)
@@ -190,23 +146,16 @@ class NearestNeighbourIndex:
         index = self._points.append(point)
         if index + 1 - self._n_tree > self._buffer_limit:
             self._rebuild()
-        if self._grid is not None:
-            self._grid_add(index)
         return index
 
     def extend(self, points: np.ndarray) -> None:
         """Insert several points."""
-        start = len(self._points)
         self._points.extend(points)
         if len(self._points) - self._n_tree > self._buffer_limit:
             self._rebuild()
-        for index in range(start, len(self._points)):
-            if self._grid is None:
-                break
-            self._grid_add(index)
 
     def _rebuild(self) -> None:
-        """Move ``n_tree`` to the end (the reference schedule); the tree is built when needed."""
+        """Move ``n_tree`` to the end; the tree is built when a query needs it."""
         n = len(self._points)
         self._n_tree = n
         limit = int(self.rebuild_factor * math.sqrt(n))
@@ -234,29 +183,20 @@ class NearestNeighbourIndex:
         self._n_tree = int(state["n_tree"])
         self._buffer_limit = int(state["buffer_limit"])
         self._tree = None
-        self._grid = None
 
     def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points to ``q``: (Euclidean distances, indices), nearest first.
 
         Ties are broken by insertion order. Returns fewer than ``k`` when the index holds fewer
         points. The tree's squared distances (its distances squared) and the buffer's go through
-        one selection of the ``k`` smallest (see the class).
+        one selection of the ``k`` smallest.
         """
         n = self._points._n
         if k > n:
             k = n
         if k == 0:
             return np.empty(0), np.empty(0, dtype=np.intp)
-        if self._grid_usable and self._n_tree >= _GRID_FROM and k < _GRID_MAX_K and type(q) is np.ndarray:
-            found = self._grid_query(q, k)
-            if found is not None:
-                return found
-        return self._reference_query(q, k)
-
-    def _reference_query(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`query` by the reference search (tree's ``k`` nearest + the whole buffer)."""
-        n, n_tree = self._points._n, self._n_tree
+        n_tree = self._n_tree
         diff = self._points._data[n_tree:n] - q
         d2 = np.einsum("ij,ij->i", diff, diff)
         if n_tree:
@@ -270,36 +210,6 @@ class NearestNeighbourIndex:
             d2, idx = d2[keep], idx[keep]
         order = np.lexsort((idx, d2))
         return np.sqrt(d2[order]), idx[order]
-
-    # -- the grid ------------------------------------------------------------------------------
-    def _grid_add(self, index: int) -> None:
-        x, y = self._points._data[index].tolist()
-        try:
-            self._grid.add(x, y)
-        except ValueError:  # a point the grid cannot hold: the reference search from now on
-            self._grid, self._grid_usable = None, False
-        else:
-            if len(self._grid) > 4 * max(self._grid.built_size, 256):
-                self._grid = None  # laid anew at the next query, for the larger set
-
-    def _grid_query(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """:meth:`query` from the grid, or None when the reference search must answer."""
-        if self._grid is None:
-            try:
-                self._grid = PlaneGrid(self._points.data)
-            except ValueError:
-                self._grid_usable = False
-                return None
-        qx, qy = q.tolist()
-        n_tree = self._n_tree
-        self._grid_queries += 1
-        found = self._grid.search(qx, qy, k + 1, n_tree, _GRID_BUDGET)
-        result = None if found is None else _reference_selection(found, k, n_tree)
-        if result is None:
-            self._grid_misses += 1
-            if self._grid_misses > 64 and 4 * self._grid_misses > self._grid_queries:
-                self._grid, self._grid_usable = None, False  # too many ties here: stop trying
-        return result
 
     def _query_one(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`query_batch` for a single point (1-D arithmetic, less overhead)."""
