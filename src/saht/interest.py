@@ -1,4 +1,4 @@
-"""Interest maps R of SAGG-RIAC / SGIM-ACTS (SPEC §3).
+"""Interest maps R of SAGG-RIAC / SGIM-ACTS (docs/algorithms.md §3).
 
 Each outcome subspace Ω_i is partitioned by a region tree. Every region keeps, per strategy σ,
 the time-ordered competences of episodes whose goal fell in it; its interest for σ is the
@@ -26,7 +26,7 @@ __all__ = ["InterestConfig", "Region", "InterestMap", "Selection", "progress"]
 
 @dataclass(frozen=True)
 class InterestConfig:
-    """Every number of the interest map, with SPEC §3's defaults.
+    """Every number of the interest map, with docs/algorithms.md §3's defaults.
 
     Attributes:
         window: ζ, the number of latest competences per (region, strategy) that progress uses.
@@ -153,7 +153,7 @@ class InterestMap:
         strategies: strategy names.
         costs: cost of each strategy (interest is divided by it); default 1.
         available: for each subspace, the strategies that may be used on it (default: all).
-        config: the numbers of SPEC §3.
+        config: the numbers of docs/algorithms.md §3.
     """
 
     def __init__(
@@ -386,7 +386,7 @@ class InterestMap:
 
     # -- selection ---------------------------------------------------------------------------
     def select(self, rng: np.random.Generator) -> Selection:
-        """Choose (subspace, strategy, goal) with SPEC §3's three modes."""
+        """Choose (subspace, strategy, goal) with docs/algorithms.md §3's three modes."""
         p1, p2, _ = self.config.mode_probabilities
         u = rng.random()
         mode = 1 if u < p1 else (2 if u < p1 + p2 else 3)

@@ -1,6 +1,6 @@
 """Episodic memory of SGIM-SAHT: every executed policy prefix and the outcomes it reached.
 
-One data point is stored per executed prefix π_1..π_k of a complex policy (SPEC §2), with its
+One data point is stored per executed prefix π_1..π_k of a complex policy (docs/algorithms.md §2), with its
 length k. Each outcome subspace Ω_i has its own nearest-neighbour index over the (normalised)
 outcomes reached in it, so inverse look-ups ("which known policy reached nearest ω_g?") stay cheap
 as memory grows to 10^6 points: a scipy cKDTree over older points, rebuilt every few thousand

@@ -1,4 +1,4 @@
-"""CHIME's planner and the execution of plans through the model hierarchy (SPEC §5).
+"""CHIME's planner and the execution of plans through the model hierarchy (docs/algorithms.md §5).
 
 **Planner.** An RRT-like tree in a model's outcome space (normalised coordinates) rooted at the
 current state: each iteration samples the goal with probability ``goal_bias``, otherwise a point
@@ -35,7 +35,7 @@ __all__ = ["PlannerParams", "ExecutionParams", "ObstacleMap", "Plan", "Planner",
 
 @dataclass(frozen=True)
 class PlannerParams:
-    """The planner's numbers (SPEC §5; *ours* where marked).
+    """The planner's numbers (docs/algorithms.md §5; *ours* where marked).
 
     Attributes:
         goal_bias: probability of sampling the goal itself (0.2).

@@ -54,7 +54,7 @@ __all__ = [
 ]
 
 SWEEP_FORMAT_VERSION = 1
-SPEC_KEYS = (
+SWEEP_KEYS = (
     "env",
     "env_config",
     "env_params",
@@ -197,9 +197,9 @@ class SweepSpec:
         """
         if not isinstance(data, dict):
             raise ConfigError("a sweep specification must be a JSON object")
-        unknown = [k for k in data if k not in SPEC_KEYS]
+        unknown = [k for k in data if k not in SWEEP_KEYS]
         if unknown:
-            raise ConfigError(f"unknown sweep key {unknown[0]!r}; valid: {', '.join(SPEC_KEYS)}")
+            raise ConfigError(f"unknown sweep key {unknown[0]!r}; valid: {', '.join(SWEEP_KEYS)}")
         missing = [k for k in ("env", "learners", "seeds") if data.get(k) in (None, "", [])]
         if missing:
             raise ConfigError(f"the sweep needs {missing[0]!r}")
@@ -226,7 +226,7 @@ class SweepSpec:
         """The JSON form, with lists and per-name mappings (``from_dict`` reads it back)."""
         data = dataclasses.asdict(self)
         data["env"] = data.pop("envs")
-        return {key: data[key] for key in SPEC_KEYS}
+        return {key: data[key] for key in SWEEP_KEYS}
 
     def run_configs(self, out: str | Path) -> list[RunConfig]:
         """One RunConfig per run, directory ``out/runs/`` + :func:`~saht.experiment.run_name`

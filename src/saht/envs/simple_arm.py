@@ -1,4 +1,4 @@
-"""``simple-arm``: Explauto's planar arm benchmark (SPEC §7.3).
+"""``simple-arm``: Explauto's planar arm benchmark (docs/algorithms.md §7).
 
 A planar arm of n revolute joints whose link lengths form a geometric series of the given
 ratio and sum to 1. A primitive π_θ is the vector of joint angles; the outcome is the hand
@@ -8,7 +8,7 @@ state is where the hand is, which :meth:`SimpleArm.observe` reports (CHIME's pla
 
 The arm also knows its own solutions: inverse kinematics (:func:`inverse_kinematics`, damped
 least squares from the rest posture with a smoothness secondary task, within the joint limits)
-gives the policy teacher of subspace ``hand`` (SGIM-ACTS / SGIM-PB's teachers, SPEC §4).
+gives the policy teacher of subspace ``hand`` (SGIM-ACTS / SGIM-PB's teachers, docs/algorithms.md §4).
 """
 
 from __future__ import annotations
@@ -241,7 +241,7 @@ class SimpleArm(Environment):
             goals = self.forward(self.policy_space.sample(rng, self.n_test_goals))
         return {"hand": self.outcome_spaces["hand"].clip(goals)}
 
-    # ----------------------------------------------------------------- teachers (SPEC §4)
+    # ----------------------------------------------------------------- teachers (docs/algorithms.md §4)
     @property
     def teacher_subspaces(self) -> dict[str, tuple[str, ...]]:
         """A policy teacher for ``hand``; no procedural teacher (one subspace)."""

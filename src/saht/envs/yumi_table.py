@@ -1,4 +1,4 @@
-"""``yumi-table``: SGIM-PB's YuMi arm and interactive sound table, as a kinematic world (SPEC §7.1).
+"""``yumi-table``: SGIM-PB's YuMi arm and sound table as a kinematic world (docs/environments/yumi-table.md).
 
 The right arm of an ABB YuMi (real URDF kinematics and joint limits) moves its gripper tip with
 dynamic movement primitives over a table at z = 0.10 m. A primitive π_θ ∈ R^12 is a DMP goal point
@@ -94,7 +94,7 @@ def _pair(value: tuple[float, float], name: str) -> tuple[float, ...]:
 
 
 class YumiTable(Environment):
-    """The YuMi right arm over an interactive table with two objects and two sounds (SPEC §7.1).
+    """The YuMi right arm over a table with two objects and two sounds (docs/environments/yumi-table.md).
 
     Primitive space Π (``policy_space``, Box ``"dmp"``, N = 12): DMP goal ``(x, y, z)`` then shape
     weights ``w_x1..w_x3, w_y1..w_y3, w_z1..w_z3`` in ``[−weight_bound, weight_bound]``.
@@ -119,7 +119,7 @@ class YumiTable(Environment):
         sound2_max_distance: object distance giving sound2's highest pitch (m).
         tracking: ``"map"`` (fast: the precomputed DLS reach map) or ``"dls"`` (exact sequential
             damped-least-squares tracking from the current posture; milliseconds per primitive).
-        touch_scope: ``"primitive"`` (SPEC §7.1: ``touch`` is where the tip last touched during
+        touch_scope: ``"primitive"`` (``touch`` is where the tip last touched during
             the prefix's last primitive, absent if that primitive touched nothing) or
             ``"episode"`` (the last touch anywhere in the prefix).
         map_spacing: grid spacing of the reach map (m).
@@ -132,7 +132,7 @@ class YumiTable(Environment):
     """
 
     reset_every = 1
-    max_policy_length = 4  # n_max of random complex policies here (SPEC §4)
+    max_policy_length = 4  # n_max of random complex policies here (docs/algorithms.md §4)
 
     def __init__(
         self,
@@ -477,7 +477,7 @@ class YumiTable(Environment):
             }
         return {name: goals.copy() for name, goals in self._test_goals.items()}
 
-    # ----------------------------------------------------------------- teachers (SPEC §4)
+    # ----------------------------------------------------------------- teachers (docs/algorithms.md §4)
     @property
     def teacher_subspaces(self) -> dict[str, tuple[str, ...]]:
         """Subspaces for which the environment can build policy and procedural teachers."""

@@ -1,4 +1,4 @@
-"""CHIME's models: local linear regression, models M(Ω_i → O_j | C), the hierarchy H (SPEC §5)."""
+"""CHIME's models: local linear regression, models M(Ω_i → O_j | C), hierarchy H (docs/algorithms.md §5)."""
 
 from saht.models.hierarchy import HierarchyParams, ModelHierarchy, ModelRecord, default_coding
 from saht.models.model import InverseResult, Model, ModelParams, ModelSpec, quality, same_kind

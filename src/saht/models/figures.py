@@ -1,4 +1,4 @@
-"""Figures of CHIME (SPEC §8): model selection over time, the discovered model graph, and the
+"""Figures of CHIME (docs/algorithms.md §8): model selection over time, the discovered model graph, and the
 error on spot goals of several learners with bands over seeds."""
 
 from __future__ import annotations

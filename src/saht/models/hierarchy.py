@@ -1,4 +1,4 @@
-"""The model hierarchy H of CHIME: models created, adapted and disabled online (SPEC §5).
+"""The model hierarchy H of CHIME: models created, adapted and disabled online (docs/algorithms.md §5).
 
 H starts empty. Every ``creation_period`` episodes (from episode ``creation_start``) the learner
 runs a *correlation test*: it takes candidate pairs (Ω_i, O_j) with Ω_i an outcome space that
@@ -36,7 +36,7 @@ __all__ = ["HierarchyParams", "ModelRecord", "ModelHierarchy", "default_coding"]
 
 @dataclass(frozen=True)
 class HierarchyParams:
-    """The numbers of H's creation, adaptation and disabling (SPEC §5; *ours* where marked).
+    """The numbers of H's creation, adaptation and disabling (docs/algorithms.md §5; *ours* where marked).
 
     Attributes:
         creation_period: episodes between correlation tests (25).

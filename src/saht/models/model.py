@@ -1,4 +1,4 @@
-"""A CHIME model M(Ω_i → O_j | C): forward and inverse local linear models between spaces (SPEC §5).
+"""A CHIME model M(Ω_i → O_j | C): forward and inverse local linear models (docs/algorithms.md §5).
 
 A model maps an outcome space Ω_i to one lower feature space O_j: the primitive space Π (e.g.
 M(robot → wheels)) or another observable space (e.g. M(object1 → robot)), optionally given context
@@ -42,7 +42,7 @@ __all__ = ["ModelParams", "ModelSpec", "Model", "InverseResult", "quality", "sam
 
 @dataclass(frozen=True)
 class ModelParams:
-    """The numbers of a CHIME model (SPEC §5 defaults; *ours* where marked).
+    """The numbers of a CHIME model (docs/algorithms.md §5 defaults; *ours* where marked).
 
     Attributes:
         forward_neighbours: k of the forward model's local linear regression (10).

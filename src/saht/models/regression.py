@@ -1,4 +1,4 @@
-"""Local linear regression: CHIME's forward and inverse models are built from it (SPEC §5).
+"""Local linear regression: CHIME's forward and inverse models are built from it (docs/algorithms.md §5).
 
 A local linear map fitted on the k nearest data points of a query: y ≈ b + A·(z − q). Everything
 here is batched over many queries at once (numpy ``(m, k, d)`` arrays), so that a model answers

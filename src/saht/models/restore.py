@@ -1,4 +1,4 @@
-"""Checks of the states CHIME's classes load from checkpoints (SPEC §5, :mod:`saht.checkpoint`).
+"""Checks of the states CHIME's classes load from checkpoints (docs/algorithms.md §5, :mod:`saht.checkpoint`).
 
 A checkpoint holds a tree of JSON values and numpy arrays. Before a class of CHIME (the transition
 log, a model M(Ω_i → O_j) of the hierarchy H, an obstacle map...) takes a part of that tree, the

@@ -1,4 +1,4 @@
-"""Random and autonomous exploration of the policy space Π^N (SPEC §4)."""
+"""Random and autonomous exploration of the policy space Π^N (docs/algorithms.md §4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Dynamic movement primitives for the gripper tip, precomputed as one linear map (SPEC §7.1).
+"""DMPs of the gripper tip as one precomputed linear map (docs/environments/yumi-table.md).
 
 A discrete DMP in Ijspeert's form drives each tip coordinate y from its start y₀ to a goal g:
 

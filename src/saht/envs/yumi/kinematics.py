@@ -1,4 +1,4 @@
-"""Kinematics of the ABB YuMi's right arm from its URDF joint table (SPEC §7.1).
+"""Kinematics of the ABB YuMi's right arm from its URDF joint table (docs/environments/yumi-table.md).
 
 The chain is the URDF's: ``yumi_joint_1_r, 2_r, 7_r, 3_r, 4_r, 5_r, 6_r``, each a revolute joint
 about its frame's z axis, with the real joint origins (xyz, rpy) and limits. The gripper tip sits

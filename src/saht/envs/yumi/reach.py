@@ -1,4 +1,4 @@
-"""The arm's reach as a grid map: where the tip ends up when asked to go to a point (SPEC §7.1).
+"""The arm's reach as a grid map: where the tip ends up, sent to a point (docs/environments/yumi-table.md).
 
 Damped-least-squares IK within the joint limits, run once on a grid of targets covering the
 workspace above the table, gives for every node the tip position the arm actually reaches (the

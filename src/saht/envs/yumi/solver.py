@@ -1,4 +1,4 @@
-"""The ``yumi-table`` environment's own solver: the knowledge behind its teachers (SPEC §4, §7.1).
+"""The ``yumi-table``'s own solver, the knowledge behind its teachers (docs/environments/yumi-table.md).
 
 It knows the world's rules and builds, for a goal outcome, a complex policy that reaches it:
 

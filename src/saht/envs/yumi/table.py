@@ -1,4 +1,4 @@
-"""The interactive table of ``yumi-table``: contact, objects dragged by the tip, sounds (SPEC §7.1).
+"""The interactive table of ``yumi-table``: contact, objects, sounds (docs/environments/yumi-table.md).
 
 Rules (*ours*, after SGIM-PB's simulated RFID table):
 
