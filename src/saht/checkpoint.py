@@ -37,6 +37,7 @@ __all__ = [
     "content_sha256",
     "flatten",
     "unflatten",
+    "write_atomic",
 ]
 
 FORMAT_VERSION = 2
@@ -72,22 +73,30 @@ def unflatten(tree: Any, arrays: dict[str, np.ndarray]) -> Any:
     return tree
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
+def write_atomic(path: Path, write, binary: bool = False, sync_directory: bool = False) -> None:
+    """Write a file through ``write(file)`` into a temporary name, fsync it and rename it into
+    place (a failure leaves no half-written file); ``sync_directory`` also fsyncs the rename."""
+    path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
+        with open(tmp, "wb") if binary else open(tmp, "w", newline="") as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)  # a full disk leaves no half-written file behind
         raise
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
+    if sync_directory:
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+
+
+def _write_bytes(path: Path, data: bytes) -> None:
+    write_atomic(path, lambda fh: fh.write(data), binary=True, sync_directory=True)
 
 
 def content_sha256(meta: dict[str, Any]) -> str:
@@ -121,7 +130,7 @@ def save_checkpoint(
     np.savez(buffer, **{f"a{i}": a for i, a in enumerate(arrays.values())})
     payload = buffer.getvalue()
     stem = f"ckpt-{episode:09d}"
-    _write_atomic(directory / f"{stem}.npz", payload)
+    _write_bytes(directory / f"{stem}.npz", payload)
     _fault_injection(episode)
     meta = {
         "format_version": FORMAT_VERSION,
@@ -134,7 +143,7 @@ def save_checkpoint(
     meta = json.loads(json.dumps(meta))  # the form it is read back in, for the checksum
     meta["content_sha256"] = content_sha256(meta)
     path = directory / f"{stem}.json"
-    _write_atomic(path, json.dumps(meta).encode())
+    _write_bytes(path, json.dumps(meta).encode())
     for old in sorted(_checkpoints(directory))[:-keep]:
         old.unlink(missing_ok=True)
         old.with_suffix(".npz").unlink(missing_ok=True)

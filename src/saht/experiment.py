@@ -20,7 +20,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import os
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -33,7 +32,7 @@ import numpy as np
 import saht
 from saht import rundir
 from saht.callbacks import Callback, EvaluationCallback, FailureLimit, ProgressCallback
-from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
+from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint, write_atomic
 from saht.envs.checker import OutcomeBounds, bound_outcomes, call_environment, check_environment
 from saht.envs.registry import env_spec, make, resolve_config
 from saht.errors import CheckpointError, ConfigError, EnvironmentFailure, RunDirectoryError, SahtError
@@ -222,21 +221,7 @@ def write_json(path: Path, data: Any) -> None:
         json.dump(data, fh, indent=2, sort_keys=False, default=rundir.json_default)
         fh.write("\n")
 
-    _write_atomic(Path(path), dump)
-
-
-def _write_atomic(path: Path, write, binary: bool = False) -> None:
-    """Write a file through ``write(file)`` into a temporary name, then rename it into place."""
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "wb") if binary else open(tmp, "w", newline="") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written file behind
-        raise
+    write_atomic(Path(path), dump)
 
 
 def _fmt(value: float) -> str:
@@ -372,8 +357,8 @@ class LiveOutputs(Callback):
         """Write both files anew up to the learner's state (atomically), then open them to append."""
         results = self.evaluation.results
         paths = {"evaluation": self.run_dir / "evaluation.csv", "episodes": self.run_dir / "episodes.csv"}
-        _write_atomic(paths["evaluation"], lambda fh: _csv(fh, EVALUATION_COLUMNS, _evaluation_rows(results)))
-        _write_atomic(paths["episodes"], lambda fh: _csv(fh, EPISODE_COLUMNS, episode_rows(learner)))
+        write_atomic(paths["evaluation"], lambda fh: _csv(fh, EVALUATION_COLUMNS, _evaluation_rows(results)))
+        write_atomic(paths["episodes"], lambda fh: _csv(fh, EPISODE_COLUMNS, episode_rows(learner)))
         self._written = {"evaluation": len(results), "episodes": len(learner.log)}
         self._files = {key: open(path, "a", newline="") for key, path in paths.items()}  # noqa: SIM115
 
@@ -712,7 +697,7 @@ def _learn(
     config, env, learner = run.config, run.env, run.learner
     out = config.run_dir
     test_goals = call_environment(env, "test_goals()", env.test_goals)
-    _write_atomic(out / "test_goals.npz", lambda fh: save_test_goals(fh, test_goals), binary=True)
+    write_atomic(out / "test_goals.npz", lambda fh: save_test_goals(fh, test_goals), binary=True)
     eval_seed = evaluation_seed(config.seed)
     evaluation = EvaluationCallback(Evaluator(run.eval_env, test_goals, eval_seed), config.eval_every)
     clock = _Clock()
