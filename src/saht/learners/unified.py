@@ -137,7 +137,8 @@ class UnifiedLearner(ChimeLearner):
     def __init__(self, env: Environment, params: LearnerParams | None = None, seed: int = 0) -> None:
         self.procedures = ProcedureMemory(env.outcome_spaces)
         self.plan_effort_of_last_episode = 0
-        self._competence_cache: dict[tuple[int, str, str], float] = {}
+        self._competence_cache: dict[tuple[str, str], float] = {}
+        self._competence_episode = -1
         strategies: list[Strategy] = [
             RandomPrimitiveExploration(),
             AutonomousPolicyExploration(),
@@ -206,16 +207,15 @@ class UnifiedLearner(ChimeLearner):
     def strategy_competence(self, subspace: str, strategy: str) -> float:
         """Mean competence of the last ``5·window`` episodes of ``strategy`` with goals in
         ``subspace`` (NaN if there is none); cached until the next episode."""
-        key = (self.episode, subspace, strategy)
+        if self._competence_episode != self.episode:
+            self._competence_cache, self._competence_episode = {}, self.episode
+        key = (subspace, strategy)
         if key not in self._competence_cache:
             log = self.log
             mask = log.goal_subspace.data == log.subspaces.index(subspace)
             mask &= log.strategy.data == log.strategies.index(strategy)
             recent = log.competence.data[mask][-5 * self.params.window :]
-            self._competence_cache = {
-                **self._competence_cache,
-                key: float(np.mean(recent)) if len(recent) else float("nan"),
-            }
+            self._competence_cache[key] = float(np.mean(recent)) if len(recent) else float("nan")
         return self._competence_cache[key]
 
     # -- checkpoints and outputs ---------------------------------------------------------------
