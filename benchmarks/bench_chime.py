@@ -35,8 +35,9 @@ def main() -> None:
         block = time.process_time() - start
         total += block
         models = ", ".join(r.spec.label for r in learner.hierarchy.active)
-        print(f"| {stop:,} | {block:.1f} | {total:.1f} | {len(learner.transitions):,} | {models} |",
-              flush=True)
+        print(
+            f"| {stop:,} | {block:.1f} | {total:.1f} | {len(learner.transitions):,} | {models} |", flush=True
+        )
     verdict = "within" if total <= 300 else "over"
     print(f"{args.episodes:,} episodes: {total:.1f} CPU s ({verdict} the 300 s budget)")
     print(learner.models_summary())

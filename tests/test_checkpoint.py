@@ -81,8 +81,8 @@ def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
         if proc.wait() == 0:
             break
     assert kills >= 4
-    assert (run_dir / "evaluation.csv").read_bytes() == (reference / "evaluation.csv").read_bytes()
-    assert (run_dir / "episodes.csv").read_bytes() == (reference / "episodes.csv").read_bytes()
+    for name in ("evaluation.csv", "episodes.csv", "interest.json"):
+        assert (run_dir / name).read_bytes() == (reference / name).read_bytes(), name
 
 
 def test_killed_before_first_checkpoint_starts_again(tmp_path):

@@ -54,9 +54,15 @@ def learned():
     obstacles: dict[str, ObstacleMap] = {}
     model = hierarchy.active[0].model
     for before, primitive, after in states:  # remember the failed moves of the babbling
-        monitor_transition([model], observer.normalise(before),
-                           env.policy_space.normalize(primitive), observer.normalise(after),
-                           obstacles, ExecutionParams(), 0.025)
+        monitor_transition(
+            [model],
+            observer.normalise(before),
+            env.policy_space.normalize(primitive),
+            observer.normalise(after),
+            obstacles,
+            ExecutionParams(),
+            0.025,
+        )
     return hierarchy, observer, obstacles
 
 
@@ -69,8 +75,15 @@ def executor_on(env, hierarchy, observer, obstacles, budget=40):
         before = state[0]
         env.execute(primitive)
         state[0] = observer.normalise(observer(env))
-        monitor_transition([model], before, env.policy_space.normalize(primitive), state[0],
-                           obstacles, ExecutionParams(), 0.025)
+        monitor_transition(
+            [model],
+            before,
+            env.policy_space.normalize(primitive),
+            state[0],
+            obstacles,
+            ExecutionParams(),
+            0.025,
+        )
         return state[0]
 
     rng = np.random.default_rng(1)
@@ -85,8 +98,13 @@ def test_planner_reaches_a_goal_behind_the_wall_through_the_learned_model(learne
     start, goal = env.observe()["robot"], np.array([0.4, 0.05])
     assert env.segment_blocked(start, goal) and np.linalg.norm(goal - start) > 0.3
     space = observer.spaces["robot"]
-    plan = Planner().plan(hierarchy.active[0].model, space.normalize(start), space.normalize(goal),
-                          np.random.default_rng(0), obstacles["robot"])
+    plan = Planner().plan(
+        hierarchy.active[0].model,
+        space.normalize(start),
+        space.normalize(goal),
+        np.random.default_rng(0),
+        obstacles["robot"],
+    )
     assert plan.success and len(plan) >= 2  # no single step reaches it
     executor = executor_on(env, hierarchy, observer, {k: v.copy() for k, v in obstacles.items()})
     assert executor.reach("robot", space.normalize(goal))
@@ -100,11 +118,15 @@ def test_unreachable_goal_fails_cleanly(learned):
     env.reset()
     space = observer.spaces["robot"]
     inside_wall = space.normalize(np.array([0.0, 0.0]))  # no robot fits in the inner wall
-    plan = Planner().plan(hierarchy.active[0].model, space.normalize(env.observe()["robot"]),
-                          inside_wall, np.random.default_rng(0), obstacles["robot"])
+    plan = Planner().plan(
+        hierarchy.active[0].model,
+        space.normalize(env.observe()["robot"]),
+        inside_wall,
+        np.random.default_rng(0),
+        obstacles["robot"],
+    )
     assert not plan.success and plan.status in ("partial", "failed")
-    executor = executor_on(env, hierarchy, observer, {k: v.copy() for k, v in obstacles.items()},
-                           budget=25)
+    executor = executor_on(env, hierarchy, observer, {k: v.copy() for k, v in obstacles.items()}, budget=25)
     assert executor.reach("robot", inside_wall) is False
     assert executor.used <= 25
     assert executor.reach("object1", inside_wall) is False  # no model controls it: a clear no

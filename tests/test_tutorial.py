@@ -31,6 +31,8 @@ def test_the_tutorial_has_the_steps_it_promises():
         "policy_for",
         "reach",
         "saht render",
+        "saht plot --coverage",
+        "saht plot --interest",
     ):
         assert step in text, step
     for image in re.findall(r"\]\((images/[^)]+)\)", TUTORIAL.read_text()):

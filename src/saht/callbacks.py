@@ -9,11 +9,12 @@ import numpy as np
 
 from saht.errors import TooManyFailures
 from saht.evaluation import EvaluationResult, Evaluator
+from saht.interest import interest_maps
 
 if TYPE_CHECKING:
     from saht.learners.base import Learner
 
-__all__ = ["Callback", "EvaluationCallback", "FailureLimit", "ProgressCallback"]
+__all__ = ["Callback", "EvaluationCallback", "FailureLimit", "InterestSnapshots", "ProgressCallback"]
 
 
 class Callback:
@@ -67,6 +68,35 @@ class EvaluationCallback(Callback):
     def on_end(self, learner: Learner) -> None:
         """Evaluate the final state."""
         self._evaluate(learner)
+
+
+class InterestSnapshots(Callback):
+    """Records the learner's interest maps R (:func:`saht.interest.interest_maps`) every
+    ``every`` episodes and at the start and end of learning, as a run's ``interest.json``:
+    ``[{"episode": e, "maps": {label: InterestMap.snapshot()}}, ...]``."""
+
+    def __init__(self, every: int) -> None:
+        super().__init__(every)
+        self.snapshots: list[dict[str, Any]] = []
+
+    def _record(self, learner: Learner) -> None:
+        if self.snapshots and self.snapshots[-1]["episode"] == learner.episode:
+            return
+        maps = interest_maps(learner.goals)
+        snapshot = {label: interest_map.snapshot() for label, interest_map in maps.items()}
+        self.snapshots.append({"episode": learner.episode, "maps": snapshot})
+
+    def on_start(self, learner: Learner) -> None:
+        """Record the maps before learning when starting from scratch."""
+        if learner.episode == 0:
+            self._record(learner)
+
+    def _on_episode(self, learner: Learner) -> None:
+        self._record(learner)
+
+    def on_end(self, learner: Learner) -> None:
+        """Record the final maps."""
+        self._record(learner)
 
 
 class ProgressCallback(Callback):

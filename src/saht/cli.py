@@ -156,9 +156,36 @@ def build_parser() -> argparse.ArgumentParser:
     resume.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     _add_import_argument(resume)
     resume.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    plot = sub.add_parser("plot", help="plot mean error vs episodes for several runs")
+    plot = sub.add_parser(
+        "plot",
+        help="plot mean error vs episodes for several runs, or one run's coverage or interest maps",
+        formatter_class=_Formatter,
+    )
     plot.add_argument("run_dirs", nargs="+", type=Path, metavar="RUN_DIR")
     plot.add_argument("--out", type=Path, required=True, help="figure file (e.g. fig.png)")
+    kind = plot.add_mutually_exclusive_group()
+    kind.add_argument(
+        "--coverage",
+        action="store_true",
+        help="one run: the outcomes reached per subspace, coloured by episode",
+    )
+    kind.add_argument(
+        "--interest",
+        action="store_true",
+        help="one run: its interest maps' regions coloured by interest at chosen episodes",
+    )
+    plot.add_argument(
+        "--at",
+        type=_episode_list,
+        metavar="EPISODES",
+        help="with --interest: episodes to draw, e.g. 0,5000,25000 (default: four over the run)",
+    )
+    plot.add_argument(
+        "--strategy", help="with --interest: colour by this strategy's interest (default: the largest)"
+    )
+    plot.add_argument(
+        "--map", action="append", dest="maps", help="with --interest: only this map (repeatable), e.g. R"
+    )
     scale = plot.add_mutually_exclusive_group()
     scale.add_argument("--log", action="store_const", const=True, dest="log", help="logarithmic error axis")
     scale.add_argument("--linear", action="store_const", const=False, dest="log", help="linear error axis")
@@ -320,9 +347,23 @@ def _cmd_resume(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
+    from saht.exploration_plots import plot_coverage, plot_interest
     from saht.plots import plot_runs
 
-    print(plot_runs(args.run_dirs, args.out, log_scale=args.log, band=args.band))
+    one_run = "--coverage" if args.coverage else "--interest" if args.interest else None
+    if one_run is None:
+        for option in ("at", "strategy", "maps"):
+            if getattr(args, option):
+                raise ConfigError(f"--{option.rstrip('s')} goes with --interest")
+        print(plot_runs(args.run_dirs, args.out, log_scale=args.log, band=args.band))
+        return 0
+    if len(args.run_dirs) != 1:
+        raise ConfigError(f"{one_run} draws one run, got {len(args.run_dirs)}")
+    if args.coverage:
+        print(plot_coverage(args.run_dirs[0], args.out))
+        return 0
+    at = list(args.at) if args.at else None
+    print(plot_interest(args.run_dirs[0], args.out, at=at, strategy=args.strategy, maps=args.maps))
     return 0
 
 

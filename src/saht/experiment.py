@@ -31,7 +31,7 @@ import numpy as np
 
 import saht
 from saht import rundir
-from saht.callbacks import Callback, EvaluationCallback, FailureLimit, ProgressCallback
+from saht.callbacks import Callback, EvaluationCallback, FailureLimit, InterestSnapshots, ProgressCallback
 from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint, write_atomic
 from saht.envs.checker import OutcomeBounds, bound_outcomes, call_environment, check_environment
 from saht.envs.registry import env_spec, make, resolve_config
@@ -224,6 +224,12 @@ def write_json(path: Path, data: Any) -> None:
     write_atomic(Path(path), dump)
 
 
+def _compact_json(fh, data: Any) -> None:
+    """JSON without indentation (the C encoder: interest snapshots run to megabytes)."""
+    json.dump(data, fh, separators=(",", ":"))
+    fh.write("\n")
+
+
 def _fmt(value: float) -> str:
     return "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.8g}"
 
@@ -276,6 +282,18 @@ def write_chosen_lengths(path: Path, episode: int, lengths: dict[str, np.ndarray
             writer.writerows([episode, name, subspace, i, int(n)] for i, n in enumerate(values))
 
 
+def episode_columns(learner: Learner) -> tuple[str, ...]:
+    """The header of a learner's ``episodes.csv``: :data:`~saht.rundir.EPISODE_COLUMNS`, then
+    ``goal`` and one ``outcome_<subspace>`` column per outcome subspace."""
+    return (*EPISODE_COLUMNS, "goal", *(f"outcome_{name}" for name in learner.log.outcome))
+
+
+def _points(rows: np.ndarray) -> list[str]:
+    """Each row as space-separated numbers, "" where it is not defined (NaN; a goal of a
+    subspace narrower than the widest keeps only its own coordinates)."""
+    return [" ".join(f"{x:.8g}" for x in row if x == x) for row in rows.tolist()]
+
+
 def episode_rows(learner: Learner, start: int = 0, stop: int | None = None) -> list[list]:
     """The rows of episodes ``start`` to ``stop`` (default: all) of ``episodes.csv``."""
     log = learner.log
@@ -285,6 +303,10 @@ def episode_rows(learner: Learner, start: int = 0, stop: int | None = None) -> l
         *(getattr(log, name).data[start:stop].tolist() for name in EPISODE_COLUMNS[1:]),
         strict=True,
     )
+    points = [
+        _points(log.goal.data[start:stop]),
+        *(_points(r.data[start:stop]) for r in log.outcome.values()),
+    ]
     return [
         [
             episode,
@@ -295,17 +317,17 @@ def episode_rows(learner: Learner, start: int = 0, stop: int | None = None) -> l
             _fmt(comp),
             mode,
             int(failed),
+            *(column[episode - start] for column in points),
         ]
         for episode, (sub, strat, length, proc, comp, mode, failed) in enumerate(columns, start)
     ]
 
 
 def write_episodes(path: Path, learner: Learner) -> None:
-    """episodes.csv: one row per episode (goal subspace, strategy, policy length, procedure...)."""
+    """episodes.csv: one row per episode (goal subspace, strategy, policy length, procedure,
+    competence, mode, failed, the goal and the outcome reached in every subspace)."""
     with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(EPISODE_COLUMNS)
-        writer.writerows(episode_rows(learner))
+        _csv(fh, episode_columns(learner), episode_rows(learner))
 
 
 def summarise(
@@ -358,7 +380,7 @@ class LiveOutputs(Callback):
         results = self.evaluation.results
         paths = {"evaluation": self.run_dir / "evaluation.csv", "episodes": self.run_dir / "episodes.csv"}
         write_atomic(paths["evaluation"], lambda fh: _csv(fh, EVALUATION_COLUMNS, _evaluation_rows(results)))
-        write_atomic(paths["episodes"], lambda fh: _csv(fh, EPISODE_COLUMNS, episode_rows(learner)))
+        write_atomic(paths["episodes"], lambda fh: _csv(fh, episode_columns(learner), episode_rows(learner)))
         self._written = {"evaluation": len(results), "episodes": len(learner.log)}
         self._files = {key: open(path, "a", newline="") for key, path in paths.items()}  # noqa: SIM115
 
@@ -397,7 +419,8 @@ def _csv(fh, header: tuple[str, ...], rows: list[list]) -> None:
 
 class CheckpointCallback(Callback):
     """Saves the run's full state every ``every`` episodes (learner, evaluation so far, timing,
-    clipped outcomes), bound to the run by ``identity`` (see :func:`run_identity`)."""
+    clipped outcomes, interest snapshots), bound to the run by ``identity`` (see
+    :func:`run_identity`)."""
 
     def __init__(
         self,
@@ -407,6 +430,7 @@ class CheckpointCallback(Callback):
         clock: _Clock,
         identity: dict[str, Any] | None = None,
         bounds: tuple[OutcomeBounds, OutcomeBounds] | None = None,
+        interest: InterestSnapshots | None = None,
     ) -> None:
         super().__init__(every)
         self.directory = Path(run_dir) / "checkpoints"
@@ -414,16 +438,29 @@ class CheckpointCallback(Callback):
         self.clock = clock
         self.identity = identity
         self.bounds = bounds
+        self.interest = interest
 
     def _on_episode(self, learner: Learner) -> None:
-        clipped = [b.clipped for b in self.bounds] if self.bounds else [0, 0]
-        state = {
-            "learner": learner.state(),
-            "evaluation": [dataclasses.asdict(r) for r in self.evaluation.results],
-            "clock": self.clock.elapsed(),
-            "clipped": clipped,
-        }
+        state = run_state(learner, self.evaluation, self.clock.elapsed(), self.bounds, self.interest)
         save_checkpoint(self.directory, learner.episode, state, run=self.identity)
+
+
+def run_state(
+    learner: Learner,
+    evaluation: EvaluationCallback,
+    clock: tuple[float, float],
+    bounds: tuple[OutcomeBounds, OutcomeBounds] | None,
+    interest: InterestSnapshots | None,
+) -> dict[str, Any]:
+    """What a checkpoint holds: the learner's state, the evaluations so far, the CPU and wall
+    time, the clipped-outcome counts and the interest snapshots so far."""
+    return {
+        "learner": learner.state(),
+        "evaluation": [dataclasses.asdict(r) for r in evaluation.results],
+        "clock": list(clock),
+        "clipped": [b.clipped for b in bounds] if bounds else [0, 0],
+        "interest": interest.snapshots if interest is not None else [],
+    }
 
 
 class _Clock:
@@ -460,6 +497,7 @@ class _Restored:
     clock: tuple[float, float]
     clipped: list[int]
     path: Path
+    interest: list[dict[str, Any]] = field(default_factory=list)
 
 
 def run_experiment(
@@ -598,7 +636,12 @@ def _restore(run: _Run, path: Path | None) -> _Restored | None:
     if path is None:
         return None
     episode, state = load_checkpoint(path, run=run_identity(run.written))
-    if not isinstance(state, dict) or set(state) != {"learner", "evaluation", "clock", "clipped"}:
+    if not isinstance(state, dict) or set(state) - {"interest"} != {
+        "learner",
+        "evaluation",
+        "clock",
+        "clipped",
+    }:
         keys = sorted(state) if isinstance(state, dict) else type(state).__name__
         raise CheckpointError(f"checkpoint {path} holds {keys}, not a run's state")
     if episode > run.config.episodes:
@@ -622,9 +665,23 @@ def _restore(run: _Run, path: Path | None) -> _Restored | None:
         )
     names = list(call_environment(run.env, "test_goals()", run.env.test_goals))
     results = _restored_results(path, state["evaluation"], episode, run.config.eval_every, names)
-    return _Restored(
-        results, _pair(path, state["clock"], float, "clock"), _clipped(path, state["clipped"]), path
+    clock = _pair(path, state["clock"], float, "clock")
+    interest = _snapshots(path, state.get("interest", []), episode)
+    return _Restored(results, clock, _clipped(path, state["clipped"]), path, interest)
+
+
+def _snapshots(path: Path, data: Any, episode: int) -> list[dict[str, Any]]:
+    """The interest snapshots a checkpoint holds (checkpoints from before they were kept hold
+    none): a list of ``{"episode", "maps"}``, episodes increasing up to the checkpoint's."""
+    episodes = [item.get("episode") if isinstance(item, dict) else None for item in data or []]
+    ok = isinstance(data, list) and all(
+        isinstance(item, dict) and set(item) == {"episode", "maps"} and isinstance(item["maps"], dict)
+        for item in data
     )
+    ok = ok and all(isinstance(e, int) and not isinstance(e, bool) for e in episodes)
+    if not ok or episodes != sorted(set(episodes)) or any(e > episode for e in episodes):
+        raise CheckpointError(f"checkpoint {path}: its interest snapshots are malformed")
+    return list(data)
 
 
 def _restored_results(
@@ -706,10 +763,14 @@ def _learn(
         clock = _Clock(*restored.clock)
         for bounds, clipped in zip(run.bounds, restored.clipped, strict=True):
             bounds.clipped = clipped
+    interest = InterestSnapshots(config.eval_every)
+    if restored is not None:
+        interest.snapshots = list(restored.interest)
     live = LiveOutputs(out, evaluation, config.eval_every)
     minimum = min(config.episodes, FAILURE_LIMIT_MINIMUM)
     callbacks: list[Callback] = [
         evaluation,
+        interest,
         live,
         FailureLimit(config.max_failed_fraction, config.eval_every, minimum, repr(config.env)),
         *(extra_callbacks or []),
@@ -717,7 +778,9 @@ def _learn(
     if config.checkpoint_every:
         identity = run_identity(run.written)
         callbacks.append(
-            CheckpointCallback(config.checkpoint_every, out, evaluation, clock, identity, run.bounds)
+            CheckpointCallback(
+                config.checkpoint_every, out, evaluation, clock, identity, run.bounds, interest
+            )
         )
     if progress:
         bar = ProgressCallback(config.episodes, description=run_name(config), evaluation=evaluation)
@@ -730,7 +793,7 @@ def _learn(
         raise
     finally:
         live.close()
-    return _finish(run, evaluation, clock)
+    return _finish(run, evaluation, clock, interest)
 
 
 def save_final_state(
@@ -739,21 +802,18 @@ def save_final_state(
     """The learner's state at the end of the run, a checkpoint of its last episode in
     ``directory`` (``RUN_DIR/final/``, staged with the other final outputs), bound to the run like
     every checkpoint; :func:`saht.load` reads it. Nothing is written (None is returned) for a
-    learner that cannot save its state (a user's learner without ``state()``)."""
+    learner that cannot save its state (a user's learner without ``state()``). The interest
+    snapshots are not in it: ``interest.json`` holds them."""
     try:
-        learner_state = run.learner.state()
+        state = run_state(run.learner, evaluation, clock, run.bounds, None)
     except CheckpointError:
         return None
-    state = {
-        "learner": learner_state,
-        "evaluation": [dataclasses.asdict(r) for r in evaluation.results],
-        "clock": list(clock),
-        "clipped": [b.clipped for b in run.bounds],
-    }
     return save_checkpoint(directory, run.learner.episode, state, run=run_identity(run.written))
 
 
-def _finish(run: _Run, evaluation: EvaluationCallback, clock: _Clock) -> dict[str, Any]:
+def _finish(
+    run: _Run, evaluation: EvaluationCallback, clock: _Clock, interest: InterestSnapshots
+) -> dict[str, Any]:
     """Write the final outputs beside the run, then move them into place (summary.json last)."""
     from saht.plots import write_run_figures
 
@@ -773,6 +833,8 @@ def _finish(run: _Run, evaluation: EvaluationCallback, clock: _Clock) -> dict[st
     }
     summary = summarise(config, learner, evaluation.results, wall, cpu, extra)
     write_run_figures(stage, learner, evaluation.results, config.env)
+    if any(snapshot["maps"] for snapshot in interest.snapshots):
+        write_atomic(stage / "interest.json", lambda fh: _compact_json(fh, interest.snapshots))
     save_final_state(stage / FINAL_STATE, run, evaluation, (wall, cpu))
     write_json(stage / "summary.json", summary)
     (out / "error.json").unlink(missing_ok=True)

@@ -21,7 +21,7 @@ import numpy as np
 from saht.errors import ConfigError
 from saht.spaces import Box
 
-__all__ = ["InterestConfig", "Region", "InterestMap", "Selection", "progress"]
+__all__ = ["InterestConfig", "Region", "InterestMap", "Selection", "interest_maps", "progress"]
 
 
 @dataclass(frozen=True)
@@ -248,6 +248,26 @@ class InterestMap:
         values = self._interest[:n][self._available[[s for s, _ in self._leaves]]]
         return float(values.mean()) if len(values) else 0.0
 
+    def snapshot(self) -> dict[str, dict[str, list]]:
+        """The partition of R and its interests now, JSON-ready, per subspace Ω_i: the leaf
+        regions' bounds in Ω_i's own coordinates (``low``, ``high``: one row per region), their
+        numbers of goals (``goals``) and interests (``interest``: one row per region, one column
+        per strategy available on Ω_i, named in ``strategies``)."""
+        snapshot = {}
+        for i, name in enumerate(self._subspace_names):
+            space = self.spaces[name]
+            leaves = [region for s, region in self._leaves if s == i]
+            columns = [j for j, ok in enumerate(self._available_lists[i]) if ok]
+            ids = [region.leaf_id for region in leaves]
+            snapshot[name] = {
+                "strategies": [self.strategy_names[j] for j in columns],
+                "low": space.denormalize(np.array([r.low for r in leaves])).tolist(),
+                "high": space.denormalize(np.array([r.high for r in leaves])).tolist(),
+                "goals": [len(r) for r in leaves],
+                "interest": self._interest[np.ix_(ids, columns)].tolist(),
+            }
+        return snapshot
+
     # -- update ------------------------------------------------------------------------------
     def update(self, selection: Selection, competence: float, policy_length: int = 1) -> None:
         """Record an episode's competence for its goal and strategy; split the region if full."""
@@ -433,3 +453,14 @@ class InterestMap:
             goal_normalized=goal,
             mode=mode,
         )
+
+
+def interest_maps(goals: object) -> dict[str, InterestMap]:
+    """The interest maps of a learner's goal source, by label: the source itself when it is an
+    :class:`InterestMap` (label ``"R"``), the maps it lists with ``interest_maps()`` (CHIME's map
+    per model of H, ``saht``'s subspace map too), none for a source without interest (random
+    goals, motor babbling)."""
+    if isinstance(goals, InterestMap):
+        return {"R": goals}
+    listed = getattr(goals, "interest_maps", None)
+    return dict(listed()) if callable(listed) else {}

@@ -44,8 +44,9 @@ class GrowingArray:
         self._n += 1
         return self._n - 1
 
-    def append_prefix(self, rows: np.ndarray, n: int) -> int:
-        """Store one row whose first ``n`` sub-rows are ``rows`` and the rest zeros; return its index.
+    def append_prefix(self, rows: np.ndarray, n: int, fill: float = 0.0) -> int:
+        """Store one row whose first ``n`` sub-rows are ``rows`` and the rest ``fill``; return its
+        index.
 
         (A complex policy of ``n`` primitives padded to the longest length, without building the
         padded row first.)
@@ -54,7 +55,7 @@ class GrowingArray:
             self._grow(self._n + 1)
         target = self._data[self._n]
         target[:n] = rows
-        target[n:] = 0.0
+        target[n:] = fill
         self._n += 1
         return self._n - 1
 

@@ -15,7 +15,9 @@ a context the model needs (e.g. where the robot must stand to push an object) is
 same way. No space is controlled twice in one recursion. After every primitive the real state is
 observed (the ``act`` callback also judges the move, see
 :func:`saht.planning.monitor_transition`); a failed step makes the executor re-plan, with the
-obstacles learned so far.
+obstacles learned so far. The executor keeps a :class:`SubgoalChain` of every plan it followed
+(:attr:`Executor.trace`, for pictures: ``saht render`` draws the waypoints); keeping it changes
+nothing the executor computes.
 """
 
 from __future__ import annotations
@@ -29,8 +31,16 @@ from saht.models.hierarchy import ModelHierarchy, ModelRecord
 from saht.models.model import InverseResult, Model
 from saht.models.restore import check_array, check_keys
 
-__all__ = ["PlannerParams", "ExecutionParams", "ObstacleMap", "Plan", "Planner", "Executor",
-           "monitor_transition"]
+__all__ = [
+    "PlannerParams",
+    "ExecutionParams",
+    "ObstacleMap",
+    "Plan",
+    "Planner",
+    "Executor",
+    "SubgoalChain",
+    "monitor_transition",
+]
 
 
 @dataclass(frozen=True)
@@ -131,11 +141,13 @@ class ObstacleMap:
         Raises:
             KeyError, TypeError, ValueError: the state is not a set of points (named ``what``).
         """
-        points = check_array(check_keys(state, ("points",), what)["points"], f"{what}.points",
-                             (None, None), "f")
+        points = check_array(
+            check_keys(state, ("points",), what)["points"], f"{what}.points", (None, None), "f"
+        )
         if len(points) and points.shape[1] != (dim or max(points.shape[1], 1)):
-            raise ValueError(f"{what}.points: expected points of {dim or 'some'} coordinates, "
-                             f"got shape {points.shape}")
+            raise ValueError(
+                f"{what}.points: expected points of {dim or 'some'} coordinates, got shape {points.shape}"
+            )
         self._points = points.copy()
 
     def copy(self) -> ObstacleMap:
@@ -144,13 +156,13 @@ class ObstacleMap:
         other._points = self._points.copy()
         return other
 
-    def blocked(self, a: np.ndarray, b: np.ndarray,
-                discs: tuple[tuple[np.ndarray, float], ...] = ()) -> bool:
+    def blocked(self, a: np.ndarray, b: np.ndarray, discs: tuple[tuple[np.ndarray, float], ...] = ()) -> bool:
         """Whether the straight move a → b runs into an obstacle point or a disc."""
         return bool(self.blocked_many(a[None, :], b[None, :], discs)[0])
 
-    def blocked_many(self, a: np.ndarray, b: np.ndarray,
-                     discs: tuple[tuple[np.ndarray, float], ...] = ()) -> np.ndarray:
+    def blocked_many(
+        self, a: np.ndarray, b: np.ndarray, discs: tuple[tuple[np.ndarray, float], ...] = ()
+    ) -> np.ndarray:
         """For each move a[i] → b[i], whether it runs into an obstacle point or a disc.
 
         A move that only goes away from an obstacle (its closest approach is its start) is free,
@@ -176,8 +188,9 @@ class ObstacleMap:
         return hit.any(axis=1)
 
 
-def _segment_geometry(a: np.ndarray, b: np.ndarray,
-                      points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _segment_geometry(
+    a: np.ndarray, b: np.ndarray, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For segments a[i] → b[i] and points p[j]: the parameter t of the closest point of each
     segment to each point, that closest distance, and the distance from the segment's start."""
     ab = b - a
@@ -190,9 +203,15 @@ def _segment_geometry(a: np.ndarray, b: np.ndarray,
     return t, closest, start
 
 
-def monitor_transition(models, before: dict[str, np.ndarray], primitive: np.ndarray,
-                       after: dict[str, np.ndarray], obstacles: dict[str, ObstacleMap],
-                       params: ExecutionParams, radius: float) -> list[str]:
+def monitor_transition(
+    models,
+    before: dict[str, np.ndarray],
+    primitive: np.ndarray,
+    after: dict[str, np.ndarray],
+    obstacles: dict[str, ObstacleMap],
+    params: ExecutionParams,
+    radius: float,
+) -> list[str]:
     """Judge one executed primitive with every relative model whose outcome it concerns.
 
     Only primitive-level models are asked (M(robot → wheels): the learner's own body, whose
@@ -259,6 +278,39 @@ class Plan:
         return max(0, len(self.waypoints) - 1)
 
 
+@dataclass
+class SubgoalChain:
+    """The chain of subgoals the planner chose through the hierarchy H in one outcome space: one
+    plan l_f = [o_1, …, o_n] the executor followed, and which primitives it drove.
+
+    A goal's attempt gives one chain per plan: the goal's own space first (``depth`` 0), then
+    every context or lower outcome set on the way down H (the robot's position behind an object
+    before pushing it: ``depth`` 1), and again after each re-plan.
+
+    Attributes:
+        space: the outcome space Ω_i the plan is in.
+        waypoints: ``(n + 1, dim)``: where the plan started, then its subgoals o_1 … o_n in plan
+            order (the last is this level's goal when the plan reached it). Normalised in
+            :attr:`Executor.trace`; in raw units of Ω_i in ``ChimeLearner.last_plan``.
+        status: the plan's :attr:`Plan.status`.
+        depth: how many levels of H above it are being controlled (0: the goal's space).
+        first: primitives the executor had run when the plan was made.
+        last: primitives it had run when it stopped following the plan (it then re-planned or
+            returned): the plan drove primitives ``first + 1`` … ``last`` (none if equal).
+    """
+
+    space: str
+    waypoints: np.ndarray
+    status: str
+    depth: int
+    first: int
+    last: int
+
+    def drives(self, primitive: int) -> bool:
+        """Whether the plan was being followed when primitive number ``primitive`` (from 1) ran."""
+        return self.first < primitive <= self.last
+
+
 class Planner:
     """RRT-like planner in a model's outcome space (see the module docstring).
 
@@ -269,9 +321,15 @@ class Planner:
     def __init__(self, params: PlannerParams | None = None) -> None:
         self.params = params or PlannerParams()
 
-    def plan(self, model: Model, start: np.ndarray, goal: np.ndarray, rng: np.random.Generator,
-             obstacles: ObstacleMap | None = None,
-             discs: tuple[tuple[np.ndarray, float], ...] = ()) -> Plan:
+    def plan(
+        self,
+        model: Model,
+        start: np.ndarray,
+        goal: np.ndarray,
+        rng: np.random.Generator,
+        obstacles: ObstacleMap | None = None,
+        discs: tuple[tuple[np.ndarray, float], ...] = (),
+    ) -> Plan:
         """Plan from ``start`` to ``goal`` (normalised points of the model's outcome space)."""
         start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
         obstacles = obstacles or ObstacleMap(self.params.obstacle_radius)
@@ -294,8 +352,13 @@ class Planner:
             return Plan(np.vstack([start, detour, goal]), "reached")
         return self._grow(start, goal, step, free, rng)
 
-    def _detour(self, start: np.ndarray, goal: np.ndarray, step: float,
-                free: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray | None:
+    def _detour(
+        self,
+        start: np.ndarray,
+        goal: np.ndarray,
+        step: float,
+        free: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    ) -> np.ndarray | None:
         """A one-waypoint plan around a small obstacle, tried before growing a tree: waypoints
         one step from the start, turned ±30°, ±60°, ±90° from the goal direction (planar
         outcome spaces only; the first that connects both ways)."""
@@ -310,9 +373,14 @@ class Planner:
             ok[ok] = free(points[ok], np.broadcast_to(goal, (int(ok.sum()), 2)))
         return points[int(np.flatnonzero(ok)[0])].copy() if ok.any() else None
 
-    def _grow(self, start: np.ndarray, goal: np.ndarray, step: float,
-              free: Callable[[np.ndarray, np.ndarray], np.ndarray],
-              rng: np.random.Generator) -> Plan:
+    def _grow(
+        self,
+        start: np.ndarray,
+        goal: np.ndarray,
+        step: float,
+        free: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        rng: np.random.Generator,
+    ) -> Plan:
         """Grow the tree in rounds of ``batch`` samples (one vectorised check per round)."""
         p = self.params
         nodes = np.empty((p.max_iterations + 2, start.size))
@@ -360,8 +428,7 @@ class Planner:
         return nodes[chain[::-1]].copy()
 
     @staticmethod
-    def _shortcut(path: np.ndarray,
-                  free: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+    def _shortcut(path: np.ndarray, free: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
         """Skip waypoints greedily: from each one, go to the farthest one reachable directly."""
         kept, i = [0], 0
         while i < len(path) - 1:
@@ -390,6 +457,12 @@ class Executor:
             (learning episodes; 0 in evaluation).
         params: the execution's numbers.
         learning: False in evaluation: the models' caches are left untouched.
+
+    Attributes:
+        plans: every plan made, in order.
+        trace: the chain of subgoals the planner chose through H: a :class:`SubgoalChain` of
+            every plan made, in order (a record only: nothing reads it while executing).
+        used: primitives run.
     """
 
     hierarchy: ModelHierarchy
@@ -404,6 +477,7 @@ class Executor:
     learning: bool = True
     plans: list[Plan] = field(default_factory=list)
     used: int = 0
+    trace: list[SubgoalChain] = field(default_factory=list)
     _discs: dict[str, tuple[tuple[np.ndarray, float], ...]] = field(default_factory=dict)
 
     @property
@@ -425,8 +499,13 @@ class Executor:
         self.state = self.act(space.clip(primitive))
         self.used += 1
 
-    def reach(self, space: str, goal: np.ndarray, record: ModelRecord | None = None,
-              controlled: frozenset[str] = frozenset()) -> bool:
+    def reach(
+        self,
+        space: str,
+        goal: np.ndarray,
+        record: ModelRecord | None = None,
+        controlled: frozenset[str] = frozenset(),
+    ) -> bool:
         """Bring observable ``space`` to the normalised ``goal``, planning and re-planning.
 
         Args:
@@ -447,13 +526,21 @@ class Executor:
             if chosen.spec.feature in controlled:
                 return False
             used = self.used
-            plan = self.planner.plan(chosen.model, self.state[space], goal, self.rng,
-                                     self.obstacle_map(space), self._discs.get(space, ()))
+            plan = self.planner.plan(
+                chosen.model,
+                self.state[space],
+                goal,
+                self.rng,
+                self.obstacle_map(space),
+                self._discs.get(space, ()),
+            )
             self.plans.append(plan)
+            chain = SubgoalChain(space, plan.waypoints, plan.status, len(controlled), used, used)
+            self.trace.append(chain)
             if plan.status == "failed":
                 return False
-            completed = all(self._step(chosen, w, controlled | {space})
-                            for w in plan.waypoints[1:])
+            completed = all(self._step(chosen, w, controlled | {space}) for w in plan.waypoints[1:])
+            chain.last = self.used
             if completed and not plan.success:
                 break  # the tree could not get closer: stop here
             if self.used == used and len(options) == 1:
@@ -487,14 +574,14 @@ class Executor:
         """The outcome y the model must produce to bring its space to ``target`` from now."""
         return target - self.state[model.spec.outcome] if model.spec.relative else target
 
-    def _inverse(self, model: Model, target: np.ndarray,
-                 controlled: frozenset[str]) -> InverseResult | None:
+    def _inverse(self, model: Model, target: np.ndarray, controlled: frozenset[str]) -> InverseResult | None:
         """The inverse model's solution for ``target``, first setting the contexts it needs
         when they are controllable (e.g. move the robot behind the object it must push)."""
         spec = model.spec
         context = model.context_of(self.state)
         free = bool(spec.contexts) and all(
-            self.hierarchy.controllable(c, controlled | {spec.outcome}) for c in spec.contexts)
+            self.hierarchy.controllable(c, controlled | {spec.outcome}) for c in spec.contexts
+        )
         learning = self.learning
         if not free:
             return model.inverse(self._wanted(model, target), context, learning=learning)
@@ -505,8 +592,7 @@ class Executor:
             return wanted  # the current context will do
         if not self._set_contexts(model, wanted.contexts, controlled | {spec.outcome}):
             return None
-        return model.inverse(self._wanted(model, target), model.context_of(self.state),
-                             learning=learning)
+        return model.inverse(self._wanted(model, target), model.context_of(self.state), learning=learning)
 
     def _set_contexts(self, model: Model, contexts: np.ndarray, controlled: frozenset[str]) -> bool:
         """Reach the context values ``contexts`` (model coding), one context space at a time."""
@@ -514,7 +600,7 @@ class Executor:
         offset = 0
         for name, relative in zip(spec.contexts, model.relative_context, strict=True):
             dim = self.hierarchy.spaces[name].dim
-            part = contexts[offset: offset + dim]
+            part = contexts[offset : offset + dim]
             offset += dim
             origin = self.state[spec.outcome]
             target = np.clip(origin + part if relative else part, 0.0, 1.0)

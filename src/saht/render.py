@@ -6,11 +6,14 @@ closed-loop attempt) and draws one frame for the reset state and one after every
 
 - ``yumi-table``: a top view (table, play area, objects, the tip's path, the touched points, the
   sounds as bars) and a side view (x-z, the table's height) of each primitive's tip path;
-- ``playground``: the arena, the inner wall, the spots, the robot (with its heading), the objects
-  and the robot's track;
+- ``playground``: the arena, the inner wall, the spots, the robot (with its heading), the objects,
+  the robot's track and, for the closed-loop learners (``chime``, ``saht``), the plan's waypoints:
+  the chain of subgoals the planner chose through the hierarchy H (robot, object1 and object2
+  positions), numbered in plan order, as they were when each primitive ran;
 - ``simple-arm``: the arm's links in the posture of each primitive and the hand's track.
 
-The goal is drawn in every view where its subspace lives.
+The goal is drawn in every view where its subspace lives. Open-loop learners (``sgim-pb``,
+``sagg-riac``, ...) have no plan: their frames' :attr:`Frame.plan` is empty.
 """
 
 from __future__ import annotations
@@ -24,10 +27,14 @@ import numpy as np
 
 from saht.errors import ConfigError
 
-__all__ = ["Frame", "record", "render", "RENDERED"]
+__all__ = ["Frame", "record", "render", "RENDERED", "PLAN_COLOURS"]
 
 #: The registered environments :func:`render` draws.
 RENDERED = ("simple-arm", "yumi-table", "playground")
+
+#: The playground's spaces whose plan waypoints are drawn, with their colours (the objects' own;
+#: the robot's lighter than its body and track).
+PLAN_COLOURS = {"robot": "tab:cyan", "object1": "tab:green", "object2": "tab:purple"}
 
 
 @dataclass
@@ -38,11 +45,16 @@ class Frame:
         index: primitives executed.
         outcomes: the outcomes since the episode began (empty before the first primitive).
         world: environment-specific positions (see :func:`_snapshot`).
+        plan: for closed-loop learners, the chain of subgoals the planner chose through the
+            hierarchy H that drove primitive ``index`` (frame 0: the first primitive), outermost
+            first: :class:`saht.planning.SubgoalChain` s with waypoints in raw units (empty for
+            open-loop learners, or when no plan drove that primitive).
     """
 
     index: int
     outcomes: dict[str, np.ndarray]
     world: dict[str, Any] = field(default_factory=dict)
+    plan: list = field(default_factory=list)
 
 
 class _Recorder:
@@ -110,13 +122,19 @@ def record(learner, env, subspace: str, goal, seed: int = 0) -> tuple[list[Frame
 
     Returns:
         The frames (the reset state, then one per primitive) and the outcome reached (or None:
-        then, if the learner knows no policy, the reset state is the only frame).
+        then, if the learner knows no policy, the reset state is the only frame). Each frame's
+        :attr:`Frame.plan` holds the plans of a closed-loop learner's attempt (its
+        ``last_plan``) that drove that frame's primitive.
     """
     _kind(env)
     recorder = _Recorder(env)
     reached = learner.reach(subspace, goal, env=recorder, seed=seed)
     if not recorder.frames:  # no policy known: the reset state alone
         recorder.reset(seed=seed)
+    chains = list(getattr(learner, "last_plan", None) or ())  # open-loop learners have no plan
+    for frame in recorder.frames:
+        primitive = max(frame.index, 1)
+        frame.plan = sorted((c for c in chains if c.drives(primitive)), key=lambda c: c.depth)
     return recorder.frames, reached
 
 
@@ -272,6 +290,7 @@ def _draw_playground(axes, env, frames: list[Frame], i: int, subspace: str, goal
     robot, heading = world["robot"], world["heading"]
     ax.add_patch(Circle(robot, geometry.ROBOT_RADIUS, color="tab:blue"))
     ax.plot(*np.array([robot, robot + 0.1 * np.array([math.cos(heading), math.sin(heading)])]).T, "k-")
+    _draw_plan(ax, frames[i].plan)
     if subspace in ("robot", "object1", "object2"):
         _goal_marker(ax, goal)
     elif "reward" in frames[i].outcomes:
@@ -280,3 +299,33 @@ def _draw_playground(axes, env, frames: list[Frame], i: int, subspace: str, goal
     ax.set_ylim(-half - 0.05, half + 0.1)
     ax.set_aspect("equal")
     ax.tick_params(labelsize=6)
+    if any(f.plan for f in frames):  # the same legend on every frame of a planned attempt
+        ax.legend(loc="lower right", fontsize=5, framealpha=0.7, handlelength=2.5)
+
+
+def _draw_plan(ax, chains: list) -> None:
+    """The plan's waypoints: per chain of subgoals, a dashed line from where the plan started
+    through its subgoals, numbered in plan order, in the colour of the chain's space."""
+    labelled = set()
+    for chain in chains:
+        colour = PLAN_COLOURS.get(chain.space)
+        points = np.asarray(chain.waypoints, dtype=float)
+        if colour is None or points.ndim != 2 or points.shape[1] != 2:
+            continue  # heading, reward: not a position of the arena
+        label = None if chain.space in labelled else f"plan waypoints ({chain.space})"
+        labelled.add(chain.space)
+        ax.plot(points[:, 0], points[:, 1], "--", color=colour, linewidth=1, alpha=0.8, zorder=3)
+        ax.plot(
+            points[1:, 0],
+            points[1:, 1],
+            "o",
+            color=colour,
+            markersize=7,
+            markeredgecolor="white",
+            markeredgewidth=0.5,
+            zorder=4,
+            label=label,
+            linestyle="none",
+        )
+        for k, point in enumerate(points[1:], start=1):
+            ax.annotate(str(k), point, fontsize=5, color="white", ha="center", va="center", zorder=5)

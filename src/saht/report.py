@@ -334,8 +334,8 @@ def _read_episodes(run: rundir.FinishedRun) -> pd.DataFrame | None:
     path = run.path / "episodes.csv"
     if not path.is_file():
         return None
-    episodes = pd.read_csv(path, dtype={"goal_subspace": str, "strategy": str})
-    episodes = episodes[["episode", "goal_subspace", "strategy", "policy_length"]]
+    columns = ["episode", "goal_subspace", "strategy", "policy_length"]
+    episodes = pd.read_csv(path, usecols=columns, dtype={"goal_subspace": str, "strategy": str})
     return episodes.assign(env=run.env, learner=run.learner, seed=run.seed)
 
 

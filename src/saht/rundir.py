@@ -88,6 +88,7 @@ RUN_ENTRIES = (
     "episodes.csv",
     "chosen_lengths.csv",
     "models.json",
+    "interest.json",
     "summary.json",
     "error.json",
     "figures",
@@ -530,22 +531,26 @@ def _check_final(rows, summary: dict[str, Any], episodes: int, every: int) -> No
             raise RunDirectoryError(f"summary.json's final error of {name!r} is not evaluation.csv's")
 
 
-def _check_table(path: Path, header: tuple[str, ...], rows: int | None = None) -> None:
+def _check_table(path: Path, header: tuple[str, ...], rows: int | None = None, more: str = "") -> None:
     """A per-run CSV file other than evaluation.csv, if present: complete rows, its header, and
-    ``rows`` rows when given (runs from before the file existed have none)."""
+    ``rows`` rows when given (runs from before the file existed have none). ``more``: the header
+    may go on with further columns, the first named ``more`` (episodes.csv's goal and outcomes,
+    which runs from before they were recorded lack)."""
     if not path.exists():
         return
     text = read_text(path, "run file")
     if not text.endswith("\n"):
         raise RunDirectoryError(f"{path.name} ends in an incomplete row")
     lines = text[:-1].split("\n")
-    if lines[0] != ",".join(header):
+    names = next(csv.reader(lines[:1]), [])
+    extra = names[len(header) :]
+    if tuple(names[: len(header)]) != header or (extra and (not more or extra[0] != more)):
         raise RunDirectoryError(f"{path.name} does not start with the header {','.join(header)}")
     if rows is not None and len(lines) - 1 != rows:
         raise RunDirectoryError(f"{path.name} has {len(lines) - 1} rows, not {rows}")
     for i, fields in enumerate(csv.reader(lines[1:])):
-        if len(fields) != len(header):
-            raise RunDirectoryError(f"{path.name} line {i + 2} has {len(fields)} fields, not {len(header)}")
+        if len(fields) != len(names):
+            raise RunDirectoryError(f"{path.name} line {i + 2} has {len(fields)} fields, not {len(names)}")
 
 
 def read_finished_run(path: Path) -> FinishedRun:
@@ -562,7 +567,7 @@ def read_finished_run(path: Path) -> FinishedRun:
     summary = _check_summary(read_json(path / "summary.json", "run summary"), config, fingerprint)
     rows = read_evaluation_rows(path / "evaluation.csv")
     _check_final(rows, summary, config["run"]["episodes"], config["run"]["eval_every"])
-    _check_table(path / "episodes.csv", EPISODE_COLUMNS, config["run"]["episodes"])
+    _check_table(path / "episodes.csv", EPISODE_COLUMNS, config["run"]["episodes"], more="goal")
     _check_table(path / "chosen_lengths.csv", CHOSEN_LENGTH_COLUMNS)
     digest = hashlib.sha256((path / "evaluation.csv").read_bytes()).hexdigest()
     return FinishedRun(path, config, summary, rows, fingerprint, digest)

@@ -240,5 +240,5 @@ def test_sigkill_three_times_then_resume_is_byte_identical(tmp_path):
         proc = _saht(["resume", str(run_dir), "--no-progress"])
     assert done == kills and proc.returncode == 0
     assert uninterrupted.wait() == 0
-    for name in ("evaluation.csv", "episodes.csv", "models.json"):
+    for name in ("evaluation.csv", "episodes.csv", "models.json", "interest.json"):
         assert (run_dir / name).read_bytes() == (reference / name).read_bytes(), name

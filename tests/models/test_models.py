@@ -56,8 +56,7 @@ def test_local_linear_fit_is_exact_on_linear_data():
 def test_occupancy_grid_marks_neighbourhoods():
     grid = OccupancyGrid(np.zeros(2), np.ones(2), 0.01)
     grid.extend(np.array([[0.5, 0.5]]))
-    assert grid.occupied(np.array([[0.505, 0.5], [0.49, 0.51], [0.6, 0.5]])).tolist() == [
-        True, True, False]
+    assert grid.occupied(np.array([[0.505, 0.5], [0.49, 0.51], [0.6, 0.5]])).tolist() == [True, True, False]
 
 
 def test_quality_is_one_for_exact_and_near_zero_for_large_errors():

@@ -171,9 +171,18 @@ class NoGoals:
 
 
 class EpisodeLog:
-    """Per-episode records: goal subspace, strategy, policy length, procedure, competence, mode."""
+    """Per-episode records: goal subspace, strategy, policy length, procedure, competence, mode,
+    the goal ω_g and the outcomes the episode reached in each outcome subspace Ω_i.
 
-    def __init__(self, subspaces: Sequence[str], strategies: Sequence[str]) -> None:
+    Args:
+        subspaces: the outcome subspaces' names, in order.
+        strategies: the strategies' names.
+        dims: each subspace's dimension (goals and outcomes are stored only when given).
+    """
+
+    def __init__(
+        self, subspaces: Sequence[str], strategies: Sequence[str], dims: Sequence[int] | None = None
+    ) -> None:
         self.subspaces = list(subspaces)
         self.strategies = list(strategies)
         self.procedures: list[str] = []
@@ -185,6 +194,9 @@ class EpisodeLog:
         self.competence = GrowingArray(())
         self.mode = GrowingArray((), dtype=np.int8)
         self.failed = GrowingArray((), dtype=bool)
+        self.dims = dict(zip(self.subspaces, dims, strict=True)) if dims is not None else {}
+        self.goal = GrowingArray((max(self.dims.values(), default=0),))
+        self.outcome = {name: GrowingArray((dim,)) for name, dim in self.dims.items()}
         self._sub_ids = {name: i for i, name in enumerate(self.subspaces)}
         self._strat_ids = {name: i for i, name in enumerate(self.strategies)}
 
@@ -215,21 +227,35 @@ class EpisodeLog:
         return {
             "procedures": list(self.procedures),
             **{name: getattr(self, name).state() for name in self._COLUMNS},
+            "goal": self.goal.state(),
+            "outcomes": {name: rows.state() for name, rows in self.outcome.items()},
         }
 
     def load_state(self, state: dict) -> None:
-        """Restore :meth:`state`."""
+        """Restore :meth:`state` (a state saved before goals and outcomes were recorded gives
+        NaN goals and outcomes for its episodes)."""
         self.procedures = []
         self._procedure_ids = {}
         for label in state["procedures"]:
             self.procedure_id(label)
         for name in self._COLUMNS:
             getattr(self, name).load_state(state[name])
+        n = len(self)
+        self.goal.load_state(state.get("goal", np.full((n, self.goal.data.shape[1]), np.nan)))
+        outcomes = state.get("outcomes", {})
+        for name, rows in self.outcome.items():
+            rows.load_state(outcomes.get(name, np.full((n, self.dims[name]), np.nan)))
 
     def append(
-        self, selection: Selection, length: int, procedure: str | None, comp: float, failed: bool
+        self,
+        selection: Selection,
+        length: int,
+        procedure: str | None,
+        comp: float,
+        failed: bool,
+        outcomes: Outcomes | None = None,
     ) -> None:
-        """Record one episode."""
+        """Record one episode (``outcomes``: what its whole policy reached; None if it failed)."""
         self.goal_subspace.append(-1 if selection.subspace is None else self._sub_ids[selection.subspace])
         self.strategy.append(self._strat_ids[selection.strategy])
         self.policy_length.append(length)
@@ -237,6 +263,16 @@ class EpisodeLog:
         self.competence.append(comp)
         self.mode.append(selection.mode)
         self.failed.append(failed)
+        if not self.dims:
+            return
+        goal = selection.goal
+        if goal is None:
+            self.goal.append(np.nan)
+        else:
+            self.goal.append_prefix(goal, len(goal), fill=np.nan)
+        outcomes = outcomes or {}
+        for name, rows in self.outcome.items():
+            rows.append(outcomes.get(name, np.nan))
 
 
 class Learner:
@@ -275,7 +311,11 @@ class Learner:
             strategy.bind(self)
         self.memory = EpisodicMemory(env.policy_space, env.outcome_spaces, self.longest_policy())
         self.goals: GoalSource = goals(self)
-        self.log = EpisodeLog(env.subspace_names, list(self.strategies))
+        self.log = EpisodeLog(
+            env.subspace_names,
+            list(self.strategies),
+            [space.dim for space in env.outcome_spaces.values()],
+        )
         self.episode = 0
         self.failed_episodes = 0
         self.last_failure: str | None = None
@@ -319,7 +359,7 @@ class Learner:
         comp = self.competence(selection, prefix_outcomes[-1], length)
         if selection.subspace is not None:
             self.goals.update(selection, comp, length)
-        self.log.append(selection, length, self.procedure_label(sequence), comp, False)
+        self.log.append(selection, length, self.procedure_label(sequence), comp, False, prefix_outcomes[-1])
         self.episode += 1
 
     def execute(self, policy: np.ndarray) -> list[Outcomes]:

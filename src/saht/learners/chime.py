@@ -9,7 +9,9 @@ transitions, its models' contexts adapted and poor models disabled. Before any m
 learner babbles (random primitives).
 
 Evaluation (:meth:`ChimeLearner.attempt`) plans and executes closed loop on the evaluation
-environment, with the models, the planner and a copy of the learned obstacle maps.
+environment, with the models, the planner and a copy of the learned obstacle maps. The chain of
+subgoals the planner chose through H in the last attempt is kept in ``last_plan`` (for
+``saht render``; a record only, not part of the learned state).
 
 Checkpoints (:meth:`ChimeLearner.state`) save the transition log, every model record of H, the
 per-model interest maps and the obstacle maps besides the base loop's state, so that a resumed
@@ -42,6 +44,7 @@ from saht.planning import (
     ObstacleMap,
     Planner,
     PlannerParams,
+    SubgoalChain,
     monitor_transition,
 )
 from saht.strategies.base import FeatureSequence, Strategy
@@ -123,6 +126,11 @@ class ModelGoals:
         if index >= 0:
             self.map_for(index).update(selection, competence, policy_length)
 
+    def interest_maps(self) -> dict[str, InterestMap]:
+        """Every model's interest map, labelled ``"model i: outcome→feature|contexts"``."""
+        records = self.learner.hierarchy.records
+        return {f"model {i}: {records[i].spec.label}": self.maps[i] for i in sorted(self.maps)}
+
     def state(self) -> dict:
         """The interest map of every model M(Ω_i → O_j) of H that has one, with the model's
         index in H's records."""
@@ -162,6 +170,14 @@ class ChimeLearner(Learner):
         chime: CHIME's own numbers.
         strategies, goals, name: for learners built on CHIME (the unified ``saht``): their
             strategies, goal source and registered name (default: CHIME's own).
+
+    Attributes:
+        last_plan: the chain of subgoals the planner chose through the hierarchy H in the last
+            closed-loop attempt (:meth:`attempt`, ``reach``, ``policy_for``, evaluation): a
+            :class:`saht.planning.SubgoalChain` per plan followed, in order, with waypoints in
+            raw units of their outcome space; empty when the attempt planned nothing (no model
+            controls the goal's subspace, or ``saht`` recalled a policy). Not saved in
+            checkpoints; keeping it changes nothing the learner computes.
     """
 
     def __init__(
@@ -188,6 +204,7 @@ class ChimeLearner(Learner):
         self.obstacles: dict[str, ObstacleMap] = {}
         self.model_choice = GrowingArray((), dtype=np.int16)
         self.current_model: ModelRecord | None = None
+        self.last_plan: list[SubgoalChain] = []
         self._state: Outcomes = {}
         self._sandbox: Environment | None = None
         strategies = strategies or [RandomPrimitiveExploration(), PlanningExploration()]
@@ -370,6 +387,7 @@ class ChimeLearner(Learner):
         last: list[Outcomes] = [{}]
         executed: list[np.ndarray] = []
         strategy = self.planning
+        self.last_plan = []
 
         obstacles = {name: o.copy() for name, o in self.obstacles.items()}
         state = [self.observer.normalise(self.observer(env))]
@@ -387,6 +405,10 @@ class ChimeLearner(Learner):
             act, state[0], obstacles, rng, self.chime.eval_budget, 0.0, learning=False
         )
         self._reach_in_attempt(executor, subspace, goal)
+        self.last_plan = [
+            dataclasses.replace(c, waypoints=self.observer.spaces[c.space].denormalize(c.waypoints))
+            for c in executor.trace
+        ]
         if not executed:
             fallback = self.memory.best_policy(subspace, goal)
             for primitive in fallback if fallback is not None else []:

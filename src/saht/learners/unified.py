@@ -113,6 +113,10 @@ class UnifiedGoals(ModelGoals):
         length = policy_length + self.learner.plan_effort_of_last_episode
         self._map(index).update(selection, competence, length)
 
+    def interest_maps(self) -> dict[str, InterestMap]:
+        """The subspace map (label ``"subspaces"``), then every model's map."""
+        return {"subspaces": self.subspace_map, **super().interest_maps()}
+
     def state(self) -> dict:
         """The subspace map and every model's map (see :meth:`ModelGoals.state`)."""
         return {**super().state(), "subspaces": self.subspace_map.state()}

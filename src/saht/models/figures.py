@@ -87,8 +87,7 @@ def plot_model_graph(hierarchy: ModelHierarchy, path: Path) -> None:
             continue
         active = any(r.active for r in records)
         style = dict(color="C0", lw=1.6, ls="-") if active else dict(color="0.6", lw=1, ls="--")
-        ax.annotate("", xy=b, xytext=a, arrowprops=dict(arrowstyle="-|>", shrinkA=16, shrinkB=16,
-                                                        **style))
+        ax.annotate("", xy=b, xytext=a, arrowprops=dict(arrowstyle="-|>", shrinkA=16, shrinkB=16, **style))
         lines = []
         for r in records:
             text = f"ep {r.created_episode}"
@@ -97,11 +96,18 @@ def plot_model_graph(hierarchy: ModelHierarchy, path: Path) -> None:
             if not r.active:
                 text += f" (off {r.disabled_episode})"
             lines.append(text)
-        ax.text((a[0] + b[0]) / 2 + 0.01, (a[1] + b[1]) / 2, "\n".join(lines), fontsize=7,
-                color=style["color"], va="center")
+        ax.text(
+            (a[0] + b[0]) / 2 + 0.01,
+            (a[1] + b[1]) / 2,
+            "\n".join(lines),
+            fontsize=7,
+            color=style["color"],
+            va="center",
+        )
     for name, (x, y) in pos.items():
-        ax.text(x, y, name, ha="center", va="center", fontsize=9,
-                bbox=dict(boxstyle="round", fc="white", ec="k"))
+        ax.text(
+            x, y, name, ha="center", va="center", fontsize=9, bbox=dict(boxstyle="round", fc="white", ec="k")
+        )
     ax.set_xlim(0, 1)
     ax.set_ylim(-0.5, max(levels.values(), default=1) + 0.5)
     ax.axis("off")
@@ -111,8 +117,7 @@ def plot_model_graph(hierarchy: ModelHierarchy, path: Path) -> None:
     plt.close(fig)
 
 
-def plot_spot_goals(run_dirs: Sequence[Path], out: Path,
-                    test_sets: Sequence[str] = ("reward",)) -> Path:
+def plot_spot_goals(run_dirs: Sequence[Path], out: Path, test_sets: Sequence[str] = ("reward",)) -> Path:
     """Error on spot goals (test set ``reward``) vs episodes, one line per learner with a
     min–max band over seeds (paper Fig. 5), from run directories (e.g. CHIME and SAGG-RIAC)."""
     from saht.plots import plot_runs

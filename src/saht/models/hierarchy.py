@@ -104,8 +104,7 @@ class ModelRecord:
             "history": [[e, c] for e, c in self.history],
         }
 
-    STATE_KEYS = ("model", "created_episode", "disabled_episode", "history_episode",
-                  "history_competence")
+    STATE_KEYS = ("model", "created_episode", "disabled_episode", "history_episode", "history_competence")
 
     def state(self) -> dict:
         """The record of model M(Ω_i → O_j) of CHIME's hierarchy H: the model's state, its
@@ -128,11 +127,15 @@ class ModelRecord:
         self.model.load_state(state["model"], f"{what}.model")
         self.created_episode = check_int(state["created_episode"], f"{what}.created_episode")
         disabled = state["disabled_episode"]
-        self.disabled_episode = None if disabled is None else check_int(
-            disabled, f"{what}.disabled_episode", self.created_episode)
+        self.disabled_episode = (
+            None
+            if disabled is None
+            else check_int(disabled, f"{what}.disabled_episode", self.created_episode)
+        )
         episodes = check_array(state["history_episode"], f"{what}.history_episode", (None,), "iu")
-        competences = check_array(state["history_competence"], f"{what}.history_competence",
-                                  (len(episodes),), "f")
+        competences = check_array(
+            state["history_competence"], f"{what}.history_competence", (len(episodes),), "f"
+        )
         self.history = list(zip(episodes.tolist(), competences.tolist(), strict=True))
 
 
@@ -154,9 +157,14 @@ class ModelHierarchy:
         model_params: every model's numbers.
     """
 
-    def __init__(self, log: TransitionLog, spaces: dict[str, Box], context_only: tuple[str, ...],
-                 params: HierarchyParams | None = None,
-                 model_params: ModelParams | None = None) -> None:
+    def __init__(
+        self,
+        log: TransitionLog,
+        spaces: dict[str, Box],
+        context_only: tuple[str, ...],
+        params: HierarchyParams | None = None,
+        model_params: ModelParams | None = None,
+    ) -> None:
         self.log = log
         self.params = params or HierarchyParams()
         self.model_params = model_params or ModelParams()
@@ -194,8 +202,7 @@ class ModelHierarchy:
 
     def controllers(self, space: str, exclude: frozenset[str] = frozenset()) -> list[ModelRecord]:
         """Active models controlling ``space`` whose feature is not in ``exclude``, best first."""
-        found = [r for r in self.active
-                 if r.spec.outcome == space and r.spec.feature not in exclude]
+        found = [r for r in self.active if r.spec.outcome == space and r.spec.feature not in exclude]
         return sorted(found, key=lambda r: -(r.history[-1][1] if r.history else 0.0))
 
     def controllable(self, space: str, exclude: frozenset[str] = frozenset()) -> bool:
@@ -224,8 +231,9 @@ class ModelHierarchy:
         state = check_keys(state, ("records", "last_round", "tested"), "hierarchy")
         if not isinstance(state["records"], list) or not isinstance(state["tested"], list):
             raise TypeError("hierarchy: records and tested must be lists")
-        self.records = [self._restore_record(s, f"hierarchy record {i}")
-                        for i, s in enumerate(state["records"])]
+        self.records = [
+            self._restore_record(s, f"hierarchy record {i}") for i, s in enumerate(state["records"])
+        ]
         self._last_round = check_int(state["last_round"], "hierarchy.last_round", 0, len(self.log))
         self._tested = dict(self._tested_pair(entry) for entry in state["tested"])
 
@@ -296,8 +304,9 @@ class ModelHierarchy:
         an observable H can already control (a model is only useful if its feature can be
         produced: H grows from the primitives up). In a random order."""
         changed = self.log.since(start)
-        features = [self.policy_name] + [n for n in self.observables
-                                         if n not in self.context_only and self.controllable(n)]
+        features = [self.policy_name] + [
+            n for n in self.observables if n not in self.context_only and self.controllable(n)
+        ]
         pairs = []
         for outcome in self.observables:
             if outcome in self.context_only or not changed[outcome].any():
@@ -307,8 +316,11 @@ class ModelHierarchy:
                 continue
             for feature in features:
                 last = self._tested.get((outcome, feature), 0)
-                if feature != outcome and self._allowed(outcome, feature) and (
-                        count >= last * (1 + self.params.retest_growth) + 1):
+                if (
+                    feature != outcome
+                    and self._allowed(outcome, feature)
+                    and (count >= last * (1 + self.params.retest_growth) + 1)
+                ):
                     pairs.append((outcome, feature))
                     self._tested[(outcome, feature)] = count
         order = rng.permutation(len(pairs))
@@ -327,8 +339,13 @@ class ModelHierarchy:
         it would be a *detour* (object1 → object2 beside object1 → robot, object2 → robot). H
         keeps the most competent of rivals, so each space has one route down to the primitives
         (two objects may both explain the reward)."""
-        return [r for r in self.active if r.spec.outcome == outcome and r.spec.feature != feature
-                and (self.linked(r.spec.feature, feature) or self.linked(feature, r.spec.feature))]
+        return [
+            r
+            for r in self.active
+            if r.spec.outcome == outcome
+            and r.spec.feature != feature
+            and (self.linked(r.spec.feature, feature) or self.linked(feature, r.spec.feature))
+        ]
 
     def _create(self, episode: int, start: int, rng: np.random.Generator) -> list[ModelRecord]:
         """Correlation test: for each changed outcome, the best candidate that passes it, if
@@ -388,19 +405,26 @@ class ModelHierarchy:
         return self._fit(model.spec, None) if failed.any() else model
 
     def _was_disabled(self, outcome: str, feature: str) -> bool:
-        return any(r.spec.outcome == outcome and r.spec.feature == feature and not r.active
-                   for r in self.records)
+        return any(
+            r.spec.outcome == outcome and r.spec.feature == feature and not r.active for r in self.records
+        )
 
     def _best_candidate(self, outcome: str, feature: str) -> Model:
         """Fit M(outcome → feature) on recent data, adding contexts greedily (+add_gain each)."""
-        spec = ModelSpec(outcome, feature, (), default_coding(
-            self.spaces[outcome], self.spaces[feature], feature == self.policy_name))
+        spec = ModelSpec(
+            outcome,
+            feature,
+            (),
+            default_coding(self.spaces[outcome], self.spaces[feature], feature == self.policy_name),
+        )
         window = self.params.candidate_window
         model = self._fit(spec, window)
         comp = self.score(model)
         while len(model.spec.contexts) < self.params.max_contexts:
-            trials = [self._fit(model.spec.with_contexts((*model.spec.contexts, c)), window)
-                      for c in self._context_options(model.spec)]
+            trials = [
+                self._fit(model.spec.with_contexts((*model.spec.contexts, c)), window)
+                for c in self._context_options(model.spec)
+            ]
             if not trials:
                 break
             scores = [self.score(t) for t in trials]
@@ -415,8 +439,9 @@ class ModelHierarchy:
         feature's value before the transition, e.g. where the robot stands, is allowed), and
         for absolute coding the outcome's own previous value too (a reward that an object
         already on a spot holds)."""
-        return [n for n in self.observables if n not in spec.contexts
-                and (n != spec.outcome or not spec.relative)]
+        return [
+            n for n in self.observables if n not in spec.contexts and (n != spec.outcome or not spec.relative)
+        ]
 
     def _disable_redundant(self, new: ModelRecord, episode: int) -> None:
         """Disable the new model's rivals (the correlation test only creates a model that
@@ -453,10 +478,14 @@ class ModelHierarchy:
         """Every spec one context away, with the score gain it must bring."""
         changes = []
         if len(spec.contexts) < self.params.max_contexts:
-            changes += [(spec.with_contexts((*spec.contexts, c)), self.params.add_gain)
-                        for c in self._context_options(spec)]
-        changes += [(spec.with_contexts(tuple(c for c in spec.contexts if c != old)),
-                     self.params.remove_gain) for old in spec.contexts]
+            changes += [
+                (spec.with_contexts((*spec.contexts, c)), self.params.add_gain)
+                for c in self._context_options(spec)
+            ]
+        changes += [
+            (spec.with_contexts(tuple(c for c in spec.contexts if c != old)), self.params.remove_gain)
+            for old in spec.contexts
+        ]
         return changes
 
     def _try_contexts(self, record: ModelRecord, changes: list[tuple[ModelSpec, float]]) -> None:
@@ -476,6 +505,9 @@ class ModelHierarchy:
             if episode - record.created_episode < p.disable_patience:
                 continue
             recent = [c for e, c in record.history if e >= episode - p.disable_patience]
-            if recent and max(recent) < p.disable_threshold and (
-                    max(recent) - min(recent) < p.disable_progress):
+            if (
+                recent
+                and max(recent) < p.disable_threshold
+                and (max(recent) - min(recent) < p.disable_progress)
+            ):
                 record.disabled_episode = episode

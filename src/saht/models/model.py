@@ -105,8 +105,12 @@ class ModelSpec:
 
     def to_state(self) -> dict:
         """The spec as JSON values (for checkpoints)."""
-        return {"outcome": self.outcome, "feature": self.feature, "contexts": list(self.contexts),
-                "relative": self.relative}
+        return {
+            "outcome": self.outcome,
+            "feature": self.feature,
+            "contexts": list(self.contexts),
+            "relative": self.relative,
+        }
 
     @classmethod
     def from_state(cls, state: object, what: str = "model spec") -> ModelSpec:
@@ -168,8 +172,12 @@ def quality(errors: np.ndarray, spread_weight: float = 0.1, sharpness: float = 2
 
 def same_kind(a: Box, b: Box) -> bool:
     """Whether two spaces measure the same kind of thing (same bounds and labels)."""
-    return (a.dim == b.dim and a.labels == b.labels and np.array_equal(a.low, b.low)
-            and np.array_equal(a.high, b.high))
+    return (
+        a.dim == b.dim
+        and a.labels == b.labels
+        and np.array_equal(a.low, b.low)
+        and np.array_equal(a.high, b.high)
+    )
 
 
 class Model:
@@ -189,9 +197,16 @@ class Model:
             :meth:`load_state` a checkpoint into.
     """
 
-    def __init__(self, spec: ModelSpec, log: TransitionLog, spaces: dict[str, Box],
-                 params: ModelParams | None = None, window: int | None = None,
-                 null: bool = False, read_log: bool = True) -> None:
+    def __init__(
+        self,
+        spec: ModelSpec,
+        log: TransitionLog,
+        spaces: dict[str, Box],
+        params: ModelParams | None = None,
+        window: int | None = None,
+        null: bool = False,
+        read_log: bool = True,
+    ) -> None:
         self.spec = spec
         self.null = null
         self.log = log
@@ -199,8 +214,9 @@ class Model:
         self.outcome_space = spaces[spec.outcome]
         self.feature_space = spaces[spec.feature]
         self.feature_is_primitive = spec.feature == log.policy_space.name
-        self.relative_context = tuple(spec.relative and same_kind(spaces[c], self.outcome_space)
-                                      for c in spec.contexts)
+        self.relative_context = tuple(
+            spec.relative and same_kind(spaces[c], self.outcome_space) for c in spec.contexts
+        )
         self.dx = self.feature_space.dim
         self.dc = sum(spaces[c].dim for c in spec.contexts)
         self.dy = self.outcome_space.dim
@@ -213,8 +229,9 @@ class Model:
         self._support = None
         if self.dy <= 2:  # reachability in constant time for low-dimensional outcomes
             low = -1.0 if spec.relative else 0.0
-            self._support = OccupancyGrid(np.full(self.dy, low), np.ones(self.dy),
-                                          self.params.reach_tolerance / 1.5)
+            self._support = OccupancyGrid(
+                np.full(self.dy, low), np.ones(self.dy), self.params.reach_tolerance / 1.5
+            )
         self._step, self._step_next = 0.0, 1
         self._cache_n = np.zeros(0)  # fits around data points, for the inverse model
         self._cache_b = np.zeros((0, self.dy))
@@ -227,8 +244,22 @@ class Model:
             self.sync(window)
 
     # -- checkpoints -------------------------------------------------------------------------
-    STATE_KEYS = ("spec", "null", "n_log", "z", "y", "yc", "after", "event", "support", "step",
-                   "step_next", "cache", "z_scale", "y_scale")
+    STATE_KEYS = (
+        "spec",
+        "null",
+        "n_log",
+        "z",
+        "y",
+        "yc",
+        "after",
+        "event",
+        "support",
+        "step",
+        "step_next",
+        "cache",
+        "z_scale",
+        "y_scale",
+    )
     _CACHE_KEYS = ("n", "b", "a", "r", "t")
 
     def state(self) -> dict:
@@ -239,12 +270,20 @@ class Model:
         influence results) and the typical step."""
         cache = {key: getattr(self, f"_cache_{key}").copy() for key in self._CACHE_KEYS}
         return {
-            "spec": self.spec.to_state(), "null": self.null, "n_log": self._n_log,
-            "z": self._z.state(), "y": self._y.state(), "yc": self._yc.state(),
-            "after": self._after.state(), "event": self._event.state(),
+            "spec": self.spec.to_state(),
+            "null": self.null,
+            "n_log": self._n_log,
+            "z": self._z.state(),
+            "y": self._y.state(),
+            "yc": self._yc.state(),
+            "after": self._after.state(),
+            "event": self._event.state(),
             "support": None if self._support is None else self._support.state(),
-            "step": self._step, "step_next": self._step_next, "cache": cache,
-            "z_scale": self._z_scale.copy(), "y_scale": self._y_scale.copy(),
+            "step": self._step,
+            "step_next": self._step_next,
+            "cache": cache,
+            "z_scale": self._z_scale.copy(),
+            "y_scale": self._y_scale.copy(),
         }
 
     def load_state(self, state: object, what: str | None = None) -> None:
@@ -283,8 +322,7 @@ class Model:
     def _load_cache(self, state: object, what: str) -> None:
         cache = check_keys(state, self._CACHE_KEYS, what)
         m = len(check_array(cache["n"], f"{what}.n", (None,), "f"))
-        shapes = {"n": (m,), "b": (m, self.dy), "a": (m, self.dy, self.dx + self.dc), "r": (m,),
-                  "t": (m,)}
+        shapes = {"n": (m,), "b": (m, self.dy), "a": (m, self.dy, self.dx + self.dc), "r": (m,), "t": (m,)}
         for key, shape in shapes.items():
             setattr(self, f"_cache_{key}", check_array(cache[key], f"{what}.{key}", shape, "f").copy())
 
@@ -314,7 +352,7 @@ class Model:
         self._y.extend(y)
         if self._support is not None:
             self._support.extend(y)
-        self._yc.extend(np.hstack([y / self._y_scale, c / self._z_scale[self.dx:]]))
+        self._yc.extend(np.hstack([y / self._y_scale, c / self._z_scale[self.dx :]]))
         self._after.extend(self.log.after[self.spec.outcome].data[rows])
 
     def _recent(self, rows: np.ndarray, window: int) -> np.ndarray:
@@ -352,12 +390,15 @@ class Model:
         else:
             after_f = log.after[spec.feature].data[rows]
             x = after_f - log.before[spec.feature].data[rows] if spec.relative else after_f
-        c = [log.before[name].data[rows] - (before_o if rel else 0.0)
-             for name, rel in zip(spec.contexts, self.relative_context, strict=True)]
+        c = [
+            log.before[name].data[rows] - (before_o if rel else 0.0)
+            for name, rel in zip(spec.contexts, self.relative_context, strict=True)
+        ]
         return y, x, np.hstack(c) if c else np.empty((len(rows), 0))
 
-    def encode_transition(self, before: dict[str, np.ndarray], primitive: np.ndarray,
-                          after: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    def encode_transition(
+        self, before: dict[str, np.ndarray], primitive: np.ndarray, after: dict[str, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(y, z = (x, c)) of one transition given as normalised states and primitive."""
         spec = self.spec
         y = after[spec.outcome] - before[spec.outcome] if spec.relative else after[spec.outcome]
@@ -367,9 +408,13 @@ class Model:
             x = after[spec.feature] - before[spec.feature] if spec.relative else after[spec.feature]
         return y, np.concatenate([x, self.context_of(before)])
 
-    def check_move(self, before: dict[str, np.ndarray], primitive: np.ndarray,
-                   after: dict[str, np.ndarray],
-                   failure_ratio: float = 0.5) -> tuple[str | None, np.ndarray]:
+    def check_move(
+        self,
+        before: dict[str, np.ndarray],
+        primitive: np.ndarray,
+        after: dict[str, np.ndarray],
+        failure_ratio: float = 0.5,
+    ) -> tuple[str | None, np.ndarray]:
         """Judge a transition against the forward model (relative coding).
 
         Returns:
@@ -393,8 +438,10 @@ class Model:
 
     def context_of(self, state: dict[str, np.ndarray]) -> np.ndarray:
         """c for a normalised state (the model's coding of the current context)."""
-        parts = [state[name] - (state[self.spec.outcome] if rel else 0.0)
-                 for name, rel in zip(self.spec.contexts, self.relative_context, strict=True)]
+        parts = [
+            state[name] - (state[self.spec.outcome] if rel else 0.0)
+            for name, rel in zip(self.spec.contexts, self.relative_context, strict=True)
+        ]
         return np.concatenate(parts) if parts else np.empty(0)
 
     @property
@@ -412,8 +459,9 @@ class Model:
         return self._step
 
     # -- forward model -----------------------------------------------------------------------
-    def _neighbour_fits(self, z: np.ndarray, exclude_self: bool = False,
-                        radius: bool = False, residual: bool = True):
+    def _neighbour_fits(
+        self, z: np.ndarray, exclude_self: bool = False, radius: bool = False, residual: bool = True
+    ):
         """Local linear fits around scaled inputs ``z`` (and, with ``radius``, the distance to
         each one's farthest neighbour: the region where its fit can be trusted); without
         ``residual`` the fits' residuals are not computed (predictions need only the intercept)."""
@@ -452,9 +500,13 @@ class Model:
     def _grow_cache(self, n: int) -> None:
         size = max(n, 2 * len(self._cache_n), 64)
         old = len(self._cache_n)
-        for name, shape in (("_cache_n", ()), ("_cache_b", (self.dy,)),
-                            ("_cache_a", (self.dy, self.dx + self.dc)), ("_cache_r", ()),
-                            ("_cache_t", ())):
+        for name, shape in (
+            ("_cache_n", ()),
+            ("_cache_b", (self.dy,)),
+            ("_cache_a", (self.dy, self.dx + self.dc)),
+            ("_cache_r", ()),
+            ("_cache_t", ()),
+        ):
             bigger = np.zeros((size, *shape))
             bigger[:old] = getattr(self, name)
             setattr(self, name, bigger)
@@ -508,7 +560,7 @@ class Model:
         events = np.flatnonzero(self._event.data)
         if len(events) < self.params.min_points:
             return 0.0
-        return self._quality(events[-self.params.competence_samples:])
+        return self._quality(events[-self.params.competence_samples :])
 
     def _quality(self, rows: np.ndarray) -> float:
         return quality(self.errors(rows), self.params.spread_weight, self.params.sharpness)
@@ -519,7 +571,7 @@ class Model:
         if len(self) < self.params.min_points:
             return 0.0
         _, idx = self._after.query_batch(goal[None, :], 4 * self.params.local_points)
-        return self._quality(np.sort(idx[0])[-self.params.local_points:])
+        return self._quality(np.sort(idx[0])[-self.params.local_points :])
 
     # -- inverse model -----------------------------------------------------------------------
     def distance_to_data(self, y: np.ndarray) -> np.ndarray:
@@ -536,8 +588,9 @@ class Model:
             return self._support.occupied(y)
         return self.distance_to_data(y) <= self.params.reach_tolerance
 
-    def inverse(self, y_goal: np.ndarray, context: np.ndarray, free_context: bool = False,
-                learning: bool = True) -> InverseResult | None:
+    def inverse(
+        self, y_goal: np.ndarray, context: np.ndarray, free_context: bool = False, learning: bool = True
+    ) -> InverseResult | None:
         """The feature x (and, when the context is free, the context c) that yields ``y_goal``.
 
         Among the ``inverse_neighbours`` data points nearest the wanted outcome (and the current
@@ -563,20 +616,20 @@ class Model:
         if free_context or self.dc == 0:
             _, idx = self._y.query_batch(y_goal[None, :], p.inverse_neighbours)
         else:
-            query = np.concatenate([y_goal / self._y_scale, context / self._z_scale[self.dx:]])
+            query = np.concatenate([y_goal / self._y_scale, context / self._z_scale[self.dx :]])
             _, idx = self._yc.query_batch(query[None, :], p.inverse_neighbours)
         idx = idx[0]
         z0 = self._z.points[idx]  # scaled inputs: the fits' slopes are per scaled unit
         fits, trust = self._fits_at(idx, store=learning)
-        scale_x, scale_c = self._z_scale[: self.dx], self._z_scale[self.dx:]
+        scale_x, scale_c = self._z_scale[: self.dx], self._z_scale[self.dx :]
         c_now = np.broadcast_to(context / scale_c, (len(idx), self.dc))
         target = y_goal - fits.intercept  # (m, dy)
         a_x = fits.slope[:, :, : self.dx]
-        a_c = fits.slope[:, :, self.dx:]
+        a_c = fits.slope[:, :, self.dx :]
         if free_context:
             jac = fits.slope
         else:
-            target = target - np.einsum("mij,mj->mi", a_c, c_now - z0[:, self.dx:])
+            target = target - np.einsum("mij,mj->mi", a_c, c_now - z0[:, self.dx :])
             jac = a_x
         gram = np.einsum("mki,mkj->mij", jac, jac)
         gram[:, np.arange(jac.shape[2]), np.arange(jac.shape[2])] += p.inverse_damping
@@ -585,7 +638,7 @@ class Model:
         delta *= np.minimum(1.0, trust / np.maximum(size, 1e-12))[:, None]
         low = -1.0 if self.spec.relative and not self.feature_is_primitive else 0.0
         x = np.clip((z0[:, : self.dx] + delta[:, : self.dx]) * scale_x, low, 1.0) / scale_x
-        c = z0[:, self.dx:] + delta[:, self.dx:] if free_context else np.array(c_now)
+        c = z0[:, self.dx :] + delta[:, self.dx :] if free_context else np.array(c_now)
         predicted = fits(np.hstack([x, c]))
         mismatch = np.linalg.norm(predicted - y_goal, axis=1)
         score = mismatch + fits.residual

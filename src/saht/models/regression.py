@@ -36,8 +36,9 @@ class LocalFit:
         return self.intercept + np.einsum("mij,mj->mi", self.slope, z - self.centre)
 
 
-def fit_local(z_nbrs: np.ndarray, y_nbrs: np.ndarray, centre: np.ndarray,
-              ridge: float = 1e-3, residual: bool = True) -> LocalFit:
+def fit_local(
+    z_nbrs: np.ndarray, y_nbrs: np.ndarray, centre: np.ndarray, ridge: float = 1e-3, residual: bool = True
+) -> LocalFit:
     """Least-squares local linear maps, one per row of neighbours.
 
     Args:
@@ -66,7 +67,8 @@ def fit_local(z_nbrs: np.ndarray, y_nbrs: np.ndarray, centre: np.ndarray,
     return LocalFit(centre, beta[:, 0, :], beta[:, 1:, :].transpose(0, 2, 1), res)
 
 
-def predict_local(z_nbrs: np.ndarray, y_nbrs: np.ndarray, queries: np.ndarray,
-                  ridge: float = 1e-3) -> np.ndarray:
+def predict_local(
+    z_nbrs: np.ndarray, y_nbrs: np.ndarray, queries: np.ndarray, ridge: float = 1e-3
+) -> np.ndarray:
     """Local linear prediction at each query from its neighbours: ``(m, dy)``."""
     return fit_local(z_nbrs, y_nbrs, queries, ridge, residual=False).intercept

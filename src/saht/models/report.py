@@ -20,8 +20,13 @@ import numpy as np
 
 __all__ = ["EXPECTED", "discovery", "final_errors", "main"]
 
-EXPECTED = {("robot", "wheels"), ("object1", "robot"), ("object2", "robot"),
-            ("reward", "object1"), ("reward", "object2")}
+EXPECTED = {
+    ("robot", "wheels"),
+    ("object1", "robot"),
+    ("object2", "robot"),
+    ("reward", "object1"),
+    ("reward", "object2"),
+}
 """The playground's hierarchy: robot → wheels, object → robot, reward → object."""
 
 
@@ -38,8 +43,12 @@ def discovery(run_dir: Path) -> dict:
     spots = min(first.get(("reward", "object1"), never), first.get(("reward", "object2"), never))
     surviving = [m for m in models if m["disabled_episode"] is None]
     spurious = [m for m in surviving if (m["outcome_space"], m["input_space"]) not in EXPECTED]
-    return {"models": models, "in_order": robot < objects < spots < never,
-            "spurious": spurious, "first": {"robot": robot, "objects": objects, "spots": spots}}
+    return {
+        "models": models,
+        "in_order": robot < objects < spots < never,
+        "spurious": spurious,
+        "first": {"robot": robot, "objects": objects, "spots": spots},
+    }
 
 
 def _label(m: dict) -> str:
@@ -62,8 +71,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Print the discovery of each CHIME run and the error table (see the module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path, help="CHIME run directories")
-    parser.add_argument("--compare", nargs="*", type=Path, default=[],
-                        help="run directories of another learner (e.g. sagg-riac)")
+    parser.add_argument(
+        "--compare",
+        nargs="*",
+        type=Path,
+        default=[],
+        help="run directories of another learner (e.g. sagg-riac)",
+    )
     parser.add_argument("--figure", type=Path, help="draw the error on spot goals here")
     args = parser.parse_args(argv)
     for run in args.runs:
@@ -80,9 +94,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         found = discovery(run)
         ok += found["in_order"] and not found["spurious"]
         firsts.append(found["first"])
-        print(f"| {run.name} | {'; '.join(_label(m) for m in found['models'])} | "
-              f"{'yes' if found['in_order'] else 'no'} | "
-              f"{', '.join(_label(m) for m in found['spurious']) or 'none'} |")
+        print(
+            f"| {run.name} | {'; '.join(_label(m) for m in found['models'])} | "
+            f"{'yes' if found['in_order'] else 'no'} | "
+            f"{', '.join(_label(m) for m in found['spurious']) or 'none'} |"
+        )
     print(f"\nhierarchy found in order with no spurious survivor: {ok} of {len(args.runs)} runs")
     for level in ("robot", "objects", "spots"):
         episodes = [f[level] for f in firsts if np.isfinite(f[level])]
