@@ -58,6 +58,7 @@ def test_load_reproduces_the_final_evaluation_to_the_last_bit(learner, runs):
     assert {r.test_set: r.mean_error for r in run.evaluate()} == summary["final_error"]
     assert {k: f"{v:.8g}" for k, v in summary["final_error"].items()} == _final_csv(run_dir)
     # goal by goal through reach(), as the evaluation resets for each goal
+    per_goal = run.goal_errors()
     for test_set, goals in run.test_goals.items():
         space = run.eval_env.outcome_spaces[run.subspace(test_set)]
         errors = []
@@ -65,6 +66,7 @@ def test_load_reproduces_the_final_evaluation_to_the_last_bit(learner, runs):
             reached = run.reach_test_goal(test_set, i)
             errors.append(1.0 if reached is None else float(space.distance(goal, reached)))
         assert float(np.array(errors).mean()) == summary["final_error"][test_set], test_set
+        assert per_goal[test_set][:, 0].tolist() == errors, test_set
 
 
 @pytest.mark.parametrize("learner", list(RUNS))

@@ -89,6 +89,11 @@ class LoadedRun:
         for a finished run, these are its final evaluation's errors."""
         return Evaluator(self.eval_env, self.test_goals, self.eval_seed).evaluate(self.learner)
 
+    def goal_errors(self) -> dict[str, np.ndarray]:
+        """Per test set, one row per goal: (normalised error, raw error, primitives executed), as
+        the run's evaluation attempts them; their means are :meth:`evaluate`'s."""
+        return Evaluator(self.eval_env, self.test_goals, self.eval_seed).goal_errors(self.learner)
+
     def final_errors(self) -> dict[str, float]:
         """The mean errors of the run's last evaluation up to :attr:`episode`, per test set."""
         last = self.results[-1].episode

@@ -460,7 +460,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 def _add_render_parser(sub: argparse._SubParsersAction) -> None:
     """``saht render`` (see docs/tutorial.md)."""
-    render = sub.add_parser("render", help="animate a run's best policy for a goal as a GIF")
+    render = sub.add_parser(
+        "render", help="animate what a run's learner does for a goal (best policy or plan) as a GIF"
+    )
     render.add_argument("run_dir", type=Path, metavar="RUN")
     render.add_argument("--subspace", required=True, help="the goal's outcome subspace")
     render.add_argument("--goal", required=True, metavar="X,Y", help="the goal, numbers separated by commas")

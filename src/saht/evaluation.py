@@ -62,19 +62,26 @@ class Evaluator:
         """
         episode = learner.episode if episode is None else episode
         results = []
-        offset = 0
         self.lengths = {}
-        for name, goals in self.test_goals.items():
-            subspace = self.env.test_set_subspace(name)
-            attempts = [self._error(learner, subspace, g, offset + i) for i, g in enumerate(goals)]
-            errors = np.array([a[:2] for a in attempts])
-            self.lengths[name] = np.array([a[2] for a in attempts], dtype=int)
-            offset += len(goals)
+        for name, attempts in self.goal_errors(learner).items():
+            self.lengths[name] = attempts[:, 2].astype(int)
             results.append(
-                EvaluationResult(episode, name, float(errors[:, 0].mean()), float(errors[:, 1].mean()))
+                EvaluationResult(episode, name, float(attempts[:, 0].mean()), float(attempts[:, 1].mean()))
             )
         self.lengths_episode = episode
         return results
+
+    def goal_errors(self, learner) -> dict[str, np.ndarray]:
+        """Per test set, one row per test goal: (normalised error, raw error, primitives
+        executed), each goal attempted on the environment reset as :meth:`evaluate` does."""
+        errors = {}
+        offset = 0
+        for name, goals in self.test_goals.items():
+            subspace = self.env.test_set_subspace(name)
+            attempts = [self._error(learner, subspace, g, offset + i) for i, g in enumerate(goals)]
+            errors[name] = np.array(attempts, dtype=float).reshape(len(goals), 3)
+            offset += len(goals)
+        return errors
 
     def chosen_lengths(self, learner) -> dict[str, np.ndarray]:
         """Per test set, the length of the policy ``learner`` chooses now for each goal (Fig. 7).
