@@ -63,6 +63,7 @@ class Box:
         )
         self._range = high_arr - low_arr
         self._sqrt_dim = float(np.sqrt(low_arr.size))
+        self._padded: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def dim(self) -> int:
@@ -73,6 +74,14 @@ class Box:
     def range(self) -> np.ndarray:
         """Width of the box per dimension."""
         return self._range
+
+    def padded_bounds(self, slack: float) -> tuple[np.ndarray, np.ndarray]:
+        """(low − slack·range, high + slack·range): the box widened by ``slack`` of its range on
+        each side (computed once per ``slack``)."""
+        if slack not in self._padded:
+            margin = slack * self._range
+            self._padded[slack] = (self.low - margin, self.high + margin)
+        return self._padded[slack]
 
     def __repr__(self) -> str:
         return f"Box({self.name!r}, dim={self.dim})"

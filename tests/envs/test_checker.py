@@ -78,3 +78,43 @@ class Raising(LampRoom):
 def test_each_broken_part_is_named(env_class, message):
     with pytest.raises(EnvironmentFailure, match=message):
         check_environment(env_class())
+
+
+def _slow_check(env, name, value):
+    """checked_outcome with its fast path turned off: the reference it must agree with."""
+    from saht.envs import checker
+
+    original = checker._plainly_inside
+    checker._plainly_inside = lambda *args: False
+    try:
+        return checker.checked_outcome(env, name, value)
+    except EnvironmentFailure as err:
+        return str(err)
+    finally:
+        checker._plainly_inside = original
+
+
+def test_the_fast_outcome_check_agrees_with_the_full_one():
+    from saht.envs.checker import OUTCOME_TOLERANCE, checked_outcome
+
+    env = saht.make("simple-arm", "low_dimensional")
+    space = env.outcome_spaces["hand"]
+    low, high = space.padded_bounds(OUTCOME_TOLERANCE)
+    rng = np.random.default_rng(0)
+    values = [space.low - 0.2 * space.range + rng.random(2) * 1.4 * space.range for _ in range(500)]
+    values += [low, high, np.nextafter(low, -np.inf), np.nextafter(high, np.inf)]
+    values += [np.array([np.nan, 0.0]), np.array([np.inf, 0.0]), np.zeros(3), np.zeros(2, np.float32)]
+    values += [np.zeros(2, int), [0.1, 0.2], np.array([[0.1, 0.2]])]
+    outside = 0
+    for value in values:
+        try:
+            fast = checked_outcome(env, "hand", value)
+        except EnvironmentFailure as err:
+            fast = str(err)
+            outside += 1
+        slow = _slow_check(env, "hand", value)
+        if isinstance(slow, str):
+            assert fast == slow
+        else:
+            assert np.array_equal(fast, slow) and fast.dtype == slow.dtype
+    assert 50 < outside < 450

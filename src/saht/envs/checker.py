@@ -74,6 +74,8 @@ def checked_outcome(env: Environment, name: str, value: object, check_box: bool 
         EnvironmentFailure: naming the subspace and what is wrong with the outcome.
     """
     space = env.outcome_spaces.get(name)
+    if _plainly_inside(env, space, value, check_box):
+        return value  # what the checks below return for it, without their cost
     if space is None:
         known = ", ".join(env.outcome_spaces)
         raise EnvironmentFailure(f"execute() returned unknown outcome subspace {name!r}; known: {known}")
@@ -99,6 +101,21 @@ def checked_outcome(env: Environment, name: str, value: object, check_box: bool 
         bounds.clipped += 1
         arr = np.clip(arr, space.low, space.high)
     return arr
+
+
+def _plainly_inside(env: Environment, space: Box | None, value: object, check_box: bool) -> bool:
+    """Whether ``value`` is a float64 point of ``space`` inside its box up to
+    :data:`OUTCOME_TOLERANCE` with nothing to clip: the common case, decided with two
+    comparisons (False for NaN and infinities, which fail them)."""
+    if not check_box or space is None or type(value) is not np.ndarray or value.dtype != np.float64:
+        return False
+    if value.shape != (space.dim,):
+        return False
+    bounds = _bounds(env)
+    if bounds is not None and bounds.mode == "clip":
+        return False
+    low, high = space.padded_bounds(OUTCOME_TOLERANCE)
+    return bool((value >= low).all() and (value <= high).all())
 
 
 def validate_outcomes(env: Environment, outcomes: object, check_box: bool = True) -> Outcomes:
