@@ -631,17 +631,16 @@ def _build(config: RunConfig, written: dict[str, Any] | None) -> _Run:
     return _Run(config, written, env, eval_env, learner, bounds)
 
 
+#: What every checkpoint holds (besides ``interest``, which checkpoints from before it lack).
+_STATE_KEYS = {"learner", "evaluation", "clock", "clipped"}
+
+
 def _restore(run: _Run, path: Path | None) -> _Restored | None:
     """Load the checkpoint at ``path`` (if any) into the run's learner, checking every field."""
     if path is None:
         return None
     episode, state = load_checkpoint(path, run=run_identity(run.written))
-    if not isinstance(state, dict) or set(state) - {"interest"} != {
-        "learner",
-        "evaluation",
-        "clock",
-        "clipped",
-    }:
+    if not isinstance(state, dict) or set(state) - {"interest"} != _STATE_KEYS:
         keys = sorted(state) if isinstance(state, dict) else type(state).__name__
         raise CheckpointError(f"checkpoint {path} holds {keys}, not a run's state")
     if episode > run.config.episodes:
