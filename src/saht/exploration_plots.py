@@ -27,7 +27,7 @@ from matplotlib.patches import Rectangle
 
 from saht import rundir
 from saht.errors import ConfigError, SahtError
-from saht.plots import _figure_path
+from saht.plots import figure_path, save_figure
 
 __all__ = ["plot_coverage", "plot_interest", "read_coverage", "read_interest", "MAX_POINTS"]
 
@@ -100,17 +100,6 @@ def _grid(n: int, cols: int, size=(3.6, 3.2)) -> tuple[plt.Figure, np.ndarray]:
     return fig, axes
 
 
-def _save(fig: plt.Figure, out: Path) -> Path:
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=110, bbox_inches="tight")
-    except OSError as err:
-        raise rundir.system_error(err, "write the figure") from None
-    finally:
-        plt.close(fig)
-    return out
-
-
 def _title(run: rundir.FinishedRun) -> str:
     return f"{run.env}, {run.learner}, seed {run.seed}"
 
@@ -119,7 +108,7 @@ def plot_coverage(run_dir: Path, out: Path) -> Path:
     """The outcomes reached per subspace over the run: a scatter coloured by episode (2-D
     subspaces, or the first two coordinates), or outcome against episode (1-D), with the test
     goals as black crosses; subspaces never reached are named in the title."""
-    out = _figure_path(out)
+    out = figure_path(out)
     run = _finished(run_dir)
     coverage = read_coverage(run_dir)
     goals = _test_goals(run_dir)
@@ -153,7 +142,7 @@ def plot_coverage(run_dir: Path, out: Path) -> Path:
     suffix = f" (never reached: {', '.join(never)})" if never else ""
     fig.suptitle(f"outcomes reached, coloured by episode: {_title(run)}{suffix}", fontsize=10)
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=axes.ravel().tolist(), label="episode")
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def read_interest(run_dir: Path) -> list[dict]:
@@ -247,7 +236,7 @@ def plot_interest(
     Raises:
         ConfigError: no interest map, an episode without a snapshot, an unknown map label.
     """
-    out = _figure_path(out)
+    out = figure_path(out)
     run = _finished(run_dir)
     recorded = read_interest(run_dir)
     snapshots = _chosen(recorded, at)
@@ -274,4 +263,4 @@ def plot_interest(
         fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="magma"), ax=axes[r].tolist(), pad=0.01)
     what = f"interest of {strategy!r}" if strategy else "interest (largest over strategies)"
     fig.suptitle(f"interest map regions, coloured by {what}: {_title(run)}", fontsize=9)
-    return _save(fig, out)
+    return save_figure(fig, out)

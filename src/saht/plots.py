@@ -26,6 +26,8 @@ __all__ = [
     "write_run_figures",
     "plot_runs",
     "read_evaluation",
+    "figure_path",
+    "save_figure",
     "plot_strategy_choice",
     "plot_policy_lengths",
     "plot_procedure_matrix",
@@ -315,7 +317,7 @@ def spans_decades(values: np.ndarray) -> bool:
 FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff")
 
 
-def _figure_path(out: Path) -> Path:
+def figure_path(out: Path) -> Path:
     """``out``, if matplotlib can write its format (named by its suffix)."""
     out = Path(out)
     formats = [f for f in FIGURE_FORMATS if f in FigureCanvasBase.get_supported_filetypes()]
@@ -347,7 +349,7 @@ def plot_runs(
         ConfigError: a run cannot be plotted, runs of one setup were evaluated at different
             episodes, the band or the format is unknown (nothing is written).
     """
-    out = _figure_path(out)
+    out = figure_path(out)
     if band not in BANDS:
         raise ConfigError(f"--band must be one of {', '.join(BANDS)}, got {band!r}")
     groups = group_runs(_finished_runs(run_dirs))
@@ -397,9 +399,15 @@ def plot_runs(
         title=BANDS[band],
         title_fontsize=7,
     )
+    return save_figure(fig, out, dpi=120)
+
+
+def save_figure(fig: plt.Figure, out: Path, dpi: int = 110) -> Path:
+    """Write ``fig`` to ``out`` (its directories made) and close it; an operating-system error
+    (a full disk, no permission) becomes one line."""
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=120, bbox_inches="tight")
+        fig.savefig(out, dpi=dpi, bbox_inches="tight")
     except OSError as err:
         raise rundir.system_error(err, "write the figure") from None
     finally:
