@@ -12,6 +12,7 @@ current / baseline ratios and whether the run's result files are byte-identical.
 from __future__ import annotations
 
 import argparse
+import csv
 import filecmp
 import statistics
 import sys
@@ -46,9 +47,25 @@ def run_argv(python: Path, case: str, episodes: int | None, out: Path) -> list[s
 
 
 def identical(a: Path, b: Path) -> bool:
-    """Whether two run directories hold byte-identical result files."""
+    """Whether two run directories hold byte-identical result files (``episodes.csv``: on the
+    columns both have, since runs of newer versions also record goals and outcomes)."""
     names = [n for n in RESULT_FILES if (a / n).exists() or (b / n).exists()]
-    return all((a / n).exists() and (b / n).exists() and filecmp.cmp(a / n, b / n, False) for n in names)
+    if not all((a / n).exists() and (b / n).exists() for n in names):
+        return False
+    return all(
+        _same_columns(a / n, b / n) if n == "episodes.csv" else filecmp.cmp(a / n, b / n, False)
+        for n in names
+    )
+
+
+def _same_columns(a: Path, b: Path) -> bool:
+    """Two CSV files equal on the leading columns they share (one header a prefix of the other)."""
+    with open(a, newline="") as fa, open(b, newline="") as fb:
+        rows_a, rows_b = list(csv.reader(fa)), list(csv.reader(fb))
+    width = min(len(rows_a[0]), len(rows_b[0])) if rows_a and rows_b else 0
+    if len(rows_a) != len(rows_b):
+        return False
+    return all(x[:width] == y[:width] for x, y in zip(rows_a, rows_b, strict=True))
 
 
 def measure_case(case: str, pythons: dict[str, Path], episodes: int | None, repeats: int) -> dict:
