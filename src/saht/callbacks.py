@@ -1,4 +1,4 @@
-"""Run-time concerns as callbacks of the episode loop (STYLE 6): evaluation, progress, the limit
+"""Run-time concerns as callbacks of the episode loop: evaluation, progress, the limit
 on failed episodes."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Runs: a typed run configuration, the run directory and what a run writes (STYLE 10-11).
+"""Runs: a typed run configuration, the run directory and what a run writes.
 
 A run directory holds ``config.json`` (everything needed to rerun), ``test_goals.npz``,
 ``evaluation.csv`` (``episode, subspace, mean_error, mean_raw_error``), ``episodes.csv`` (one row
@@ -165,7 +165,7 @@ class RunConfig:
 
 
 def run_name(config: RunConfig) -> str:
-    """``ENV__LEARNER__SEED`` (STYLE 11) when every environment and learner parameter is at its
+    """``ENV__LEARNER__SEED`` when every environment and learner parameter is at its
     default, else ``ENV__LEARNER__SEED__HASH`` with :func:`params_hash` of those that are not:
     two runs that differ in a parameter never share a default directory."""
     base = f"{config.env}__{config.learner}__{config.seed}"

@@ -4,8 +4,8 @@ One data point is stored per executed prefix π_1..π_k of a complex policy (doc
 length k. Each outcome subspace Ω_i has its own nearest-neighbour index over the (normalised)
 outcomes reached in it, so inverse look-ups ("which known policy reached nearest ω_g?") stay cheap
 as memory grows to 10^6 points: a scipy cKDTree over older points, rebuilt every few thousand
-inserts, plus a brute-force buffer of recent ones (PERF-NOTES). Storage is preallocated arrays
-that double when full; nothing copies the whole memory per episode.
+inserts, plus a brute-force buffer of recent ones (the speed: ``benchmarks/bench_core.py``).
+Storage is preallocated arrays that double when full; nothing copies the whole memory per episode.
 """
 
 from __future__ import annotations
@@ -286,7 +286,7 @@ class NearestNeighbourIndex:
 class PolicyIndex:
     """Nearest neighbours over primitive parameter vectors (20-60 dimensions).
 
-    Trees lose in these dimensions (PERF-NOTES), so this is a float32 brute-force scan with
+    A k-d tree prunes almost nothing in these dimensions, so this is a float32 brute-force scan with
     cached squared norms, whose best candidates are re-ranked exactly in float64.
     """
 

@@ -1,4 +1,4 @@
-"""Every learner through the same checks with a tiny budget (STYLE 9)."""
+"""Every learner through the same checks with a tiny budget."""
 
 import numpy as np
 import pytest

@@ -38,7 +38,7 @@ CONTRACT_DOC = "docs/environments/your-own.md"
 
 
 class Environment(ABC):
-    """Base class of every environment (STYLE 1): subclass it and implement four members.
+    """Base class of every environment: subclass it and implement four members.
 
     Subclasses set ``policy_space`` (a :class:`~saht.spaces.Box`, the primitive space Π) and
     ``outcome_spaces`` (an ordered dict name → Box, the subspaces Ω_i) in ``__init__``, and
@@ -98,7 +98,7 @@ class Environment(ABC):
         raise NotImplementedError(f"{type(self).__name__} does not expose its state")
 
     def get_config(self) -> dict[str, Any]:
-        """The constructor's hyper-parameters, JSON-ready (STYLE 3)."""
+        """The constructor's hyper-parameters, JSON-ready."""
         params = inspect.signature(type(self).__init__).parameters
         config: dict[str, Any] = {}
         for name in params:

@@ -1,4 +1,4 @@
-"""``check_environment``: the checker users run on their own environments (STYLE 8)."""
+"""``check_environment``: the checker users run on their own environments."""
 
 from __future__ import annotations
 

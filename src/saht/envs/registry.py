@@ -1,4 +1,4 @@
-"""Registry of environments by string name (STYLE 7).
+"""Registry of environments by string name.
 
 Example: ``saht.make("simple-arm", "high_dimensional")``.
 """

@@ -1,4 +1,4 @@
-"""Registry of learners by name (STYLE 7): ``make_learner("sagg-riac", env, seed=0)``."""
+"""Registry of learners by name: ``make_learner("sagg-riac", env, seed=0)``."""
 
 from __future__ import annotations
 

@@ -2,8 +2,8 @@
 
 A local linear map fitted on the k nearest data points of a query: y ≈ b + A·(z − q). Everything
 here is batched over many queries at once (numpy ``(m, k, d)`` arrays), so that a model answers
-a whole RRT step, or a whole competence test, with one call (PERF-NOTES: 20-30 µs of every call
-is Python overhead).
+a whole RRT step, or a whole competence test, with one call (about 20-30 µs of every numpy
+call is Python overhead on our machines).
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ class FeatureSequence:
 
 
 class Strategy(ABC):
-    """Base class of strategies: override :meth:`build` (STYLE 5).
+    """Base class of strategies: override :meth:`build`.
 
     A strategy is bound to one learner, whose memory, spaces, random generator and parameters it
     reads through ``self.learner``.
