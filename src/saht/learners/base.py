@@ -23,6 +23,7 @@ from saht.errors import ConfigError, EnvironmentFailure
 from saht.interest import InterestConfig, Selection
 from saht.memory import EpisodicMemory, GrowingArray
 from saht.procedures import procedure_label
+from saht.rundir import EPISODE_COLUMNS
 from saht.strategies.base import FeatureSequence, Strategy
 
 if TYPE_CHECKING:
@@ -212,15 +213,8 @@ class EpisodeLog:
             self.procedures.append(label)
         return self._procedure_ids[label]
 
-    _COLUMNS = (
-        "goal_subspace",
-        "strategy",
-        "policy_length",
-        "procedure",
-        "competence",
-        "mode",
-        "failed",
-    )
+    #: The per-episode columns, as ``episodes.csv`` names them after its ``episode`` column.
+    _COLUMNS = EPISODE_COLUMNS[1:]
 
     def state(self) -> dict:
         """Every column and the procedure labels (for checkpoints)."""
