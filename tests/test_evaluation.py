@@ -63,3 +63,55 @@ def test_a_run_writes_the_chosen_lengths_of_its_final_evaluation(tmp_path):
     n_goals = len(saht.make("simple-arm", "low_dimensional").test_goals()["hand"])
     assert len(rows) == n_goals
     assert {r["episode"] for r in rows} == {"150"} and {r["length"] for r in rows} == {"1"}
+
+
+def _executions(env):
+    """Wrap ``env.execute`` to count its calls; return the counter (a one-element list)."""
+    calls, execute = [0], env.execute
+
+    def counted(primitive):
+        calls[0] += 1
+        return execute(primitive)
+
+    env.execute = counted
+    return calls
+
+
+def test_a_deterministic_environment_reruns_only_the_goals_whose_best_policy_changed():
+    env = saht.make("yumi-table")
+    learner = make_learner("sgim-pb", env, seed=1)
+    learner.learn(150)
+    goals = env.test_goals()
+    reusing, fresh = saht.make("yumi-table"), saht.make("yumi-table")
+    fresh.deterministic = False
+    calls = _executions(reusing)
+    reused, rerun = Evaluator(reusing, goals, seed=4), Evaluator(fresh, goals, seed=4)
+    for episodes in (150, 150, 260):
+        learner.learn(episodes)
+        assert reused.goal_errors(learner).keys() == goals.keys()
+        for name, rows in reused.goal_errors(learner).items():
+            assert rows.tobytes() == rerun.goal_errors(learner)[name].tobytes()
+    before = calls[0]
+    reused.goal_errors(learner)
+    assert calls[0] == before  # nothing changed since: no goal runs again
+    assert before > 0
+
+
+def test_reused_outcomes_count_their_clipping_again(tmp_path):
+    from saht.envs.checker import bound_outcomes
+
+    env = saht.make("simple-arm", "low_dimensional", hand_low=(-0.3, -0.3), hand_high=(0.3, 0.3))
+    learner = make_learner("random-goal", env, seed=0)
+    bound_outcomes(env, "clip")
+    learner.learn(200)
+    goals = {"hand": env.test_goals()["hand"][:20]}
+    counts = []
+    for deterministic in (True, False):
+        eval_env = saht.make("simple-arm", "low_dimensional", hand_low=(-0.3, -0.3), hand_high=(0.3, 0.3))
+        eval_env.deterministic = deterministic
+        bounds = bound_outcomes(eval_env, "clip")
+        evaluator = Evaluator(eval_env, goals, seed=2)
+        errors = [evaluator.goal_errors(learner)["hand"].tobytes() for _ in range(3)]
+        counts.append((bounds.clipped, errors))
+    assert counts[0] == counts[1]
+    assert counts[0][0] > 0

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from saht.envs.base import Environment
-from saht.envs.checker import checked_outcome
+from saht.envs.checker import checked_outcome, outcome_bounds
 from saht.errors import EnvironmentFailure
 
 __all__ = ["Evaluator", "EvaluationResult", "save_test_goals", "load_test_goals"]
@@ -40,6 +40,11 @@ class Evaluator:
     it is then called on the reset environment instead, and returns the outcomes of everything
     it executed there.
 
+    On a :attr:`~saht.envs.base.Environment.deterministic` environment, a goal whose best policy
+    is the one it had at the previous evaluation is not run again: its outcome is the one that
+    policy reached then (the same reset seed and primitives give the same outcome), and the
+    outcomes it had clipped onto the box are counted again.
+
     Args:
         env: an environment instance used only for evaluation.
         test_goals: test-set name → ``(n, dim)`` goals.
@@ -52,6 +57,8 @@ class Evaluator:
         self.seed = int(seed)
         self.lengths: dict[str, np.ndarray] = {}
         self.lengths_episode: int | None = None
+        self._reuse = getattr(env, "deterministic", False) is True
+        self._last_runs: dict[int, tuple[bytes, np.ndarray | None, int]] = {}
 
     def evaluate(self, learner, episode: int | None = None) -> list[EvaluationResult]:
         """Mean error per test set for ``learner`` now.
@@ -128,6 +135,24 @@ class Evaluator:
         return self._reached(outcomes, subspace), counted.executed
 
     def _run(self, policy: np.ndarray, subspace: str, index: int) -> np.ndarray | None:
+        """The outcome ``policy`` reaches in ``subspace`` from the reset of test goal ``index``
+        (reused when the environment is deterministic and the policy is the last one run there)."""
+        if not self._reuse:
+            return self._run_now(policy, subspace, index)
+        key = policy.tobytes()
+        last = self._last_runs.get(index)
+        bounds = outcome_bounds(self.env)
+        if last is not None and last[0] == key:
+            if bounds is not None:
+                bounds.clipped += last[2]
+            return last[1]
+        clipped = bounds.clipped if bounds is not None else 0
+        reached = self._run_now(policy, subspace, index)
+        clipped = (bounds.clipped if bounds is not None else 0) - clipped
+        self._last_runs[index] = (key, reached, clipped)
+        return reached
+
+    def _run_now(self, policy: np.ndarray, subspace: str, index: int) -> np.ndarray | None:
         env = self.env
         outcomes: dict = {}
         try:

@@ -50,12 +50,17 @@ class Environment(ABC):
             CHIME's playground: 10). Between resets, each episode starts where the last ended.
         max_policy_length: n_max that learners use here unless told otherwise (1: primitives
             only; the YuMi table: 4).
+        deterministic: True when ``reset(seed=s)`` followed by the same primitives always gives
+            the same outcomes (every built-in environment). The evaluation then reuses a test
+            goal's outcome while the learner's best policy for it stays the same, instead of
+            running it again. Default False: every test goal is run at every evaluation.
     """
 
     policy_space: Box
     outcome_spaces: dict[str, Box]
     reset_every: int = 1
     max_policy_length: int = 1
+    deterministic: bool = False
 
     @abstractmethod
     def reset(self, seed: int | None = None) -> None:

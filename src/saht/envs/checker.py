@@ -13,6 +13,7 @@ __all__ = [
     "OUTCOME_TOLERANCE",
     "OutcomeBounds",
     "bound_outcomes",
+    "outcome_bounds",
     "call_environment",
     "check_environment",
     "checked_outcome",
@@ -60,7 +61,8 @@ def bound_outcomes(env: Environment, mode: str) -> OutcomeBounds:
     return bounds
 
 
-def _bounds(env: Environment) -> OutcomeBounds | None:
+def outcome_bounds(env: Environment) -> OutcomeBounds | None:
+    """The :class:`OutcomeBounds` attached to ``env`` by :func:`bound_outcomes`, if any."""
     return getattr(env, "_saht_outcome_bounds", None)
 
 
@@ -90,7 +92,7 @@ def checked_outcome(env: Environment, name: str, value: object, check_box: bool 
         raise EnvironmentFailure(f"outcome {name!r} has shape {arr.shape}, expected ({space.dim},)")
     if not np.isfinite(arr).all():
         raise EnvironmentFailure(f"outcome {name!r} contains NaN or infinity: {arr.tolist()}")
-    bounds = _bounds(env) if check_box else None
+    bounds = outcome_bounds(env) if check_box else None
     clip = bounds is not None and bounds.mode == "clip"
     if check_box and not clip and _outside(space, arr, OUTCOME_TOLERANCE).any():
         raise EnvironmentFailure(
@@ -111,7 +113,7 @@ def _plainly_inside(env: Environment, space: Box | None, value: object, check_bo
         return False
     if value.shape != (space.dim,):
         return False
-    bounds = _bounds(env)
+    bounds = outcome_bounds(env)
     if bounds is not None and bounds.mode == "clip":
         return False
     low, high = space.padded_bounds(OUTCOME_TOLERANCE)
@@ -130,7 +132,7 @@ def validate_outcomes(env: Environment, outcomes: object, check_box: bool = True
     """
     if not isinstance(outcomes, dict):
         raise EnvironmentFailure(f"execute() must return a dict of outcomes, got {type(outcomes).__name__}")
-    bounds = _bounds(env)
+    bounds = outcome_bounds(env)
     clipped = bounds.clipped if bounds is not None else 0
     result = outcomes
     for name, value in outcomes.items():
@@ -226,7 +228,7 @@ def _rollout(
     try:
         _call(env, f"reset(seed={seed})", env.reset, seed)
         _call(env, "begin_episode()", env.begin_episode)
-        clip = getattr(_bounds(env), "mode", "fail") == "clip"
+        clip = getattr(outcome_bounds(env), "mode", "fail") == "clip"
         for primitive in primitives:
             raw = _call(env, "execute()", env.execute, primitive)
             outcomes = validate_outcomes(env, raw, check_box=False)
@@ -309,7 +311,7 @@ def _check_teachers(env: Environment, n: int, seed: int, tolerance: float) -> No
             for demo, claimed in demos:
                 space = env.outcome_spaces[name]
                 claimed = space.check(claimed, f"the outcome a {kind} teacher claims for {name!r}")
-                if getattr(_bounds(env), "mode", "fail") == "fail":
+                if getattr(outcome_bounds(env), "mode", "fail") == "fail":
                     what = f"outcomes claimed by the {kind} teacher of {name!r}"
                     _check_in_box(space, claimed, what, OUTCOME_TOLERANCE)
                 if kind == "policy":

@@ -158,6 +158,8 @@ class SimpleArm(Environment):
     (``hand``, ``hand``) would be two postures, the second of which alone sets the hand).
     """
 
+    deterministic = True  # reset(seed=s) restarts the hand noise: same primitives, same outcomes
+
     def __init__(
         self,
         n_joints: int = 7,

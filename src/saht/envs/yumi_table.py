@@ -132,6 +132,7 @@ class YumiTable(Environment):
     """
 
     reset_every = 1
+    deterministic = True  # reset(seed=s) restarts the motor noise: same primitives, same outcomes
     max_policy_length = 4  # n_max of random complex policies here (docs/algorithms.md §4)
 
     def __init__(

@@ -110,6 +110,7 @@ class Playground(Environment):
     robot_radius = ROBOT_RADIUS
     object_radius = OBJECT_RADIUS
     spot_radius = SPOT_RADIUS
+    deterministic = True  # reset rebuilds the pymunk space and reseeds: same primitives, same outcomes
 
     def __init__(
         self,
