@@ -128,3 +128,44 @@ def test_append_prefix_pads_with_zeros():
     arr.append_prefix(np.ones((3, 2)), 3)
     arr.append_prefix(np.full((1, 2), 5.0), 1)
     assert arr.data[1].tolist() == [[5.0, 5.0], [0.0, 0.0], [0.0, 0.0]] and len(arr) == 2
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+def test_grid_search_equals_the_tree_and_buffer_search(dim):
+    """Same distances (to the bit) and indices as the tree path, on spread, clustered and
+    duplicated points; a tie between the k-th and the (k+1)-th is left to the tree."""
+    rng = np.random.default_rng(dim)
+    ties = 0
+    for kind in ("spread", "clustered", "duplicates", "on the faces"):
+        n = 3000
+        if kind == "spread":
+            points = rng.random((n, dim))
+        elif kind == "clustered":
+            points = rng.normal(0.5, 0.01, (n, dim)) + (rng.random((n, 1)) < 0.3) * 0.4
+        elif kind == "duplicates":
+            points = np.round(rng.random((n, dim)), 2)
+        else:
+            points = np.clip(rng.normal(0.5, 0.5, (n, dim)), 0.0, 1.0)
+        index = NearestNeighbourIndex(dim, min_buffer=64)
+        for point in points:
+            index.add(point)
+        grid = index._current_grid()
+        for _ in range(200):
+            q = rng.random(dim) * 1.4 - 0.2 if rng.random() < 0.8 else points[rng.integers(n)].copy()
+            k = int(rng.integers(1, 12))
+            tree_d, tree_i = index._query_tree(q, k)
+            d, i = index.query(q, k)
+            assert d.tobytes() == tree_d.tobytes() and i.tolist() == tree_i.tolist()
+            ties += grid.query(q, k, index.points[index._n_tree :], index._n_tree) is None
+    assert ties > 0  # the duplicated points did meet the tie case
+
+
+def test_grid_search_leaves_non_finite_and_odd_queries_to_the_tree():
+    index = NearestNeighbourIndex(2, min_buffer=8)
+    index.extend(np.random.default_rng(0).random((100, 2)))
+    grid = index._current_grid()
+    buffer = index.points[index._n_tree :]
+    assert grid.query(np.array([np.nan, 0.5]), 3, buffer, index._n_tree) is None
+    assert grid.query(np.array([np.inf, 0.5]), 3, buffer, index._n_tree) is None
+    d, _ = index.query([0.5, 0.5], 3)  # a list: answered by the tree
+    assert np.array_equal(d, index._query_tree(np.array([0.5, 0.5]), 3)[0])

@@ -4,7 +4,9 @@ One data point is stored per executed prefix π_1..π_k of a complex policy (doc
 length k. Each outcome subspace Ω_i has its own nearest-neighbour index over the (normalised)
 outcomes reached in it, so inverse look-ups ("which known policy reached nearest ω_g?") stay cheap
 as memory grows to 10^6 points: a scipy cKDTree over older points, rebuilt every few thousand
-inserts, plus a brute-force buffer of recent ones (the speed: ``benchmarks/bench_core.py``).
+inserts, plus a brute-force buffer of recent ones (the speed: ``benchmarks/bench_core.py``); in
+one or two dimensions, single queries search a compiled grid over the older points instead
+(:mod:`saht.memory_grid`, same answers).
 Storage is preallocated arrays that double when full; nothing copies the whole memory per episode.
 """
 
@@ -16,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
+from saht.memory_grid import MAX_DIM, PointGrid
 from saht.spaces import Box
 
 __all__ = ["GrowingArray", "NearestNeighbourIndex", "PolicyIndex", "EpisodicMemory"]
@@ -131,6 +134,8 @@ class NearestNeighbourIndex:
         self._points = GrowingArray((dim,))
         self._tree: cKDTree | None = None
         self._tree_size = 0
+        self._grid: PointGrid | None = None
+        self._grid_size = 0
         self._n_tree = 0
         self._buffer_limit = min_buffer
 
@@ -170,6 +175,14 @@ class NearestNeighbourIndex:
             self._tree_size = self._n_tree
         return self._tree
 
+    def _current_grid(self) -> PointGrid:
+        """The :class:`~saht.memory_grid.PointGrid` over the first ``n_tree`` points (built on
+        first use after they moved, like the tree)."""
+        if self._grid is None or self._grid_size != self._n_tree:
+            self._grid = PointGrid(self._points.data[: self._n_tree])
+            self._grid_size = self._n_tree
+        return self._grid
+
     def state(self) -> dict:
         """Points and rebuild schedule (the tree is rebuilt over the same points on load)."""
         return {
@@ -183,14 +196,15 @@ class NearestNeighbourIndex:
         self._points.load_state(state["points"])
         self._n_tree = int(state["n_tree"])
         self._buffer_limit = int(state["buffer_limit"])
-        self._tree = None
+        self._tree = self._grid = None
 
     def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points to ``q``: (Euclidean distances, indices), nearest first.
 
         Ties are broken by insertion order. Returns fewer than ``k`` when the index holds fewer
         points. The tree's squared distances (its distances squared) and the buffer's go through
-        one selection of the ``k`` smallest.
+        one selection of the ``k`` smallest. In one or two dimensions a compiled grid search
+        (:mod:`saht.memory_grid`) gives the same answer without the tree's per-call overhead.
         """
         n = self._points._n
         if k > n:
@@ -198,6 +212,15 @@ class NearestNeighbourIndex:
         if k == 0:
             return np.empty(0), np.empty(0, dtype=np.intp)
         n_tree = self._n_tree
+        if n_tree and self.dim <= MAX_DIM and type(q) is np.ndarray and q.shape == (self.dim,):
+            found = self._current_grid().query(q, k, self._points._data[n_tree:n], n_tree)
+            if found is not None:
+                return found
+        return self._query_tree(q, k)
+
+    def _query_tree(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`query` by the tree and the buffer scan (``1 <= k <= len(self)``)."""
+        n, n_tree = self._points._n, self._n_tree
         diff = self._points._data[n_tree:n] - q
         d2 = np.einsum("ij,ij->i", diff, diff)
         if n_tree:
