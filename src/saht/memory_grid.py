@@ -29,11 +29,11 @@ __all__ = ["MAX_DIM", "PointGrid"]
 MAX_DIM = 2
 
 #: Points per grid cell aimed at when the grid is built.
-POINTS_PER_CELL = 4.0
+POINTS_PER_CELL = 8.0
 
-#: A ring of cells is skipped only when this fraction of its distance bound is beyond the
-#: (k+1)-th best: points sit in their cell up to rounding, and the tree's squared distances pass
-#: through a square root and back, which may lower them by an ulp.
+#: A cell is skipped only when this fraction of its distance bound is beyond the (k+1)-th best:
+#: points sit in their cell up to rounding, and the tree's squared distances pass through a
+#: square root and back, which may lower them by an ulp.
 _BOUND_MARGIN = 1.0 - 1e-6
 
 #: No cell is narrower than this fraction of the points' magnitude (so rounding stays far below
@@ -42,7 +42,10 @@ _MIN_CELL = 1e-6
 
 
 class PointGrid:
-    """A uniform grid over ``points`` (the index's older points), for :func:`_grid_query`.
+    """A uniform grid of cells over ``points`` (the index's older points), sorted by cell, and
+    for every cell its Chebyshev distance in cells to the nearest non-empty one (so a query far
+    from every point starts its ring search near them). One-dimensional points use a grid one
+    cell high.
 
     Args:
         points: ``(n, dim)``, ``1 <= dim <= MAX_DIM``, finite.
@@ -52,17 +55,21 @@ class PointGrid:
         n, dim = points.shape
         low = points.min(axis=0)
         width = points.max(axis=0) - low
-        cells = max(1, int((n / POINTS_PER_CELL) ** (1.0 / dim)))
+        per_axis = max(1, int((n / POINTS_PER_CELL) ** (1.0 / dim)))
         floor = _MIN_CELL * max(1.0, float(np.abs(points).max()))
-        size = np.maximum(width / cells, floor)
-        coords = np.minimum(((points - low) / size).astype(np.int64), cells - 1)
-        strides = cells ** np.arange(dim - 1, -1, -1, dtype=np.int64)
-        cell_of = coords @ strides
+        size = np.maximum(width / per_axis, floor)
+        coords = np.minimum(((points - low) / size).astype(np.int64), per_axis - 1)
+        shape = (per_axis, per_axis if dim == 2 else 1)
+        cell_of = coords[:, 0] * shape[1] + (coords[:, 1] if dim == 2 else 0)
         order = np.argsort(cell_of, kind="stable")
+        starts = np.searchsorted(cell_of[order], np.arange(shape[0] * shape[1] + 1))
         self.points = np.ascontiguousarray(points[order])
         self.ids = order.astype(np.int64)
-        self.starts = np.searchsorted(cell_of[order], np.arange(cells**dim + 1)).astype(np.int64)
-        self.low, self.size, self.cells, self.strides = low, size, cells, strides
+        self.starts = starts.astype(np.int64)
+        self.empty_rings = _empty_rings((starts[1:] - starts[:-1]).reshape(shape))
+        self.low = np.zeros(2)
+        self.size = np.ones(2)
+        self.low[:dim], self.size[:dim] = low, size
         self.min_size = float(size.min())
 
     def query(
@@ -74,18 +81,17 @@ class PointGrid:
         the tree)."""
         if q.dtype != np.float64:
             return None
-        dist = np.empty(k + 1)
-        idx = np.empty(k + 1, dtype=np.int64)
+        dist = np.empty(k)
+        idx = np.empty(k, dtype=np.int64)
         found = _grid_query(
             q,
             k,
             self.points,
             self.ids,
             self.starts,
+            self.empty_rings,
             self.low,
             self.size,
-            self.cells,
-            self.strides,
             self.min_size,
             buffer,
             n_tree,
@@ -95,6 +101,28 @@ class PointGrid:
         if found < 0:
             return None
         return np.sqrt(dist[:found]), idx[:found]
+
+
+@numba.njit(cache=True)
+def _empty_rings(counts):  # pragma: no cover - compiled
+    """Per cell, the Chebyshev distance (in cells) to the nearest cell holding points: the exact
+    two-pass chessboard distance transform."""
+    nx, ny = counts.shape
+    far = nx + ny
+    rings = np.where(counts > 0, 0, far)
+    for x in range(nx):
+        for y in range(ny):
+            for dx, dy in ((-1, -1), (-1, 0), (-1, 1), (0, -1)):
+                u, v = x + dx, y + dy
+                if 0 <= u < nx and 0 <= v < ny and rings[u, v] + 1 < rings[x, y]:
+                    rings[x, y] = rings[u, v] + 1
+    for x in range(nx - 1, -1, -1):
+        for y in range(ny - 1, -1, -1):
+            for dx, dy in ((1, 1), (1, 0), (1, -1), (0, 1)):
+                u, v = x + dx, y + dy
+                if 0 <= u < nx and 0 <= v < ny and rings[u, v] + 1 < rings[x, y]:
+                    rings[x, y] = rings[u, v] + 1
+    return rings
 
 
 @numba.njit(cache=True)
@@ -119,14 +147,16 @@ def _insert(best_v, best_i, count, capacity, v, i):  # pragma: no cover - compil
 
 @numba.njit(cache=True)
 def _grid_query(
-    q, k, points, ids, starts, low, size, cells, strides, min_size, buffer, n_tree, out_v, out_i
+    q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i
 ):  # pragma: no cover - compiled
     """Fill ``out_v``/``out_i`` with the squared distances and indices of the ``k`` nearest
-    points, ascending by (squared distance, index); return how many, or -1 on a tie at the k-th.
+    points, ascending by (squared distance, index); return how many, or -1 on a tie at the k-th
+    or a query that is not finite.
 
     Grid points count the tree's squared distance, sqrt(d²)² (see the module docstring); buffer
-    points their own d². The k + 1 best are kept, to see a tie at the k-th. Returns -1 for a
-    query that is not finite as well.
+    points their own d². The k + 1 best are kept, to see a tie at the k-th. Rings of cells
+    around the query's cell are searched outwards, from the first that can hold points, until
+    the next ring lies beyond the (k+1)-th best.
     """
     dim = q.shape[0]
     for j in range(dim):
@@ -142,22 +172,24 @@ def _grid_query(
             diff = buffer[b, j] - q[j]
             d2 += diff * diff
         count = _insert(best_v, best_i, count, capacity, d2, n_tree + b)
-    home = np.empty(dim, dtype=np.int64)
-    for j in range(dim):
-        c = math.floor((q[j] - low[j]) / size[j])
-        home[j] = min(max(c, 0), cells - 1)
-    cell = np.empty(dim, dtype=np.int64)
-    for ring in range(cells):
+    nx, ny = empty_rings.shape
+    qy = q[1] if dim == 2 else low[1]
+    hx = min(max(math.floor((q[0] - low[0]) / size[0]), 0), nx - 1)
+    hy = min(max(math.floor((qy - low[1]) / size[1]), 0), ny - 1)
+    for ring in range(empty_rings[hx, hy], max(nx, ny)):
         if count == capacity and ring > 0:
             bound = (ring - 1) * min_size * _BOUND_MARGIN
-            if bound * bound > best_v[capacity - 1]:
+            if bound * bound > best_v[k]:
                 break
-        count = _search_ring(
-            q, ring, home, cell, points, ids, starts, cells, strides, best_v, best_i, count, capacity
-        )
-    found = min(count, k)
+        for x in range(max(hx - ring, 0), min(hx + ring, nx - 1) + 1):
+            edge = x == hx - ring or x == hx + ring
+            step = 1 if edge or ring == 0 else 2 * ring
+            for y in range(hy - ring, hy + ring + 1, step):
+                if 0 <= y < ny:
+                    count = _search_cell(q, x * ny + y, points, ids, starts, best_v, best_i, count, capacity)
     if count == capacity and best_v[k - 1] == best_v[k]:
         return -1
+    found = min(count, k)
     for r in range(found):
         out_v[r] = best_v[r]
         out_i[r] = best_i[r]
@@ -165,37 +197,14 @@ def _grid_query(
 
 
 @numba.njit(cache=True)
-def _search_ring(
-    q, ring, home, cell, points, ids, starts, cells, strides, best_v, best_i, count, capacity
-):  # pragma: no cover - compiled
-    """Visit every cell at Chebyshev distance ``ring`` from ``home``; return the new count."""
+def _search_cell(q, cell, points, ids, starts, best_v, best_i, count, capacity):  # pragma: no cover
+    """Offer every point of ``cell`` to the best list; return the new count."""
     dim = q.shape[0]
-    span = 2 * ring + 1
-    total = span**dim
-    for flat in range(total):
-        rest = flat
-        on_ring = False
-        inside = True
-        for j in range(dim - 1, -1, -1):
-            offset = rest % span - ring
-            rest //= span
-            c = home[j] + offset
-            if c < 0 or c >= cells:
-                inside = False
-                break
-            if offset == ring or offset == -ring:
-                on_ring = True
-            cell[j] = c
-        if not inside or not (on_ring or ring == 0):
-            continue
-        flat_cell = 0
+    for p in range(starts[cell], starts[cell + 1]):
+        d2 = 0.0
         for j in range(dim):
-            flat_cell += cell[j] * strides[j]
-        for p in range(starts[flat_cell], starts[flat_cell + 1]):
-            d2 = 0.0
-            for j in range(dim):
-                diff = points[p, j] - q[j]
-                d2 += diff * diff
-            t = math.sqrt(d2)
-            count = _insert(best_v, best_i, count, capacity, t * t, ids[p])
+            diff = points[p, j] - q[j]
+            d2 += diff * diff
+        t = math.sqrt(d2)
+        count = _insert(best_v, best_i, count, capacity, t * t, ids[p])
     return count
