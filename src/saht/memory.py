@@ -14,12 +14,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from saht.memory_grid import MAX_DIM, PointGrid
 from saht.spaces import Box
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 __all__ = ["GrowingArray", "NearestNeighbourIndex", "PolicyIndex", "EpisodicMemory"]
 
@@ -168,8 +171,11 @@ class NearestNeighbourIndex:
         self._buffer_limit = min(self.max_buffer, max(self.min_buffer, limit))
 
     def _current_tree(self) -> cKDTree:
-        """The cKDTree over the first ``n_tree`` points (built on first use after they moved)."""
+        """The cKDTree over the first ``n_tree`` points (built on first use after they moved;
+        scipy.spatial is imported then, since grid searches may never need it)."""
         if self._tree is None or self._tree_size != self._n_tree:
+            from scipy.spatial import cKDTree
+
             points = self._points.data[: self._n_tree].copy()
             self._tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
             self._tree_size = self._n_tree
