@@ -429,9 +429,9 @@ class InterestMap:
         flat = self._interest[: len(self._leaves)].ravel()
         size = flat.size
         k = min(self.config.top_regions, size)
-        top = np.argpartition(flat, size - k)[size - k :]
+        top = flat.argpartition(size - k)[size - k :]  # the methods: np.argpartition's, np.sum's
         weights = flat[top]
-        total = float(weights.sum())
+        total = float(np.add.reduce(weights))
         if not total > 0:
             return None
         cumulative = list(itertools.accumulate(weights.tolist()))  # np.cumsum's sequential sums
@@ -442,7 +442,7 @@ class InterestMap:
     def _lowest_competence_goal(self, region: Region, rng: np.random.Generator) -> np.ndarray:
         worst = region.goals[int(np.argmin(region.competences))]
         noisy = worst + self.config.mode3_noise * rng.standard_normal(worst.size)
-        return np.clip(noisy, 0.0, 1.0)
+        return np.minimum(np.maximum(noisy, 0.0), 1.0)  # np.clip's ufuncs, fewer calls
 
     def _selection(self, subspace_index: int, strategy: int, goal: np.ndarray, mode: int) -> Selection:
         name = self._subspace_names[subspace_index]

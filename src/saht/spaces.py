@@ -138,7 +138,7 @@ class Box:
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | float:
         """Normalised distance ‖norm(a) − norm(b)‖ / √dim, in [0, 1] inside the box."""
         diff = (np.asarray(a, dtype=float) - np.asarray(b, dtype=float)) / self._range
-        return np.sqrt(np.sum(diff * diff, axis=-1)) / self._sqrt_dim
+        return np.sqrt(np.add.reduce(diff * diff, axis=-1)) / self._sqrt_dim  # np.sum's reduction
 
     def to_dict(self) -> dict:
         """JSON-ready description of the space."""

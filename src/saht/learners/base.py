@@ -449,7 +449,8 @@ class Learner:
     def perturb(self, policy: np.ndarray) -> np.ndarray:
         """Add exploration noise to every primitive of a policy, kept inside Π."""
         noisy = policy + self._noise_scale * self.rng.standard_normal(policy.shape)
-        return np.clip(noisy, self.env.policy_space.low, self.env.policy_space.high)
+        space = self.env.policy_space
+        return np.minimum(np.maximum(noisy, space.low), space.high)  # np.clip's ufuncs, fewer calls
 
     def best_policy(self, subspace: str, goal: np.ndarray) -> np.ndarray | None:
         """The learner's best policy for ``goal``, without exploration noise (for evaluation)."""
