@@ -291,7 +291,12 @@ def episode_columns(learner: Learner) -> tuple[str, ...]:
 def _points(rows: np.ndarray) -> list[str]:
     """Each row as space-separated numbers, "" where it is not defined (NaN; a goal of a
     subspace narrower than the widest keeps only its own coordinates)."""
-    return [" ".join(f"{x:.8g}" for x in row if x == x) for row in rows.tolist()]
+    full = " ".join(["%.8g"] * rows.shape[1]) if rows.ndim == 2 else ""
+    partial = np.isnan(rows).any(axis=-1).tolist()
+    return [
+        " ".join(f"{x:.8g}" for x in row if x == x) if part else full % tuple(row)
+        for row, part in zip(rows.tolist(), partial, strict=True)
+    ]  # "%.8g" % x is f"{x:.8g}"; one format string for the rows that need no skipping
 
 
 def episode_rows(learner: Learner, start: int = 0, stop: int | None = None) -> list[list]:
