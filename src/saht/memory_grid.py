@@ -53,24 +53,17 @@ class PointGrid:
 
     def __init__(self, points: np.ndarray) -> None:
         n, dim = points.shape
-        low = points.min(axis=0)
-        width = points.max(axis=0) - low
+        points = np.ascontiguousarray(points, dtype=float)
+        low, high, magnitude = _extent(points)
         per_axis = max(1, int((n / POINTS_PER_CELL) ** (1.0 / dim)))
-        floor = _MIN_CELL * max(1.0, float(np.abs(points).max()))
-        size = np.maximum(width / per_axis, floor)
-        coords = np.minimum(((points - low) / size).astype(np.int64), per_axis - 1)
+        size = np.maximum((high - low) / per_axis, _MIN_CELL * max(1.0, magnitude))
         shape = (per_axis, per_axis if dim == 2 else 1)
-        cell_of = coords[:, 0] * shape[1] + (coords[:, 1] if dim == 2 else 0)
-        order = np.argsort(cell_of, kind="stable")
-        starts = np.searchsorted(cell_of[order], np.arange(shape[0] * shape[1] + 1))
-        self.points = np.ascontiguousarray(points[order])
-        self.ids = order.astype(np.int64)
-        self.starts = starts.astype(np.int64)
-        self.empty_rings = _empty_rings((starts[1:] - starts[:-1]).reshape(shape))
         self.low = np.zeros(2)
         self.size = np.ones(2)
         self.low[:dim], self.size[:dim] = low, size
         self.min_size = float(size.min())
+        self.points, self.ids, self.starts = _sort_by_cell(points, self.low, self.size, shape[0], shape[1])
+        self.empty_rings = _empty_rings((self.starts[1:] - self.starts[:-1]).reshape(shape))
 
     def query(
         self, q: np.ndarray, k: int, buffer: np.ndarray, n_tree: int
@@ -101,6 +94,54 @@ class PointGrid:
         if found < 0:
             return None
         return np.sqrt(dist[:found]), idx[:found]
+
+
+@numba.njit(cache=True)
+def _extent(points):  # pragma: no cover - compiled
+    """Per-dimension minimum and maximum of the points, and their largest absolute coordinate."""
+    low = points[0].copy()
+    high = points[0].copy()
+    magnitude = 0.0
+    for p in range(points.shape[0]):
+        for j in range(points.shape[1]):
+            x = points[p, j]
+            low[j] = min(low[j], x)
+            high[j] = max(high[j], x)
+            magnitude = max(magnitude, abs(x))
+    return low, high, magnitude
+
+
+@numba.njit(cache=True)
+def _cell_of(point, low, size, nx, ny):  # pragma: no cover - compiled
+    """The flat index (x·ny + y) of the grid cell holding ``point`` (clamped to the grid)."""
+    hx = min(max(math.floor((point[0] - low[0]) / size[0]), 0), nx - 1)
+    if point.shape[0] == 1:
+        return hx * ny
+    hy = min(max(math.floor((point[1] - low[1]) / size[1]), 0), ny - 1)
+    return hx * ny + hy
+
+
+@numba.njit(cache=True)
+def _sort_by_cell(points, low, size, nx, ny):  # pragma: no cover - compiled
+    """The points sorted by cell (a stable counting sort), their indices, and every cell's
+    first row (``starts``, one more than the cells)."""
+    n = points.shape[0]
+    cells = np.empty(n, dtype=np.int64)
+    starts = np.zeros(nx * ny + 1, dtype=np.int64)
+    for p in range(n):
+        cells[p] = _cell_of(points[p], low, size, nx, ny)
+        starts[cells[p] + 1] += 1
+    for c in range(nx * ny):
+        starts[c + 1] += starts[c]
+    fill = starts[:-1].copy()
+    ordered = np.empty_like(points)
+    ids = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        row = fill[cells[p]]
+        fill[cells[p]] += 1
+        ordered[row] = points[p]
+        ids[row] = p
+    return ordered, ids, starts
 
 
 @numba.njit(cache=True)
@@ -173,9 +214,8 @@ def _grid_query(
             d2 += diff * diff
         count = _insert(best_v, best_i, count, capacity, d2, n_tree + b)
     nx, ny = empty_rings.shape
-    qy = q[1] if dim == 2 else low[1]
-    hx = min(max(math.floor((q[0] - low[0]) / size[0]), 0), nx - 1)
-    hy = min(max(math.floor((qy - low[1]) / size[1]), 0), ny - 1)
+    home = _cell_of(q, low, size, nx, ny)
+    hx, hy = home // ny, home % ny
     for ring in range(empty_rings[hx, hy], max(nx, ny)):
         if count == capacity and ring > 0:
             bound = (ring - 1) * min_size * _BOUND_MARGIN
