@@ -134,6 +134,34 @@ def test_map_tracking_follows_dls_tracking(env: YumiTable):
         assert np.abs(fast - exact).max() < 0.01
 
 
+def test_fast_forms_match_the_plain_ones_bit_for_bit(env: YumiTable):
+    """The hot path's forms (reach map in the axis-by-point layout, packed DMP rollout, merged
+    clips, column-wise can_touch) give exactly the numbers of the plain numpy formulations."""
+    rng = np.random.default_rng(12)
+    rm = env.reach_map
+    corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float)
+    points = rng.uniform(rm.low - 0.1, rm.high + 0.1, (500, 3))
+    points[::7, 2] = rm.high[2]  # the far face: cells clamped to the last one
+    u = (np.clip(points, rm.low, rm.high) - rm.low) / rm.spacing
+    cell = np.minimum(u.astype(int), rm.shape - 2)
+    frac = u - cell
+    index = (cell @ rm._strides)[:, None] + rm._corner_offsets
+    w = np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]).prod(axis=2)
+    assert np.array_equal(rm.project(points), np.einsum("mc,mcd->md", w, rm._tips[index]))
+    assert np.array_equal(rm.joints_at(points), np.einsum("mc,mcd->md", w, rm._joints[index]))
+    state = env.start_state()
+    for p in np.vstack([env.policy_space.sample(rng, 50), env.policy_space.low, env.policy_space.high]):
+        weights = p[3:].reshape(3, env.dmp.n_basis)
+        path = env.dmp.response @ np.vstack([state.tip, p[:3], weights.T])
+        assert np.array_equal(env.dmp.rollout(state.tip, p[:3], weights), path)
+        tips = rm.project(np.clip(path, *env._workspace))
+        tips[:, 2] = np.maximum(tips[:, 2], env.table_height)
+        assert np.array_equal(env.tip_path(state, p)[0], tips)
+    xy = rng.uniform(0.1, 0.75, (400, 2)) - [0.0, 0.4]
+    one_by_one = np.concatenate([env.solver.can_touch(point) for point in xy])
+    assert np.array_equal(env.solver.can_touch(xy), one_by_one)
+
+
 def test_tip_never_goes_below_the_table(env: YumiTable):
     rng = np.random.default_rng(7)
     state = env.start_state()

@@ -27,6 +27,7 @@ import numpy as np
 
 from saht.envs.base import Environment, Outcomes
 from saht.envs.registry import register
+from saht.envs.yumi._numeric import clip
 from saht.envs.yumi.dmp import TipDMP
 from saht.envs.yumi.kinematics import ArmChain, load_right_arm
 from saht.envs.yumi.reach import ReachMap, build_reach_map
@@ -236,8 +237,11 @@ class YumiTable(Environment):
             raise ValueError("start_joints must lie within the URDF joint limits")
         if self._start_tip[2] < self.table_height:
             raise ValueError("start_joints put the tip under the table")
-        self._rng = np.random.default_rng()
+        self._rng: np.random.Generator | None = None  # the motor noise's, made on first use
+        self._rng_seed: int | None = None
         self._state = self.start_state()
+        self._reach: ReachMap | None = None
+        self._map_box: tuple[np.ndarray, np.ndarray] | None = None  # the workspace within the map
         self._solver: YumiSolver | None = None
         self._test_goals: dict[str, np.ndarray] | None = None
 
@@ -286,8 +290,11 @@ class YumiTable(Environment):
     @property
     def reach_map(self) -> ReachMap:
         """The DLS reach map of the arm (built on first use, shared by identical environments)."""
-        low, high = (tuple(float(v) for v in corner) for corner in self._workspace)
-        return _reach_map(self.start_joints, low, high, self.map_spacing)
+        if self._reach is None:  # kept: the shared cache's key costs microseconds per primitive
+            low, high = (tuple(float(v) for v in corner) for corner in self._workspace)
+            self._reach = _reach_map(self.start_joints, low, high, self.map_spacing)
+            self._map_box = self._reach._clip_box(*self._workspace)
+        return self._reach
 
     @property
     def solver(self) -> YumiSolver:
@@ -341,15 +348,17 @@ class YumiTable(Environment):
         The DMP path is kept in the workspace box and above the table, then tracked: the tip goes
         where the reach map (or sequential DLS IK) takes it, as far as the arm can go.
         """
-        weights = primitive[3:].reshape(3, self.dmp.n_basis)
-        path = np.clip(self.dmp.rollout(state.tip, primitive[:3], weights), *self._workspace)
+        path = self.dmp._rollout_packed(state.tip, primitive)
         if self.tracking == "map":
-            tips = self.reach_map.project(path)
+            reach_map = self.reach_map
+            # clipped to the workspace, then to the map's box: done as one clip (the same numbers)
+            tips = reach_map._project_in(path, *self._map_box)
             joints = None
         else:
+            clip(path, *self._workspace, out=path)
             joints = self.arm.track(path, state.joints)
             tips = self.arm.forward_kinematics(joints)
-        tips[:, 2] = np.maximum(tips[:, 2], self.table_height)
+        np.maximum(tips[:, 2], self.table_height, out=tips[:, 2])
         return tips, joints
 
     def step(
@@ -366,17 +375,17 @@ class YumiTable(Environment):
         primitive = np.asarray(primitive, dtype=float)
         if primitive.shape != (space.dim,) or not np.isfinite(primitive).all():
             raise ValueError(f"a primitive must be {space.dim} finite numbers, got shape {primitive.shape}")
-        primitive = np.clip(primitive, space.low, space.high)
+        primitive = clip(primitive, space.low, space.high)  # a new array: the noise may go in place
         if rng is not None and self.noise > 0:
-            primitive = primitive.copy()
             primitive[:3] += self.noise * rng.standard_normal(3)
         tips, joints = self.tip_path(state, primitive)
         if self.touch_scope == "primitive":
             state.last_touch = None
         touching = tips[:, 2] <= self._contact_z
-        if touching.any():
-            self._record_touch(state, tips[:, :2], touching)
-        if touching.any() or state.holding.state >= 0:
+        touched = touching.nonzero()[0]
+        if len(touched):
+            self._record_touch(state, tips[:, :2], touching, int(touched[-1]))
+        if len(touched) or state.holding.state >= 0:
             state.objects, state.holding = drag_objects(
                 tips[:, :2],
                 touching,
@@ -390,18 +399,28 @@ class YumiTable(Environment):
         state.joints = None if joints is None else joints[-1]
         return tips
 
-    def _record_touch(self, state: WorldState, xy: np.ndarray, touching: np.ndarray) -> None:
-        sensed = touching & np.all((xy >= self._play_lo) & (xy <= self._play_hi), axis=1)
-        if sensed.any():
-            state.last_touch = xy[len(xy) - 1 - int(sensed[::-1].argmax())].copy()
+    def _record_touch(self, state: WorldState, xy: np.ndarray, touching: np.ndarray, last: int) -> None:
+        """Record the last touching step over the play area; ``last``: the last touching step."""
+        (x0, y0), (x1, y1) = self.play_low, self.play_high
+        x, y = xy[last].tolist()
+        if x0 <= x <= x1 and y0 <= y <= y1:  # the usual case, in Python floats (same comparisons)
+            state.last_touch = xy[last].copy()
+            return
+        inside = (xy >= self._play_lo) & (xy <= self._play_hi)
+        sensed = (touching & inside[:, 0] & inside[:, 1]).nonzero()[0]
+        if len(sensed):
+            state.last_touch = xy[sensed[-1]].copy()
 
     def outcomes(self, state: WorldState) -> Outcomes:
         """The outcomes of the episode so far in ``state`` (absent ones left out)."""
         out: Outcomes = {}
         if state.last_touch is not None:
             out["touch"] = state.last_touch.copy()
-        shift = state.objects - state.episode_objects
-        moved = np.einsum("od,od->o", shift, shift) > self.move_threshold**2
+        # Squared shifts in Python floats: the same products and sum as numpy's, without its
+        # per-call overhead on a (2, 2) array.
+        (x1, y1), (x2, y2) = (state.objects - state.episode_objects).tolist()
+        limit = self.move_threshold**2
+        moved = (x1 * x1 + y1 * y1 > limit, x2 * x2 + y2 * y2 > limit)
         if moved[0]:
             out["object1"] = state.objects[0].copy()
         if moved[1]:
@@ -431,7 +450,12 @@ class YumiTable(Environment):
     def reset(self, seed: int | None = None) -> None:
         """Arm to the start posture, objects to their start positions; a new episode begins."""
         if seed is not None:
-            self._rng = np.random.default_rng(seed)
+            if type(seed) is int and seed >= 0:
+                # seeding costs more than a primitive and only noise draws from the generator:
+                # made from this seed on first use (the same stream)
+                self._rng, self._rng_seed = None, seed
+            else:  # anything else is checked (and may be a generator to share) right away
+                self._rng = np.random.default_rng(seed)
         self._state = self.start_state()
 
     def begin_episode(self) -> None:
@@ -445,8 +469,14 @@ class YumiTable(Environment):
         Returns:
             The outcomes reached by the policy prefix run since :meth:`begin_episode`.
         """
-        self.step(self._state, primitive, self._rng)
+        self.step(self._state, primitive, self._noise_rng() if self.noise > 0 else None)
         return self.outcomes(self._state)
+
+    def _noise_rng(self) -> np.random.Generator:
+        """The motor noise's generator (seeded by the latest ``reset(seed=...)``)."""
+        if self._rng is None:
+            self._rng = np.random.default_rng(self._rng_seed)
+        return self._rng
 
     def observe(self) -> Outcomes:
         """The current value of every observable, one per outcome subspace (CHIME's planning root).

@@ -59,6 +59,9 @@ class TipDMP:
         gains = self.shape_scale / np.abs(raw[:, 2:]).max(axis=0)
         self.gains = gains
         self.response = raw * np.concatenate([[1.0, 1.0], gains])
+        # (start, goal, w_x1..w_xn, w_y1..w_yn, w_z1..w_zn) -> the rows (start, goal, w_1, ..., w_n)
+        n = self.n_basis
+        self._packed_order = np.array([*range(6), *(6 + d * n + i for i in range(n) for d in range(3))])
 
     def _basis(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres cᵢ (evenly spaced in time over the first 60 % of the movement) and widths hᵢ."""
@@ -90,4 +93,20 @@ class TipDMP:
 
     def rollout(self, start: np.ndarray, goal: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """The tip path, ``(n_steps, 3)``, from ``start`` to ``goal`` bent by ``weights`` ``(3, n_basis)``."""
-        return self.response @ np.vstack([start, goal, np.asarray(weights).T])
+        # The (2 + n_basis, 3) right-hand side is filled in place: np.vstack's wrappers cost more
+        # than the product (the same matrix, so the same product).
+        rhs = np.empty((2 + self.n_basis, 3))
+        rhs[0] = start
+        rhs[1] = goal
+        rhs[2:] = np.asarray(weights).T
+        return self.response @ rhs
+
+    def _rollout_packed(self, start: np.ndarray, primitive: np.ndarray) -> np.ndarray:
+        """:meth:`rollout` from ``start`` of a primitive ``(goal, w_x, w_y, w_z)`` ``(3 + 3 n_basis,)``.
+
+        The right-hand side is gathered in one indexing (fewer numpy calls, the same matrix).
+        """
+        if primitive.shape != (3 + 3 * self.n_basis,):
+            raise ValueError(f"a primitive must have {3 + 3 * self.n_basis} values, got {primitive.shape}")
+        packed = np.concatenate((start, primitive))[self._packed_order]
+        return self.response @ packed.reshape(2 + self.n_basis, 3)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from saht.envs.yumi._numeric import clip, einsum
 from saht.envs.yumi.kinematics import ArmChain
 
 __all__ = ["ReachMap", "build_reach_map"]
@@ -46,7 +47,13 @@ class ReachMap:
         corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
         self._strides = np.array([sy, sz, 1])
         self._corner_offsets = corners @ self._strides
-        self._corners = corners.astype(float)
+        # column forms (one row per axis) for the axis-by-point layout of _weights
+        self._low_column, self._high_column = self.low[:, None], self.high[:, None]
+        self._last_cell = (self.shape - 2)[:, None]
+        # The 8 corner tips of the cell starting at each node, (n_nodes, 8, 3): one row gather per
+        # point in :meth:`project` instead of 8 (rows of nodes on the far faces start no cell).
+        corner_nodes = np.arange(len(self._tips))[:, None] + self._corner_offsets
+        self._cell_tips = self._tips[np.minimum(corner_nodes, len(self._tips) - 1)]
 
     @staticmethod
     def grid(low: np.ndarray, high: np.ndarray, spacing: float) -> np.ndarray:
@@ -55,24 +62,58 @@ class ReachMap:
         axes = [low[d] + spacing * np.arange(counts[d]) for d in range(3)]
         return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
 
-    def _weights(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Flat corner indices ``(m, 8)`` and trilinear weights ``(m, 8)`` of each point's cell."""
-        u = (np.clip(points, self.low, self.high) - self.low) / self.spacing
-        cell = np.minimum(u.astype(int), self.shape - 2)
-        frac = u - cell
-        index = cell @ self._strides
-        w = np.where(self._corners[None], frac[:, None, :], 1.0 - frac[:, None, :]).prod(axis=2)
-        return index[:, None] + self._corner_offsets, w
+    def _weights(
+        self, points: np.ndarray, low: np.ndarray | None = None, high: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Cells and trilinear weights ``(m, 8)`` of the points ``(m, 3)``, clipped to the box
+        (or to ``[low, high]``, ``(3, 1)`` columns, given for a box inside the grid's).
+
+        The cell of a point is the flat index of its first node; the weights are those of the
+        cell's corners (corner ``(i, j, k)`` at position ``4 i + 2 j + k``), each the product
+        ``(w_x * w_y) * w_z`` of its factors ``1 - frac`` (bit 0) or ``frac`` (bit 1) per axis.
+        """
+        # Worked in the (axis, point) layout: every ufunc then runs along the points in one
+        # contiguous loop instead of many loops of 2 or 3 elements (the same arithmetic).
+        if low is None:
+            low, high = self._low_column, self._high_column
+        u = clip(np.asarray(points).T, low, high, order="C")
+        u -= self._low_column
+        u /= self.spacing
+        cell = u.astype(int)
+        np.minimum(cell, self._last_cell, out=cell)
+        factors = np.empty((2, *u.shape))  # factors[b, d]: bit b's factor along axis d
+        np.subtract(u, cell, out=factors[1])
+        np.subtract(1.0, factors[1], out=factors[0])
+        wxy = factors[:, None, 0] * factors[None, :, 1]
+        w = wxy[:, :, None] * factors[None, None, :, 2]
+        # weights back in the (point, corner) layout, contiguous as the einsums have always had them
+        return self._strides @ cell, w.reshape(8, -1).T.copy()
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """Tip positions reached when the arm is sent to ``points`` ``(m, 3)``."""
-        index, w = self._weights(points)
-        return np.einsum("mc,mcd->md", w, self._tips[index])
+        cell, w = self._weights(points)
+        return einsum("mc,mcd->md", w, self._cell_tips[cell])
+
+    def _project_in(self, points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+        """:meth:`project` of the points clipped to the box ``[low, high]`` (``(3, 1)`` columns,
+        inside the grid's box): one clip for what would otherwise take two."""
+        cell, w = self._weights(points, low, high)
+        return einsum("mc,mcd->md", w, self._cell_tips[cell])
+
+    def _clip_box(self, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The box, as ``(3, 1)`` columns, such that clipping to it is clipping to ``[low, high]``
+        and then to the grid's box (a bound of the grid replaces one only where it is tighter)."""
+        low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+        inner_low = np.where(self.low > low, self.low, low)
+        inner_high = np.where(self.high < high, self.high, high)
+        if np.any(inner_low > inner_high):
+            raise ValueError("the box does not overlap the reach map's box")
+        return inner_low[:, None], inner_high[:, None]
 
     def joints_at(self, points: np.ndarray) -> np.ndarray:
         """Joint configurations ``(m, 7)`` for targets ``points`` ``(m, 3)`` (within the limits)."""
-        index, w = self._weights(points)
-        return np.einsum("mc,mcd->md", w, self._joints[index])
+        cell, w = self._weights(points)
+        return einsum("mc,mcd->md", w, self._joints[cell[:, None] + self._corner_offsets])
 
 
 def build_reach_map(

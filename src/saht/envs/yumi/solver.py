@@ -89,15 +89,20 @@ class YumiSolver:
 
     def can_touch(self, xy: np.ndarray) -> np.ndarray:
         """Whether the tip can press the table at ``xy`` ``(m, 2)`` (and one grid step around)."""
-        env = self.env
         ok = self._raster()[1]
         if isinstance(xy, np.ndarray) and xy.shape == (2,) and xy.dtype == np.float64:
             return np.array([self._can_touch_one(xy.tolist(), ok)])
         xy = np.atleast_2d(xy)
-        inside = np.all((xy >= env.play_low) & (xy <= env.play_high), axis=1)
-        index = np.rint((xy - env.play_low) / self.table_grid).astype(int)
-        index = np.clip(index, 0, np.array(ok.shape) - 1)
-        return inside & ok[index[:, 0], index[:, 1]]
+        # x and y as separate columns: each ufunc then makes one pass over the points instead of
+        # one 2-element loop per point (the same element-wise arithmetic)
+        (x0, y0), (x1, y1) = self._play_bounds  # float64 scalars, promoting as the arrays would
+        x, y = xy[:, 0], xy[:, 1]
+        inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        i = np.rint((x - x0) / self.table_grid).astype(int)
+        j = np.rint((y - y0) / self.table_grid).astype(int)
+        i = np.minimum(np.maximum(i, 0), ok.shape[0] - 1)  # integers: exactly np.clip
+        j = np.minimum(np.maximum(j, 0), ok.shape[1] - 1)
+        return inside & ok[i, j]
 
     def _can_touch_one(self, xy: list[float], ok: np.ndarray) -> bool:
         """:meth:`can_touch` of one point, in Python floats (the same arithmetic and rounding:
@@ -109,6 +114,10 @@ class YumiSolver:
         i = min(max(round((x - x0) / self.table_grid), 0), ok.shape[0] - 1)
         j = min(max(round((y - y0) / self.table_grid), 0), ok.shape[1] - 1)
         return bool(ok[i, j])
+
+    @cached_property
+    def _play_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.env.play_low, dtype=float), np.asarray(self.env.play_high, dtype=float)
 
     @cached_property
     def _play_box(self) -> tuple[tuple[float, float], tuple[float, float]]:

@@ -20,9 +20,11 @@ Rules (*ours*, after SGIM-PB's simulated RFID table):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property
 
 import numpy as np
+
+from saht.envs.yumi._numeric import clip, einsum
 
 __all__ = ["FREE", "SLIPPING", "Holding", "SoundMaps", "drag_objects"]
 
@@ -43,12 +45,12 @@ def _next_grab(
 ) -> tuple[int, int]:
     """First step ≥ ``start`` where the touching tip is within ``radius`` of an object, and which."""
     diff = xy[start:, None, :] - objects[None]
-    dist2 = np.einsum("sod,sod->so", diff, diff)
+    dist2 = einsum("sod,sod->so", diff, diff)
     grab = touching[start:, None] & (dist2 <= radius * radius)
-    hit = grab.any(axis=1)
-    if not hit.any():
+    hits = grab.ravel().nonzero()[0]  # row-major: the first hit is in the first step with one
+    if not len(hits):
         return -1, -1
-    k = int(hit.argmax())
+    k = int(hits[0]) // grab.shape[1]
     return start + k, int(np.where(grab[k], dist2[k], np.inf).argmin())
 
 
@@ -62,12 +64,12 @@ def _follow(
     high: np.ndarray,
 ) -> tuple[np.ndarray, bool]:
     """Where a held object ends after following ``xy``, and whether it was blocked by the other."""
-    path = np.clip(xy + offset, low, high)
+    path = clip(xy + offset, low, high)
     diff = path - other
-    blocked = np.einsum("sd,sd->s", diff, diff) < (2.0 * radius) ** 2
-    if not blocked.any():
-        return path[-1], False
+    blocked = einsum("sd,sd->s", diff, diff) < (2.0 * radius) ** 2
     b = int(blocked.argmax())
+    if not blocked[b]:
+        return path[-1], False
     return (path[b - 1] if b > 0 else own), True
 
 
@@ -105,7 +107,8 @@ def drag_objects(
                 return objects, Holding()
             offset = objects[state] - xy[t]
         lifted = ~touching[t:]
-        end = t + int(lifted.argmax()) if lifted.any() else n
+        first = int(lifted.argmax())
+        end = t + first if lifted[first] else n
         if state >= 0:
             other = objects[1 - state]
             objects[state], blocked = _follow(xy[t:end], offset, objects[state], other, radius, low, high)
@@ -135,7 +138,16 @@ class SoundMaps:
 
     def _ranges(self) -> tuple[float, float, float, float]:
         """sound1's angle and distance ranges over the play area (computed once per map)."""
-        return _sound_ranges(self)
+        return self._range_values
+
+    # cached_property writes the instance's __dict__ directly, which a frozen dataclass allows
+    @cached_property
+    def _range_values(self) -> tuple[float, float, float, float]:
+        return self._compute_ranges()
+
+    @cached_property
+    def _centre(self) -> np.ndarray:
+        return np.array(self.centre, dtype=float)
 
     def _compute_ranges(self) -> tuple[float, float, float, float]:
         lo, hi, c = np.array(self.play_low), np.array(self.play_high), np.array(self.centre)
@@ -148,10 +160,10 @@ class SoundMaps:
     def sound1(self, p1: np.ndarray) -> np.ndarray:
         """(pitch, intensity) ∈ [0, 1]² of object 1 at ``p1`` (``(2,)`` or ``(m, 2)``)."""
         a_lo, a_hi, r_lo, r_hi = self._ranges()
-        d = np.asarray(p1, dtype=float) - self.centre
+        d = np.asarray(p1, dtype=float) - self._centre
         pitch = (np.arctan2(d[..., 1], d[..., 0]) - a_lo) / (a_hi - a_lo)
         intensity = (r_hi - np.hypot(d[..., 0], d[..., 1])) / (r_hi - r_lo)
-        return np.clip(np.stack([pitch, intensity], axis=-1), 0.0, 1.0)
+        return _unit_pairs(pitch, intensity)
 
     def sound1_inverse(self, sound: np.ndarray) -> np.ndarray:
         """The object-1 position that makes ``sound`` (pitch, intensity)."""
@@ -166,7 +178,7 @@ class SoundMaps:
         dist = np.hypot(v[..., 0], v[..., 1])
         pitch = (dist - 2 * self.radius) / (self.max_distance - 2 * self.radius)
         rhythm = np.where(dist > 0, v[..., 1] ** 2 / np.maximum(dist, 1e-12) ** 2, 0.0)
-        return np.clip(np.stack([pitch, rhythm], axis=-1), 0.0, 1.0)
+        return _unit_pairs(pitch, rhythm)
 
     def sound2_offsets(self, sound: np.ndarray) -> np.ndarray:
         """The four vectors p2 − p1 that make ``sound`` (pitch, rhythm), ``(4, 2)``."""
@@ -176,6 +188,10 @@ class SoundMaps:
         return dist * np.array([[c, s], [-c, s], [c, -s], [-c, -s]])
 
 
-@lru_cache(maxsize=64)
-def _sound_ranges(maps: SoundMaps) -> tuple[float, float, float, float]:
-    return maps._compute_ranges()
+def _unit_pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """``np.clip(np.stack([first, second], axis=-1), 0, 1)``, filled in place (np.stack's
+    wrappers cost more than the arithmetic for one pair)."""
+    out = np.empty((*np.shape(first), 2))
+    out[..., 0] = first
+    out[..., 1] = second
+    return clip(out, 0.0, 1.0, out=out)

@@ -1,0 +1,23 @@
+"""Numpy helpers for the hot path of ``yumi-table`` (one primitive costs tens of microseconds).
+
+``clip`` is the ufunc that ``np.clip`` ends in for float arrays with both bounds given, and
+``einsum`` the C function that ``np.einsum`` ends in without ``optimize``: the same arithmetic
+(down to which signed zero a zero bound returns, and the summation order), without the layers of
+Python wrappers that cost more than the work on a 50-point path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["clip", "einsum"]
+
+try:
+    from numpy._core.umath import clip
+except ImportError:  # a numpy whose private layout moved: the public (slower) function
+    clip = np.clip
+
+try:
+    from numpy._core._multiarray_umath import c_einsum as einsum
+except ImportError:
+    einsum = np.einsum
