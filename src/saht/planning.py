@@ -22,10 +22,12 @@ nothing the executor computes.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy._core.umath import clip as _clip  # np.clip's ufunc: same results, less overhead
 
 from saht.models.hierarchy import ModelHierarchy, ModelRecord
 from saht.models.model import InverseResult, Model
@@ -168,21 +170,49 @@ class ObstacleMap:
         A move that only goes away from an obstacle (its closest approach is its start) is free,
         so a robot stopped against a wall can leave it.
         """
-        points, radius = self._points, np.full(len(self._points), self.radius)
+        if len(a) == 0:
+            return np.zeros(0, dtype=bool)
+        return _Blockers(self, discs).blocked(a, b)
+
+
+class _Blockers:
+    """The obstacle points and discs that block moves, each with its radius, gathered once
+    (the planner checks many moves against the same set while it plans)."""
+
+    __slots__ = ("points", "radius", "reach")
+
+    def __init__(self, obstacles: ObstacleMap, discs: tuple[tuple[np.ndarray, float], ...] = ()) -> None:
+        points, radius = obstacles._points, np.full(len(obstacles._points), obstacles.radius)
         if discs:
             extra = np.array([np.asarray(c, dtype=float) for c, _ in discs])
             points = np.vstack([points.reshape(-1, extra.shape[1]), extra])
             radius = np.concatenate([radius, [r for _, r in discs]])
-        if len(a) == 0:
+        self.points, self.radius = points, radius
+        self.reach = radius.max() if len(points) else 0.0
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """For each move a[i] → b[i] (either side may be a single row, broadcast to the other's
+        rows), whether it runs into a point (see :meth:`ObstacleMap.blocked_many`)."""
+        m = len(b) if len(a) == 1 else len(a)
+        if m == 0:
             return np.zeros(0, dtype=bool)
+        points, radius = self.points, self.radius
         if len(points):  # only points near the moves' bounding box can block them
-            reach = radius.max()
+            reach = self.reach
             low = np.minimum(a.min(axis=0), b.min(axis=0)) - reach
             high = np.maximum(a.max(axis=0), b.max(axis=0)) + reach
-            near = np.all((points >= low) & (points <= high), axis=1)
-            points, radius = points[near], radius[near]
+            near = ((points >= low) & (points <= high)).all(axis=1)
+            if not near.all():
+                points, radius = points[near], radius[near]
         if len(points) == 0:
-            return np.zeros(len(a), dtype=bool)
+            return np.zeros(m, dtype=bool)
+        if len(a) < m:  # _segment_geometry's einsums want full rows
+            a = np.repeat(a, m, axis=0)
+        elif len(b) < m:
+            b = np.repeat(b, m, axis=0)
         t, closest, start = _segment_geometry(a, b, points)
         hit = (closest < radius) & (t > 0.0) & (closest < start - 1e-12)
         return hit.any(axis=1)
@@ -234,10 +264,10 @@ def monitor_transition(
     """
     failed = []
     for model in models:
-        space = model.spec.outcome
-        moved = after[space] - before[space]
         if not (model.spec.relative and model.feature_is_primitive):
             continue
+        space = model.spec.outcome
+        moved = after[space] - before[space]
         verdict, predicted = model.check_move(before, primitive, after, params.failure_ratio)
         if verdict is None:
             continue
@@ -245,7 +275,7 @@ def monitor_transition(
             obstacles[space] = ObstacleMap(radius)
         if verdict == "failed":
             missing = predicted - moved
-            direction = missing / max(float(np.linalg.norm(missing)), 1e-12)
+            direction = missing / max(_norm(missing), 1e-12)
             obstacles[space].add(after[space] + params.obstacle_offset * direction)
             failed.append(space)
         else:
@@ -336,15 +366,7 @@ class Planner:
         if not model.spec.relative or len(model) < self.params.min_points:
             return Plan(np.vstack([start, goal]), "direct")
         step = max(model.step_size * self.params.step_fraction, 1e-6)
-
-        def free(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            """Which moves a[i] → b[i] are one reachable step and hit no obstacle."""
-            ok = np.linalg.norm(b - a, axis=1) <= step * (1 + 1e-9)
-            ok &= ~obstacles.blocked_many(a, b, discs)
-            if ok.any():
-                ok[ok] = model.reachable(b[ok] - a[ok])
-            return ok
-
+        free = _free_moves(model, step, _Blockers(obstacles, discs))
         if free(start[None, :], goal[None, :])[0]:
             return Plan(np.vstack([start, goal]), "reached")
         detour = self._detour(start, goal, step, free)
@@ -362,15 +384,18 @@ class Planner:
         """A one-waypoint plan around a small obstacle, tried before growing a tree: waypoints
         one step from the start, turned ±30°, ±60°, ±90° from the goal direction (planar
         outcome spaces only; the first that connects both ways)."""
-        if start.size != 2 or np.linalg.norm(goal - start) > 2 * step:
+        if start.size != 2:
             return None
-        heading = np.arctan2(*(goal - start)[::-1])
-        turns = np.radians([30, -30, 60, -60, 90, -90])
-        points = start + step * np.stack([np.cos(heading + turns), np.sin(heading + turns)], 1)
-        points = np.clip(points, 0.0, 1.0)
-        ok = free(np.broadcast_to(start, points.shape), points)
+        towards = goal - start
+        if math.sqrt(towards.dot(towards)) > 2 * step:  # np.linalg.norm's arithmetic
+            return None
+        angles = np.arctan2(towards[1], towards[0]) + _DETOUR_TURNS
+        turned = np.empty((len(angles), 2))
+        turned[:, 0], turned[:, 1] = np.cos(angles), np.sin(angles)
+        points = _clip(start + step * turned, 0.0, 1.0)
+        ok = free(start[None, :], points)
         if ok.any():
-            ok[ok] = free(points[ok], np.broadcast_to(goal, (int(ok.sum()), 2)))
+            ok[ok] = free(points[ok], goal[None, :])
         return points[int(np.flatnonzero(ok)[0])].copy() if ok.any() else None
 
     def _grow(
@@ -386,35 +411,37 @@ class Planner:
         nodes = np.empty((p.max_iterations + 2, start.size))
         parents = np.full(p.max_iterations + 2, -1)
         nodes[0], n = start, 1
-        length = float(np.linalg.norm(goal - start))
+        towards = goal - start
+        length = math.sqrt(towards.dot(towards))  # np.linalg.norm's arithmetic
         sigma = p.segment_spread * max(length, step)
+        goal_row = goal[None, :]
         tried = 0
         while tried < p.max_iterations:
             m = min(p.batch, p.max_iterations - tried)
             tried += m
             along = rng.random((m, 1))
-            samples = start + along * (goal - start) + sigma * rng.standard_normal((m, start.size))
+            samples = start + along * towards + sigma * rng.standard_normal((m, start.size))
             samples[rng.random(m) < p.goal_bias] = goal
             samples = np.minimum(np.maximum(samples, 0.0), 1.0)
-            d = np.linalg.norm(nodes[:n][None, :, :] - samples[:, None, :], axis=2)
-            near = np.argmin(d, axis=1)
-            dist = d[np.arange(m), near]
+            diff = nodes[None, :n, :] - samples[:, None, :]
+            d = np.sqrt(np.add.reduce(diff * diff, axis=2))  # np.linalg.norm(axis=2)'s arithmetic
+            near, dist = d.argmin(axis=1), d.min(axis=1)
             keep = dist > 1e-9
-            near, dist, samples = near[keep], dist[keep], samples[keep]
-            new = nodes[near] + (samples - nodes[near]) * np.minimum(1.0, step / dist)[:, None]
-            ok = free(nodes[near], new)
-            first = n
-            for i in np.flatnonzero(ok):
-                nodes[n], parents[n], n = new[i], near[i], n + 1
-            added = np.arange(first, n)
+            if not keep.all():
+                near, dist, samples = near[keep], dist[keep], samples[keep]
+            origin = nodes[near]
+            new = origin + (samples - origin) * np.minimum(1.0, step / dist)[:, None]
+            added = np.flatnonzero(free(origin, new))
             if len(added):
-                reach = free(nodes[added], np.broadcast_to(goal, (len(added), goal.size)))
+                first, n = n, n + len(added)
+                nodes[first:n], parents[first:n] = new[added], near[added]
+                reach = free(nodes[first:n], goal_row)
                 if reach.any():
-                    last = int(added[np.flatnonzero(reach)[0]])
-                    nodes[n], parents[n], n = goal, last, n + 1
+                    nodes[n], parents[n], n = goal, first + int(np.flatnonzero(reach)[0]), n + 1
                     path = self._shortcut(self._path(nodes, parents, n - 1), free)
                     return Plan(path, "reached", tried)
-        nearest = int(np.argmin(np.linalg.norm(nodes[:n] - goal, axis=1)))
+        left = nodes[:n] - goal
+        nearest = int(np.sqrt(np.add.reduce(left * left, axis=1)).argmin())
         if nearest == 0:
             return Plan(start[None, :].copy(), "failed", tried)
         path = self._shortcut(self._path(nodes, parents, nearest), free)
@@ -430,14 +457,40 @@ class Planner:
     @staticmethod
     def _shortcut(path: np.ndarray, free: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
         """Skip waypoints greedily: from each one, go to the farthest one reachable directly."""
-        kept, i = [0], 0
-        while i < len(path) - 1:
-            later = np.arange(i + 2, len(path))
-            ok = free(np.broadcast_to(path[i], (len(later), path.shape[1])), path[later])
-            j = int(later[np.flatnonzero(ok)[-1]]) if ok.any() else i + 1
+        kept, i, last = [0], 0, len(path) - 1
+        while i < last:
+            j = i + 1
+            if i + 2 <= last:  # the next waypoint is always kept when none is farther
+                ok = np.flatnonzero(free(path[i : i + 1], path[i + 2 :]))
+                if len(ok):
+                    j = i + 2 + int(ok[-1])
             kept.append(j)
             i = j
         return path[kept]
+
+
+_DETOUR_TURNS = np.radians([30, -30, 60, -60, 90, -90])
+
+
+def _free_moves(
+    model: Model, step: float, blockers: _Blockers
+) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The planner's move test: which moves a[i] → b[i] are one reachable step of ``model`` and
+    hit no blocker (either side may be a single row, broadcast to the other's rows)."""
+    limit = step * (1 + 1e-9)
+
+    def free(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        move = b - a
+        ok = np.sqrt(np.add.reduce(move * move, axis=1)) <= limit  # np.linalg.norm's arithmetic
+        if len(blockers):
+            ok &= ~blockers.blocked(a, b)
+        if ok.any():
+            if ok.all():
+                return model.reachable(move)
+            ok[ok] = model.reachable(move[ok])
+        return ok
+
+    return free
 
 
 @dataclass
@@ -496,7 +549,7 @@ class Executor:
         space = self.hierarchy.log.policy_space
         if self.noise > 0:
             primitive = primitive + self.noise * space.range * self.rng.standard_normal(space.dim)
-        self.state = self.act(space.clip(primitive))
+        self.state = self.act(_clip(primitive, space.low, space.high))  # space.clip(primitive)
         self.used += 1
 
     def reach(
@@ -548,7 +601,7 @@ class Executor:
         return self._close(space, goal, tolerance)
 
     def _close(self, space: str, goal: np.ndarray, tolerance: float) -> bool:
-        return float(np.linalg.norm(self.state[space] - goal)) <= tolerance
+        return _norm(self.state[space] - goal) <= tolerance
 
     def _step(self, record: ModelRecord, target: np.ndarray, controlled: frozenset[str]) -> bool:
         """One planned move of the model's outcome space to ``target``; False if it failed."""
@@ -562,12 +615,13 @@ class Executor:
         if not self._produce(model, inverse.feature, controlled):
             return False
         after = self.state[spec.outcome]
-        wanted = float(np.linalg.norm(target - start))
+        towards = target - start
+        wanted = _norm(towards)
         if spec.relative and wanted > 1e-9:  # at least failure_ratio of the way
-            progress = float(np.dot(after - start, target - start)) / wanted
+            progress = float(np.dot(after - start, towards)) / wanted
             if progress < self.params.failure_ratio * wanted:
                 return False
-        miss = float(np.linalg.norm(target - after))
+        miss = _norm(target - after)
         return miss <= max(self.params.goal_tolerance, (1 - self.params.failure_ratio) * wanted)
 
     def _wanted(self, model: Model, target: np.ndarray) -> np.ndarray:
@@ -588,7 +642,7 @@ class Executor:
         wanted = model.inverse(self._wanted(model, target), context, True, learning)
         if wanted is None:
             return None
-        if float(np.linalg.norm(wanted.contexts - context)) <= self.params.context_tolerance:
+        if _norm(wanted.contexts - context) <= self.params.context_tolerance:
             return wanted  # the current context will do
         if not self._set_contexts(model, wanted.contexts, controlled | {spec.outcome}):
             return None
@@ -603,10 +657,10 @@ class Executor:
             part = contexts[offset : offset + dim]
             offset += dim
             origin = self.state[spec.outcome]
-            target = np.clip(origin + part if relative else part, 0.0, 1.0)
+            target = _unit(origin + part if relative else part)
             discs = self._discs.get(name, ())
             if relative:
-                keep_away = self.params.clearance * float(np.linalg.norm(part))
+                keep_away = self.params.clearance * _norm(part)
                 self._discs[name] = (*discs, (origin.copy(), keep_away))
             try:
                 ok = self.reach(name, target, controlled=controlled)
@@ -625,5 +679,15 @@ class Executor:
             self.run_primitive(model.feature_space.denormalize(feature))
             return True
         current = self.state[spec.feature]
-        target = np.clip(current + feature if spec.relative else feature, 0.0, 1.0)
+        target = _unit(current + feature if spec.relative else feature)
         return self.reach(spec.feature, target, controlled=controlled | {spec.outcome})
+
+
+def _norm(v: np.ndarray) -> float:
+    """``float(np.linalg.norm(v))`` of a vector, with the same arithmetic (√(v·v)) and less overhead."""
+    return math.sqrt(v.dot(v))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """``np.clip(v, 0.0, 1.0)`` without its overhead."""
+    return _clip(v, 0.0, 1.0)

@@ -206,6 +206,7 @@ class ChimeLearner(Learner):
         self.current_model: ModelRecord | None = None
         self.last_plan: list[SubgoalChain] = []
         self._state: Outcomes = {}
+        self._state_normalised: tuple[Outcomes, dict[str, np.ndarray]] = ({}, {})
         self._sandbox: Environment | None = None
         strategies = strategies or [RandomPrimitiveExploration(), PlanningExploration()]
         super().__init__(env, strategies, goals or ModelGoals, params, seed, name=name)
@@ -274,15 +275,26 @@ class ChimeLearner(Learner):
             raise
         except Exception as err:
             raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
-        before, after = self._state, self._observe(env)
-        row = self.transitions.add(before, primitive, after, self.episode)
+        before_n, after = self._normalised_state(), self._observe(env)
+        after_n = self.observer.normalise(after)
+        primitive_n = env.policy_space.normalize(primitive)
+        row = self.transitions.add_normalised(before_n, primitive_n, after_n, self.episode)
         self._state = after
+        self._state_normalised = (after, after_n)
         self._prefix.append(outcomes)
         self._executed.append(primitive)
-        after_n = self.observer.normalise(after)
-        for space in self._monitor(self.observer.normalise(before), primitive, after_n, self.obstacles):
+        for space in self._monitor(before_n, primitive, after_n, self.obstacles):
             self.transitions.mark_failed(row, space)
         return after_n
+
+    def _normalised_state(self) -> dict[str, np.ndarray]:
+        """``self.observer.normalise(self._state)``, kept from the last primitive while
+        ``self._state`` is still the state it observed (normalised once, not twice)."""
+        state, normalised = self._state_normalised
+        if state is not self._state:
+            normalised = self.observer.normalise(self._state)
+            self._state_normalised = (self._state, normalised)
+        return normalised
 
     def _monitor(
         self,

@@ -33,7 +33,10 @@ class OccupancyGrid:
         self._top = np.array(self.shape) - 1
 
     def _cells(self, points: np.ndarray) -> np.ndarray:
-        cells = np.floor((np.atleast_2d(points) - self.low) / self.cell).astype(int)
+        points = np.asarray(points)
+        if points.ndim < 2:
+            points = np.atleast_2d(points)
+        cells = np.floor((points - self.low) / self.cell).astype(int)
         return np.minimum(np.maximum(cells, 0), self._top)  # np.clip's overhead, without it
 
     def extend(self, points: np.ndarray) -> None:
@@ -70,4 +73,7 @@ class OccupancyGrid:
 
     def occupied(self, points: np.ndarray) -> np.ndarray:
         """For each point, whether a stored point lies in its cell or a neighbouring one."""
-        return self._dilated[tuple(self._cells(points).T)]
+        cells = self._cells(points)
+        if cells.shape[1] == 2:  # the common planar case, without building an index tuple
+            return self._dilated[cells[:, 0], cells[:, 1]]
+        return self._dilated[tuple(cells.T)]

@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy._core.umath import clip as _clip  # np.clip's ufunc: same results, less overhead
 
 from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
@@ -428,10 +429,11 @@ class Model:
         y, z = self.encode_transition(before, primitive, after)
         fit = self._neighbour_fits((z / self._z_scale)[None, :])
         predicted = fit.intercept[0]
-        size = float(np.linalg.norm(predicted))
+        size = math.sqrt(predicted.dot(predicted))  # np.linalg.norm's arithmetic
         if size < self.params.min_move or fit.residual[0] > self.params.confidence * size:
             return None, predicted
-        deviation = float(np.linalg.norm(predicted - y))
+        miss = predicted - y
+        deviation = math.sqrt(miss.dot(miss))
         if deviation > failure_ratio * size:
             return "failed", predicted
         return ("ok" if deviation < 0.2 * size else None), predicted
@@ -442,6 +444,8 @@ class Model:
             state[name] - (state[self.spec.outcome] if rel else 0.0)
             for name, rel in zip(self.spec.contexts, self.relative_context, strict=True)
         ]
+        if len(parts) == 1:
+            return parts[0]  # already a new array: what concatenating it alone would give
         return np.concatenate(parts) if parts else np.empty(0)
 
     @property
@@ -486,7 +490,7 @@ class Model:
         b, a = self._cache_b[idx], self._cache_a[idx]
         r, t = self._cache_r[idx], self._cache_t[idx]
         if fresh.any():
-            rows = np.unique(idx[fresh])
+            rows = np.sort(idx[fresh])  # np.unique: a query's neighbours are distinct points
             fits, trust = self._neighbour_fits(self._z.points[rows], radius=True)
             where = np.searchsorted(rows, idx[fresh])
             b[fresh], a[fresh] = fits.intercept[where], fits.slope[where]
@@ -610,43 +614,72 @@ class Model:
             return None
         p = self.params
         wanted = y_goal
-        if not self.reachable(y_goal[None, :])[0]:  # aim at the nearest outcome ever reached
-            _, nearest = self._y.query_batch(y_goal[None, :], 1)
+        query = y_goal[None, :]
+        if self._support is not None:
+            reachable = self._support.occupied(query)[0]
+        else:  # the exact nearest neighbour: reused below when the goal is out of reach
+            near_d, nearest = self._y.query_batch(query, 1)
+            reachable = near_d[0, 0] <= p.reach_tolerance  # (the model has data)
+        if not reachable:  # aim at the nearest outcome ever reached
+            if self._support is not None:
+                _, nearest = self._y.query_batch(query, 1)
             y_goal = self._y.points[nearest[0, 0]]
         if free_context or self.dc == 0:
             _, idx = self._y.query_batch(y_goal[None, :], p.inverse_neighbours)
         else:
             query = np.concatenate([y_goal / self._y_scale, context / self._z_scale[self.dx :]])
             _, idx = self._yc.query_batch(query[None, :], p.inverse_neighbours)
-        idx = idx[0]
-        z0 = self._z.points[idx]  # scaled inputs: the fits' slopes are per scaled unit
+        return self._invert(idx[0], y_goal, wanted, context, free_context, learning)
+
+    def _invert(
+        self,
+        idx: np.ndarray,
+        y_goal: np.ndarray,
+        wanted: np.ndarray,
+        context: np.ndarray,
+        free_context: bool,
+        learning: bool,
+    ) -> InverseResult:
+        """:meth:`inverse` once the data points ``idx`` whose local maps it inverts are chosen."""
+        p, dx = self.params, self.dx
         fits, trust = self._fits_at(idx, store=learning)
-        scale_x, scale_c = self._z_scale[: self.dx], self._z_scale[self.dx :]
-        c_now = np.broadcast_to(context / scale_c, (len(idx), self.dc))
+        z0 = fits.centre  # scaled inputs: the fits' slopes are per scaled unit
+        scale_x, scale_c = self._z_scale[:dx], self._z_scale[dx:]
+        c_now = context / scale_c  # broadcast over the m solutions
         target = y_goal - fits.intercept  # (m, dy)
-        a_x = fits.slope[:, :, : self.dx]
-        a_c = fits.slope[:, :, self.dx :]
         if free_context:
             jac = fits.slope
         else:
-            target = target - np.einsum("mij,mj->mi", a_c, c_now - z0[:, self.dx :])
-            jac = a_x
+            target = target - np.einsum("mij,mj->mi", fits.slope[:, :, dx:], c_now - z0[:, dx:])
+            jac = fits.slope[:, :, :dx]
         gram = np.einsum("mki,mkj->mij", jac, jac)
-        gram[:, np.arange(jac.shape[2]), np.arange(jac.shape[2])] += p.inverse_damping
+        diagonal = np.arange(jac.shape[2])
+        gram[:, diagonal, diagonal] += p.inverse_damping
         delta = np.linalg.solve(gram, np.einsum("mki,mk->mi", jac, target)[..., None])[..., 0]
-        size = np.linalg.norm(delta, axis=1)  # trust region: no farther than the neighbours
+        size = _row_norms(delta)  # trust region: no farther than the neighbours
         delta *= np.minimum(1.0, trust / np.maximum(size, 1e-12))[:, None]
         low = -1.0 if self.spec.relative and not self.feature_is_primitive else 0.0
-        x = np.clip((z0[:, : self.dx] + delta[:, : self.dx]) * scale_x, low, 1.0) / scale_x
-        c = z0[:, self.dx :] + delta[:, self.dx :] if free_context else np.array(c_now)
-        predicted = fits(np.hstack([x, c]))
-        mismatch = np.linalg.norm(predicted - y_goal, axis=1)
-        score = mismatch + fits.residual
+        z = np.empty_like(z0)  # (x, c) of each solution
+        x, c = z[:, :dx], z[:, dx:]
+        np.add(z0[:, :dx], delta[:, :dx], out=x)
+        np.divide(_clip(x * scale_x, low, 1.0), scale_x, out=x)
+        if free_context:
+            np.add(z0[:, dx:], delta[:, dx:], out=c)
+        else:
+            c[:] = c_now
+        predicted = fits(z)
+        score = _row_norms(predicted - y_goal) + fits.residual  # mismatch + fit residual
         if free_context and self.dc:
-            score = score + p.context_cost * np.linalg.norm((c - c_now) * scale_c, axis=1)
-        best = int(np.argmin(score))
-        error = float(np.linalg.norm(predicted[best] - wanted) + fits.residual[best])
+            score = score + p.context_cost * _row_norms((c - c_now) * scale_c)
+        best = int(score.argmin())
+        miss = predicted[best] - wanted
+        error = float(math.sqrt(miss.dot(miss)) + fits.residual[best])  # np.linalg.norm's arithmetic
         return InverseResult(x[best] * scale_x, c[best] * scale_c, error)
+
+
+def _row_norms(v: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(v, axis=1)`` with the same arithmetic and less overhead."""
+    return np.sqrt(np.add.reduce(v * v, axis=1))
 
 
 def _model_index(dim: int) -> NearestNeighbourIndex:

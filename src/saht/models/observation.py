@@ -107,14 +107,32 @@ class TransitionLog:
         episode: int,
     ) -> int:
         """Record one transition (raw values); return its index."""
-        for name, box in self.spaces.items():
-            b, a = box.normalize(before[name]), box.normalize(after[name])
+        spaces = self.spaces.items()
+        return self.add_normalised(
+            {name: box.normalize(before[name]) for name, box in spaces},
+            self.policy_space.normalize(primitive),
+            {name: box.normalize(after[name]) for name, box in spaces},
+            episode,
+        )
+
+    def add_normalised(
+        self,
+        before: Mapping[str, np.ndarray],
+        primitive: np.ndarray,
+        after: Mapping[str, np.ndarray],
+        episode: int,
+    ) -> int:
+        """:meth:`add` for values already normalised (each space's ``normalize``), e.g. states
+        the learner normalised for its planner anyway; return the transition's index."""
+        threshold = self.change_threshold
+        for name in self.spaces:
+            b, a = before[name], after[name]
             self.before[name].append(b)
             self.after[name].append(a)
-            self.changed[name].append(bool(np.max(np.abs(a - b)) > self.change_threshold))
+            self.changed[name].append(bool(np.abs(a - b).max() > threshold))
             self.failed[name].append(False)
         self.episode.append(episode)
-        return self.primitive.append(self.policy_space.normalize(primitive))
+        return self.primitive.append(primitive)
 
     def mark_failed(self, row: int, space: str) -> None:
         """Mark transition ``row`` as a failed move of ``space`` (blocked by an obstacle): it

@@ -61,7 +61,8 @@ def fit_local(
     beta = np.linalg.solve(gram, xt @ y_nbrs)  # (m, dz + 1, dy)
     if residual:
         misfit = x @ beta - y_nbrs
-        res = np.sqrt((misfit * misfit).sum(axis=2).mean(axis=1))
+        # .sum(axis=2).mean(axis=1) with the same arithmetic (mean = sum / count), less overhead
+        res = np.sqrt(np.add.reduce(np.add.reduce(misfit * misfit, axis=2), axis=1) / k)
     else:
         res = np.full(m, np.nan)
     return LocalFit(centre, beta[:, 0, :], beta[:, 1:, :].transpose(0, 2, 1), res)

@@ -35,6 +35,8 @@ from collections.abc import Sequence
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import ffi as _ffi
+from pymunk._chipmunk import lib as _lib  # pymunk's C calls, without its Python wrappers (hot loop)
 
 from saht.envs.base import Environment, Outcomes
 from saht.envs.playground import geometry
@@ -220,7 +222,9 @@ class Playground(Environment):
         self._add_walls(space)
         self._robot = pymunk.Body(self.robot_mass, math.inf)
         self._robot.position = self.robot_start
-        self._robot.velocity_func = self._drive
+        if not hasattr(self, "_drive_callback"):  # one C callback per world, kept alive with it
+            self._drive_callback = _ffi.callback("cpBodyVelocityFunc", self._drive)
+        _lib.cpBodySetVelocityUpdateFunc(self._robot._body, self._drive_callback)
         robot_shape = pymunk.Circle(self._robot, ROBOT_RADIUS)
         robot_shape.friction = _ROBOT_FRICTION
         space.add(self._robot, robot_shape)
@@ -250,9 +254,11 @@ class Playground(Environment):
         space.add(body, shape, floor)
         return body
 
-    def _drive(self, body: pymunk.Body, gravity, damping, dt) -> None:
-        """pymunk velocity callback: the wheels hold the commanded velocity (contacts act after)."""
-        body.velocity = self._command
+    def _drive(self, body, gravity, damping, dt) -> None:
+        """Chipmunk velocity callback of the robot's body (a C pointer): the wheels hold the
+        commanded velocity (contacts act after). Called straight from C rather than through
+        pymunk's ``velocity_func`` (same effect, a fraction of the overhead)."""
+        _lib.cpBodySetVelocity(body, self._command)
 
     def _simulate(self, wheels: np.ndarray) -> None:
         """Turn by w_r·π/2, drive w_t·MAX_TRANSLATION for PRIMITIVE_DURATION, stop and settle.
@@ -262,16 +268,20 @@ class Playground(Environment):
         self.robot_heading = wrap_angle(self.robot_heading + float(wheels[0]) * MAX_ROTATION)
         speed = float(wheels[1]) * MAX_TRANSLATION / PRIMITIVE_DURATION
         self._command = (speed * math.cos(self.robot_heading), speed * math.sin(self.robot_heading))
-        self._robot.velocity = self._command
+        set_velocity, space_step, space = _lib.cpBodySetVelocity, _lib.cpSpaceStep, self._space._space
+        bodies = [body._body for body in (self._robot, *self._objects)]
+        set_velocity(bodies[0], self._command)
         dt = PRIMITIVE_DURATION / self.physics_steps
+        # pymunk's Space.step only adds bookkeeping (post-step callbacks, deferred removals) that
+        # this world never uses around cpSpaceStep
         for _ in range(self.physics_steps):
-            self._space.step(dt)
+            space_step(space, dt)
         self._command = (0.0, 0.0)
         for step in range(_SETTLE_STEPS + 1):
-            for body in (self._robot, *self._objects):
-                body.velocity = (0.0, 0.0)
+            for body in bodies:
+                set_velocity(body, (0.0, 0.0))
             if step < _SETTLE_STEPS:
-                self._space.step(dt)
+                space_step(space, dt)
 
     # ----------------------------------------------------------- the contract
     def reset(self, seed: int | None = None) -> None:
@@ -315,11 +325,12 @@ class Playground(Environment):
 
     @staticmethod
     def _position(body: pymunk.Body) -> np.ndarray:
-        return np.array([body.position.x, body.position.y])
+        position = _lib.cpBodyGetPosition(body._body)  # body.position, without building a Vec2d
+        return np.array([position.x, position.y])
 
     def _reward(self) -> float:
         """v: the fraction of spots with an object's centre within SPOT_RADIUS of their centre."""
-        centres = [(b.position.x, b.position.y) for b in self._objects]
+        centres = [(p.x, p.y) for p in (_lib.cpBodyGetPosition(b._body) for b in self._objects)]
         covered = sum(any(math.dist(c, s) <= SPOT_RADIUS for c in centres) for s in self.spots)
         return covered / len(self.spots)
 
