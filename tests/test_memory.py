@@ -169,3 +169,26 @@ def test_grid_search_leaves_non_finite_and_odd_queries_to_the_tree():
     assert grid.query(np.array([np.inf, 0.5]), 3, buffer, index._n_tree) is None
     d, _ = index.query([0.5, 0.5], 3)  # a list: answered by the tree
     assert np.array_equal(d, index._query_tree(np.array([0.5, 0.5]), 3)[0])
+
+
+def test_grid_grown_by_merges_answers_as_the_tree_does():
+    """Queried while it grows, the grid is extended in its old cells (new points also outside
+    its box, where they go to the edge cells) and refitted when the points double."""
+    rng = np.random.default_rng(7)
+    index = NearestNeighbourIndex(2, min_buffer=32)
+    merged = refitted = 0
+    for step in range(6000):
+        spread = 1.0 + step / 1000  # later points fall outside the first grid's box
+        index.add(rng.normal(0.5, 0.2 * spread, 2))
+        if step % 7 == 0 and index._n_tree:
+            before = index._grid
+            q = rng.normal(0.5, 0.3 * spread, 2)
+            k = int(rng.integers(1, 9))
+            d, i = index.query(q, k)
+            tree_d, tree_i = index._query_tree(q, k)
+            assert d.tobytes() == tree_d.tobytes() and i.tolist() == tree_i.tolist()
+            if before is not None and index._grid is not before:
+                same_cells = index._grid.built_for == before.built_for
+                merged += same_cells
+                refitted += not same_cells
+    assert merged > 10 and refitted > 2

@@ -182,10 +182,14 @@ class NearestNeighbourIndex:
         return self._tree
 
     def _current_grid(self) -> PointGrid:
-        """The :class:`~saht.memory_grid.PointGrid` over the first ``n_tree`` points (built on
-        first use after they moved, like the tree)."""
+        """The :class:`~saht.memory_grid.PointGrid` over the first ``n_tree`` points (brought up
+        to date on first use after they moved, like the tree)."""
         if self._grid is None or self._grid_size != self._n_tree:
-            self._grid = PointGrid(self._points.data[: self._n_tree])
+            grid, points = self._grid, self._points.data
+            if grid is not None and len(grid) < self._n_tree < 2 * grid.built_for:
+                self._grid = grid.extended(points[len(grid) : self._n_tree])  # same cells
+            else:  # cells fitted to the points again each time they double
+                self._grid = PointGrid(points[: self._n_tree])
             self._grid_size = self._n_tree
         return self._grid
 

@@ -16,6 +16,7 @@ k-th and the (k+1)-th nearest points; the search reports it and the index then a
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numba
@@ -62,8 +63,32 @@ class PointGrid:
         self.size = np.ones(2)
         self.low[:dim], self.size[:dim] = low, size
         self.min_size = float(size.min())
+        self.built_for = n
         self.points, self.ids, self.starts = _sort_by_cell(points, self.low, self.size, shape[0], shape[1])
         self.empty_rings = _empty_rings((self.starts[1:] - self.starts[:-1]).reshape(shape))
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def extended(self, points: np.ndarray) -> PointGrid:
+        """This grid with ``points`` added (the index's next rows: ids ``len(self)`` on), in the
+        same cells: a merge, cheaper than sorting everything again. Points outside the grid's box
+        go to its edge cells; the search stays exact, since the distance between two points is
+        never less than between their positions clamped onto the box."""
+        grown = copy.copy(self)
+        nx, ny = self.empty_rings.shape
+        grown.points, grown.ids, grown.starts = _merge_by_cell(
+            self.points,
+            self.ids,
+            self.starts,
+            np.ascontiguousarray(points, dtype=float),
+            self.low,
+            self.size,
+            nx,
+            ny,
+        )
+        grown.empty_rings = _empty_rings((grown.starts[1:] - grown.starts[:-1]).reshape(nx, ny))
+        return grown
 
     def query(
         self, q: np.ndarray, k: int, buffer: np.ndarray, n_tree: int
@@ -142,6 +167,37 @@ def _sort_by_cell(points, low, size, nx, ny):  # pragma: no cover - compiled
         ordered[row] = points[p]
         ids[row] = p
     return ordered, ids, starts
+
+
+@numba.njit(cache=True)
+def _merge_by_cell(points, ids, starts, new_points, low, size, nx, ny):  # pragma: no cover - compiled
+    """:func:`_sort_by_cell` of the points then ``new_points`` (ids ``len(points)`` on), from the
+    first already sorted: each cell's old rows, then its new ones."""
+    n, m, cells = points.shape[0], new_points.shape[0], nx * ny
+    new_cells = np.empty(m, dtype=np.int64)
+    added = np.zeros(cells, dtype=np.int64)
+    for p in range(m):
+        new_cells[p] = _cell_of(new_points[p], low, size, nx, ny)
+        added[new_cells[p]] += 1
+    merged_starts = np.empty(cells + 1, dtype=np.int64)
+    merged = np.empty((n + m, points.shape[1]))
+    merged_ids = np.empty(n + m, dtype=np.int64)
+    fill = np.empty(cells, dtype=np.int64)
+    shift = 0
+    for c in range(cells):
+        a, b = starts[c], starts[c + 1]
+        merged_starts[c] = a + shift
+        merged[a + shift : b + shift] = points[a:b]
+        merged_ids[a + shift : b + shift] = ids[a:b]
+        fill[c] = b + shift
+        shift += added[c]
+    merged_starts[cells] = n + m
+    for p in range(m):
+        row = fill[new_cells[p]]
+        fill[new_cells[p]] += 1
+        merged[row] = new_points[p]
+        merged_ids[row] = n + p
+    return merged, merged_ids, merged_starts
 
 
 @numba.njit(cache=True)
