@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from saht.errors import ConfigError
-from saht.interest import InterestConfig, InterestMap, Selection, progress
+from saht.interest import InterestConfig, InterestMap, Region, Selection, progress
 from saht.spaces import Box
 
 
@@ -123,3 +123,17 @@ def test_interesting_pick_follows_cumulative_interest():
         weights = flat[top]
         pick = np.searchsorted(np.cumsum(weights), reference.random() * weights.sum(), side="right")
         assert picked == divmod(int(top[min(int(pick), 2)]), imap._interest.shape[1])
+
+
+def test_a_region_knows_its_lowest_competence_as_argmin_does():
+    """Mode 3's lowest-competence goal, kept as episodes come: np.argmin's choice (the first
+    smallest; the first NaN when there is one) without scanning the region's list each time."""
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        region = Region(np.zeros(2), np.ones(2), 1)
+        values = np.round(rng.random(int(rng.integers(1, 60))), 1)  # many ties
+        if trial % 5 == 0:
+            values[rng.integers(len(values))] = np.nan
+        for value in values:
+            region.add(rng.random(2), float(value), 0, 1)
+            assert region.lowest == int(np.argmin(region.competences))

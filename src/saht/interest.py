@@ -99,6 +99,7 @@ class Region:
         "children",
         "leaf_id",
         "next_split",
+        "lowest",
     )
 
     def __init__(self, low: np.ndarray, high: np.ndarray, n_strategies: int) -> None:
@@ -114,12 +115,20 @@ class Region:
         self.children: tuple[Region, Region] | None = None
         self.leaf_id = -1
         self.next_split = 0
+        self.lowest = -1  # np.argmin(competences), kept as they come (mode 3 asks every time)
 
     def __len__(self) -> int:
         return len(self.competences)
 
     def add(self, goal: np.ndarray, competence: float, strategy: int, length: int) -> None:
         """Record one episode whose goal fell in this region."""
+        lowest = self.lowest
+        if lowest < 0:
+            self.lowest = 0
+        else:  # np.argmin's choice: the first NaN if any, else the first smallest
+            current = self.competences[lowest]
+            if current == current and (competence < current or competence != competence):
+                self.lowest = len(self.competences)
         self.goals.append(goal)
         self.competences.append(competence)
         self.strategies.append(strategy)
@@ -297,6 +306,7 @@ class InterestMap:
             (left if g[dim] < value else right).add(g, c, s, n)
         region.split_dim, region.split_value, region.children = dim, value, (left, right)
         region.goals, region.competences, region.strategies, region.lengths = [], [], [], []
+        region.lowest = -1
         region.per_strategy = []
         subspace_index = self._leaves[region.leaf_id][0]
         # the left child takes the parent's leaf slot, the right child a new one
@@ -440,7 +450,7 @@ class InterestMap:
         return divmod(choice, self._interest.shape[1])
 
     def _lowest_competence_goal(self, region: Region, rng: np.random.Generator) -> np.ndarray:
-        worst = region.goals[int(np.argmin(region.competences))]
+        worst = region.goals[region.lowest]
         noisy = worst + self.config.mode3_noise * rng.standard_normal(worst.size)
         return np.minimum(np.maximum(noisy, 0.0), 1.0)  # np.clip's ufuncs, fewer calls
 
