@@ -280,8 +280,13 @@ def _grid_query(
         for x in range(max(hx - ring, 0), min(hx + ring, nx - 1) + 1):
             edge = x == hx - ring or x == hx + ring
             step = 1 if edge or ring == 0 else 2 * ring
+            gap_x = _gap(q[0], x, nx, low[0], size[0])
             for y in range(hy - ring, hy + ring + 1, step):
                 if 0 <= y < ny:
+                    if count == capacity:  # a cell wholly beyond the (k+1)-th best is skipped
+                        gap_y = _gap(q[1], y, ny, low[1], size[1]) if dim == 2 else 0.0
+                        if (gap_x * gap_x + gap_y * gap_y) * _BOUND_MARGIN > best_v[k]:
+                            continue
                     count = _search_cell(q, x * ny + y, points, ids, starts, best_v, best_i, count, capacity)
     if count == capacity and best_v[k - 1] == best_v[k]:
         return -1
@@ -290,6 +295,15 @@ def _grid_query(
         out_v[r] = best_v[r]
         out_i[r] = best_i[r]
     return found
+
+
+@numba.njit(cache=True)
+def _gap(v, cell, cells, low, size):  # pragma: no cover - compiled
+    """How far coordinate ``v`` lies from cell ``cell`` of an axis (0 inside). The first and the
+    last cell reach to infinity: points outside the grid's box are kept in them."""
+    start = low + cell * size if cell > 0 else -math.inf
+    stop = low + (cell + 1) * size if cell < cells - 1 else math.inf
+    return max(0.0, start - v, v - stop)
 
 
 @numba.njit(cache=True)
