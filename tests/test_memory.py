@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from saht.memory import EpisodicMemory, GrowingArray, NearestNeighbourIndex, PolicyIndex
+from saht.memory import ChunkedRows, EpisodicMemory, GrowingArray, NearestNeighbourIndex, PolicyIndex
 from saht.spaces import Box
 
 
@@ -192,3 +192,22 @@ def test_grid_grown_by_merges_answers_as_the_tree_does():
                 merged += same_cells
                 refitted += not same_cells
     assert merged > 10 and refitted > 2
+
+
+def test_chunked_rows_keep_rows_across_blocks_and_round_trip():
+    rows = ChunkedRows((3, 2), chunk=4)
+    rng = np.random.default_rng(0)
+    written = []
+    for i in range(11):
+        n = int(rng.integers(1, 4))
+        data = rng.random((n, 2))
+        assert rows.append_prefix(data, n) == i
+        written.append(np.vstack([data, np.zeros((3 - n, 2))]))
+    assert len(rows) == 11 and np.array_equal(rows.row(9), written[9])
+    state = rows.state()
+    assert state.shape == (11, 3, 2) and np.array_equal(state, np.array(written))
+    again = ChunkedRows((3, 2), chunk=4)
+    again.load_state(state)
+    again.append_prefix(np.ones((1, 2)), 1)
+    assert np.array_equal(again.state()[:11], state) and len(again) == 12
+    assert ChunkedRows((3, 2)).state().shape == (0, 3, 2)

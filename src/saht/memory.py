@@ -7,7 +7,8 @@ as memory grows to 10^6 points: a scipy cKDTree over older points, rebuilt every
 inserts, plus a brute-force buffer of recent ones (the speed: ``benchmarks/bench_core.py``); in
 one or two dimensions, single queries search a compiled grid over the older points instead
 (:mod:`saht.memory_grid`, same answers).
-Storage is preallocated arrays that double when full; nothing copies the whole memory per episode.
+Storage is preallocated arrays that double when full (the policies: blocks of rows, never
+copied); nothing copies the whole memory per episode.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from saht.spaces import Box
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
 
-__all__ = ["GrowingArray", "NearestNeighbourIndex", "PolicyIndex", "EpisodicMemory"]
+__all__ = ["ChunkedRows", "GrowingArray", "NearestNeighbourIndex", "PolicyIndex", "EpisodicMemory"]
 
 
 class GrowingArray:
@@ -87,6 +88,54 @@ class GrowingArray:
         bigger = np.empty((capacity, *self._data.shape[1:]), dtype=self._data.dtype)
         bigger[: self._n] = self._data[: self._n]
         self._data = bigger
+
+
+class ChunkedRows:
+    """Rows stored in blocks of ``chunk`` rows: appending never copies what is stored.
+
+    For the memory's policies, the biggest array (10^6 policies of the 50-joint arm are 400 MB),
+    where a doubling :class:`GrowingArray` would hold the old and the new copy at once while it
+    grows (630 MB).
+    """
+
+    def __init__(self, row_shape: tuple[int, ...], dtype: type = float, chunk: int = 4096) -> None:
+        self._row_shape, self._dtype, self._chunk = tuple(row_shape), dtype, int(chunk)
+        self._chunks: list[np.ndarray] = []
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def row(self, index: int) -> np.ndarray:
+        """Row ``index`` (a view)."""
+        return self._chunks[index // self._chunk][index % self._chunk]
+
+    def append_prefix(self, rows: np.ndarray, n: int, fill: float = 0.0) -> int:
+        """:meth:`GrowingArray.append_prefix`: one row whose first ``n`` sub-rows are ``rows``."""
+        offset = self._n % self._chunk
+        if offset == 0:
+            self._chunks.append(np.empty((self._chunk, *self._row_shape), dtype=self._dtype))
+        target = self._chunks[-1][offset]
+        target[:n] = rows
+        target[n:] = fill
+        self._n += 1
+        return self._n - 1
+
+    def state(self) -> np.ndarray:
+        """All rows as one array (a copy), for checkpoints."""
+        used = self._n - self._chunk * (len(self._chunks) - 1)
+        blocks = [*self._chunks[:-1], self._chunks[-1][:used]] if self._chunks else []
+        return np.concatenate(blocks) if blocks else np.empty((0, *self._row_shape), dtype=self._dtype)
+
+    def load_state(self, rows: np.ndarray) -> None:
+        """Replace the content by ``rows`` (inverse of :meth:`state`)."""
+        rows = np.asarray(rows, dtype=self._dtype).reshape(-1, *self._row_shape)
+        self._chunks = [rows[i : i + self._chunk].copy() for i in range(0, len(rows), self._chunk)]
+        if self._chunks and len(self._chunks[-1]) < self._chunk:
+            last = np.empty((self._chunk, *self._row_shape), dtype=self._dtype)
+            last[: len(self._chunks[-1])] = self._chunks[-1]
+            self._chunks[-1] = last
+        self._n = len(rows)
 
 
 class _Ranges:
@@ -387,7 +436,7 @@ class EpisodicMemory:
         self.outcome_spaces = dict(outcome_spaces)
         self.max_policy_length = max_policy_length
         shape = (max_policy_length, policy_space.dim)
-        self._policies = GrowingArray(shape)
+        self._policies = ChunkedRows(shape)
         self._policy_lengths = GrowingArray((), dtype=np.int64)
         self._point_policy = GrowingArray((), dtype=np.int64)
         self._point_length = GrowingArray((), dtype=np.int64)
@@ -430,12 +479,12 @@ class EpisodicMemory:
 
     def policy(self, row: int) -> np.ndarray:
         """The complex policy stored at ``row``, shape ``(n, N)``."""
-        return self._policies.data[row, : self._policy_lengths.data[row]].copy()
+        return self._policies.row(row)[: self._policy_lengths.data[row]].copy()
 
     def point_policy(self, point_id: int) -> np.ndarray:
         """The prefix policy of data point ``point_id``, shape ``(k, N)``."""
         row = self._point_policy.data[point_id]
-        return self._policies.data[row, : self._point_length.data[point_id]].copy()
+        return self._policies.row(row)[: self._point_length.data[point_id]].copy()
 
     def point_lengths(self, point_ids: np.ndarray) -> np.ndarray:
         """Policy lengths of data points."""
