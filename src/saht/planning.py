@@ -27,8 +27,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy._core.umath import clip as _clip  # np.clip's ufunc: same results, less overhead
 
+from saht._numeric import clip as _clip  # np.clip's ufunc: same results, less overhead
 from saht.models.hierarchy import ModelHierarchy, ModelRecord
 from saht.models.model import InverseResult, Model
 from saht.models.restore import check_array, check_keys

@@ -27,7 +27,7 @@ import numpy as np
 
 from saht.envs.base import Environment, Outcomes
 from saht.envs.registry import register
-from saht.envs.yumi._numeric import clip
+from saht._numeric import clip
 from saht.envs.yumi.dmp import TipDMP
 from saht.envs.yumi.kinematics import ArmChain, load_right_arm
 from saht.envs.yumi.reach import ReachMap, build_reach_map

@@ -29,8 +29,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy._core.umath import clip as _clip  # np.clip's ufunc: same results, less overhead
 
+from saht._numeric import clip as _clip  # np.clip's ufunc: same results, less overhead
 from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog

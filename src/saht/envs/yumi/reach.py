@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from saht.envs.yumi._numeric import clip, einsum
+from saht._numeric import clip, einsum
 from saht.envs.yumi.kinematics import ArmChain
 
 __all__ = ["ReachMap", "build_reach_map"]

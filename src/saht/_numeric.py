@@ -1,4 +1,4 @@
-"""Numpy helpers for the hot path of ``yumi-table`` (one primitive costs tens of microseconds).
+"""Numpy helpers for hot paths (a YuMi primitive, a planner step: tens of microseconds each).
 
 ``clip`` is the ufunc that ``np.clip`` ends in for float arrays with both bounds given, and
 ``einsum`` the C function that ``np.einsum`` ends in without ``optimize``: the same arithmetic
