@@ -211,3 +211,23 @@ def test_chunked_rows_keep_rows_across_blocks_and_round_trip():
     again.append_prefix(np.ones((1, 2)), 1)
     assert np.array_equal(again.state()[:11], state) and len(again) == 12
     assert ChunkedRows((3, 2)).state().shape == (0, 3, 2)
+
+
+def test_compiled_kernels_work_where_no_cache_directory_is_writable(monkeypatch):
+    import numba
+
+    from saht import memory_grid
+
+    njit = numba.njit
+
+    def no_locator(*args, **kwargs):
+        if kwargs.get("cache"):
+            raise RuntimeError("cannot cache function 'f': no locator available for file 'f.py'")
+        return njit(*args, **kwargs)
+
+    monkeypatch.setattr(numba, "njit", no_locator)
+
+    def twice(x):
+        return 2 * x
+
+    assert memory_grid._compiled(twice)(21) == 42

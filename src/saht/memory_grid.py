@@ -42,6 +42,15 @@ _BOUND_MARGIN = 1.0 - 1e-6
 _MIN_CELL = 1e-6
 
 
+def _compiled(function):
+    """``numba.njit`` with its on-disk cache (compiled once per installation), or without it
+    where numba finds no writable cache directory (then compiled once per process)."""
+    try:
+        return numba.njit(cache=True)(function)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return numba.njit(function)
+
+
 class PointGrid:
     """A uniform grid of cells over ``points`` (the index's older points), sorted by cell, and
     for every cell its Chebyshev distance in cells to the nearest non-empty one (so a query far
@@ -121,7 +130,7 @@ class PointGrid:
         return np.sqrt(dist[:found]), idx[:found]
 
 
-@numba.njit(cache=True)
+@_compiled
 def _extent(points):  # pragma: no cover - compiled
     """Per-dimension minimum and maximum of the points, and their largest absolute coordinate."""
     low = points[0].copy()
@@ -136,7 +145,7 @@ def _extent(points):  # pragma: no cover - compiled
     return low, high, magnitude
 
 
-@numba.njit(cache=True)
+@_compiled
 def _cell_of(point, low, size, nx, ny):  # pragma: no cover - compiled
     """The flat index (x·ny + y) of the grid cell holding ``point`` (clamped to the grid)."""
     hx = min(max(math.floor((point[0] - low[0]) / size[0]), 0), nx - 1)
@@ -146,7 +155,7 @@ def _cell_of(point, low, size, nx, ny):  # pragma: no cover - compiled
     return hx * ny + hy
 
 
-@numba.njit(cache=True)
+@_compiled
 def _sort_by_cell(points, low, size, nx, ny):  # pragma: no cover - compiled
     """The points sorted by cell (a stable counting sort), their indices, and every cell's
     first row (``starts``, one more than the cells)."""
@@ -169,7 +178,7 @@ def _sort_by_cell(points, low, size, nx, ny):  # pragma: no cover - compiled
     return ordered, ids, starts
 
 
-@numba.njit(cache=True)
+@_compiled
 def _merge_by_cell(points, ids, starts, new_points, low, size, nx, ny):  # pragma: no cover - compiled
     """:func:`_sort_by_cell` of the points then ``new_points`` (ids ``len(points)`` on), from the
     first already sorted: each cell's old rows, then its new ones."""
@@ -200,7 +209,7 @@ def _merge_by_cell(points, ids, starts, new_points, low, size, nx, ny):  # pragm
     return merged, merged_ids, merged_starts
 
 
-@numba.njit(cache=True)
+@_compiled
 def _empty_rings(counts):  # pragma: no cover - compiled
     """Per cell, the Chebyshev distance (in cells) to the nearest cell holding points: the exact
     two-pass chessboard distance transform."""
@@ -222,7 +231,7 @@ def _empty_rings(counts):  # pragma: no cover - compiled
     return rings
 
 
-@numba.njit(cache=True)
+@_compiled
 def _insert(best_v, best_i, count, capacity, v, i):  # pragma: no cover - compiled
     """Insert (v, i) into the ascending (v, index) list of the ``capacity`` best; new count."""
     if count == capacity:
@@ -242,7 +251,7 @@ def _insert(best_v, best_i, count, capacity, v, i):  # pragma: no cover - compil
     return count
 
 
-@numba.njit(cache=True)
+@_compiled
 def _grid_query(
     q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i
 ):  # pragma: no cover - compiled
@@ -297,7 +306,7 @@ def _grid_query(
     return found
 
 
-@numba.njit(cache=True)
+@_compiled
 def _gap(v, cell, cells, low, size):  # pragma: no cover - compiled
     """How far coordinate ``v`` lies from cell ``cell`` of an axis (0 inside). The first and the
     last cell reach to infinity: points outside the grid's box are kept in them."""
@@ -306,7 +315,7 @@ def _gap(v, cell, cells, low, size):  # pragma: no cover - compiled
     return max(0.0, start - v, v - stop)
 
 
-@numba.njit(cache=True)
+@_compiled
 def _search_cell(q, cell, points, ids, starts, best_v, best_i, count, capacity):  # pragma: no cover
     """Offer every point of ``cell`` to the best list; return the new count."""
     dim = q.shape[0]
