@@ -24,10 +24,12 @@ from pathlib import Path
 
 import saht
 from saht.learners import make_learner
+from saht.memory_grid import load_compiled
 
 
 def measure(name: str, sizes: list[int], block: int, seed: int) -> dict:
     """Episodes per CPU-second in a block of episodes run at each memory size, and peak RSS."""
+    load_compiled()  # numba's one-time loading is no block's cost
     learner = make_learner(name, saht.make("simple-arm", "high_dimensional"), seed=seed)
     rates = []
     for size in sizes:
@@ -88,6 +90,14 @@ def _side_by_side(names: list[str], sizes: list[int], args: argparse.Namespace) 
             )
 
 
+def _in_own_process(name: str, args: argparse.Namespace) -> dict:
+    """:func:`measure` of one learner in a subprocess of this interpreter, so that its peak RSS
+    is its own (memory a previous learner freed may stay with its process)."""
+    from baseline import child_usage
+
+    return child_usage(_worker_argv(Path(sys.executable), name, args)).extra
+
+
 def main() -> None:
     from baseline import add_baseline_arguments
 
@@ -107,7 +117,7 @@ def main() -> None:
     if args.baseline:
         _side_by_side(names, sizes, args)
         return
-    rows = {name: measure(name, sizes, args.block, args.seed) for name in names}
+    rows = {name: _in_own_process(name, args) for name in names}
     print("| stored episodes | " + " | ".join(f"{n} (ep/CPU-s)" for n in names) + " |")
     print("|" + "---:|" * (len(names) + 1))
     for i, size in enumerate(sizes):

@@ -231,3 +231,9 @@ def test_compiled_kernels_work_where_no_cache_directory_is_writable(monkeypatch)
         return 2 * x
 
     assert memory_grid._compiled(twice)(21) == 42
+
+
+def test_the_compiled_functions_load_up_front():
+    from saht.memory_grid import load_compiled
+
+    load_compiled()  # 2-D and 1-D grids, merged, searched with a buffer

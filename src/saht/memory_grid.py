@@ -22,7 +22,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["MAX_DIM", "PointGrid"]
+__all__ = ["MAX_DIM", "PointGrid", "load_compiled"]
 
 #: Outcome spaces of up to this many dimensions are searched on the grid: there a sum of squares
 #: has one order (d0² + d1²), so the grid's equals the tree's and the scan's (numpy's einsum) to
@@ -40,6 +40,15 @@ _BOUND_MARGIN = 1.0 - 1e-6
 #: No cell is narrower than this fraction of the points' magnitude (so rounding stays far below
 #: the margin above, even for points spread over a tiny width).
 _MIN_CELL = 1e-6
+
+
+def load_compiled() -> None:
+    """Load (or compile) every compiled function of the search now rather than on first use: a
+    benchmark calls it so that no timed block pays numba's one-time cost."""
+    points = np.linspace(0.0, 1.0, 64).reshape(32, 2)
+    grid = PointGrid(points).extended(points[:4] + 0.5)
+    grid.query(np.array([0.3, 0.7]), 3, points[:2], len(grid))
+    PointGrid(points[:, :1]).query(np.array([0.5]), 2, points[:0, :1], 32)
 
 
 def _compiled(function):
