@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from saht.errors import ConfigError
+from saht.memory import GrowingArray
 from saht.spaces import Box
 
 __all__ = ["InterestConfig", "Region", "InterestMap", "Selection", "interest_maps", "progress"]
@@ -105,7 +106,7 @@ class Region:
     def __init__(self, low: np.ndarray, high: np.ndarray, n_strategies: int) -> None:
         self.low = low
         self.high = high
-        self.goals: list[np.ndarray] = []
+        self.goals = GrowingArray((low.size,), capacity=4)  # rows: 16 bytes a goal, not an array each
         self.competences: list[float] = []
         self.strategies: list[int] = []
         self.lengths: list[int] = []
@@ -301,11 +302,12 @@ class InterestMap:
         left = Region(region.low, left_high, n_strat)
         right = Region(right_low, region.high, n_strat)
         for g, c, s, n in zip(
-            region.goals, region.competences, region.strategies, region.lengths, strict=True
+            region.goals.data, region.competences, region.strategies, region.lengths, strict=True
         ):
             (left if g[dim] < value else right).add(g, c, s, n)
         region.split_dim, region.split_value, region.children = dim, value, (left, right)
-        region.goals, region.competences, region.strategies, region.lengths = [], [], [], []
+        region.goals = GrowingArray((region.low.size,), capacity=1)
+        region.competences, region.strategies, region.lengths = [], [], []
         region.lowest = -1
         region.per_strategy = []
         subspace_index = self._leaves[region.leaf_id][0]
@@ -318,7 +320,7 @@ class InterestMap:
 
     def _best_cut(self, region: Region) -> tuple[int, float] | None:
         """The cut maximising (progress_left − progress_right)²·|left|·|right| (ties: balance)."""
-        goals = np.array(region.goals)
+        goals = region.goals.data
         comps = np.array(region.competences)
         cfg = self.config
         quantiles = np.linspace(0.0, 1.0, cfg.n_cuts + 2)[1:-1]
@@ -366,7 +368,7 @@ class InterestMap:
         }
         if region.children is None:
             node.update(
-                goals=np.array(region.goals).reshape(len(region), region.low.size),
+                goals=region.goals.state(),
                 competences=np.array(region.competences, dtype=float),
                 strategies=np.array(region.strategies, dtype=np.int64),
                 lengths=np.array(region.lengths, dtype=np.int64),
@@ -450,7 +452,7 @@ class InterestMap:
         return divmod(choice, self._interest.shape[1])
 
     def _lowest_competence_goal(self, region: Region, rng: np.random.Generator) -> np.ndarray:
-        worst = region.goals[region.lowest]
+        worst = region.goals.data[region.lowest]
         noisy = worst + self.config.mode3_noise * rng.standard_normal(worst.size)
         return np.minimum(np.maximum(noisy, 0.0), 1.0)  # np.clip's ufuncs, fewer calls
 
