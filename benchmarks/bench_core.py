@@ -9,6 +9,7 @@ and of this checkout's, interleaved (see ``benchmarks/baseline.py``), and the ta
 rates and their ratio, and per checkout the rate at the largest size over the rate at the first.
 
     python benchmarks/bench_core.py [--sizes 1000,10000,100000,1000000] [--block 2000]
+                                    [--blocks 2000,2000,4000,16000]
                                     [--learners random-goal,sagg-riac] [--baseline REV]
 """
 
@@ -24,21 +25,36 @@ from pathlib import Path
 
 import saht
 from saht.learners import make_learner
-from saht.memory_grid import load_compiled
 
 
-def measure(name: str, sizes: list[int], block: int, seed: int) -> dict:
-    """Episodes per CPU-second in a block of episodes run at each memory size, and peak RSS."""
-    load_compiled()  # numba's one-time loading is no block's cost
+def measure(name: str, sizes: list[int], blocks: list[int], seed: int) -> dict:
+    """Episodes per CPU-second in a block of episodes run at each memory size (``blocks[i]``
+    episodes at ``sizes[i]``), and peak RSS. A block should span several of the memory's
+    index updates at its size (every 4·√n episodes), which it pays for as they come."""
+    try:  # numba's one-time loading is no block's cost (a baseline may have nothing to load)
+        from saht.memory_grid import load_compiled
+    except ImportError:
+        pass
+    else:
+        load_compiled()
     learner = make_learner(name, saht.make("simple-arm", "high_dimensional"), seed=seed)
     rates = []
-    for size in sizes:
+    for size, block in zip(sizes, blocks, strict=True):
         learner.learn(size)
         start = time.process_time()
         learner.learn(size + block)
         rates.append(block / (time.process_time() - start))
     maxrss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"rates": rates, "maxrss_mib": maxrss_mib}
+
+
+def _blocks(args: argparse.Namespace) -> list[int]:
+    """The episodes timed at each size: ``--blocks``, else ``--block`` at every size."""
+    sizes = args.sizes.split(",")
+    blocks = [int(b) for b in args.blocks.split(",")] if args.blocks else [args.block] * len(sizes)
+    if len(blocks) != len(sizes):
+        raise SystemExit(f"--blocks gives {len(blocks)} blocks for {len(sizes)} sizes")
+    return blocks
 
 
 def _worker_argv(python: Path, name: str, args: argparse.Namespace) -> list[str]:
@@ -49,8 +65,8 @@ def _worker_argv(python: Path, name: str, args: argparse.Namespace) -> list[str]
         name,
         "--sizes",
         args.sizes,
-        "--block",
-        str(args.block),
+        "--blocks",
+        ",".join(str(b) for b in _blocks(args)),
         "--seed",
         str(args.seed),
     ]
@@ -103,7 +119,8 @@ def main() -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="1000,10000,40000,100000,1000000")
-    parser.add_argument("--block", type=int, default=2000)
+    parser.add_argument("--block", type=int, default=2000, help="episodes timed at each size")
+    parser.add_argument("--blocks", help="episodes timed at each size, one per size (overrides --block)")
     parser.add_argument("--learners", default="random-goal,sagg-riac")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--worker", help=argparse.SUPPRESS)  # one learner, JSON on stdout
@@ -111,7 +128,7 @@ def main() -> None:
     args = parser.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     if args.worker:
-        print(json.dumps(measure(args.worker, sizes, args.block, args.seed)))
+        print(json.dumps(measure(args.worker, sizes, _blocks(args), args.seed)))
         return
     names = args.learners.split(",")
     if args.baseline:
