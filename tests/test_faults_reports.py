@@ -11,7 +11,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from test_faults_support import arm_run, copy_run, saht_cli, snapshot, write_plugin
 
@@ -346,6 +346,8 @@ FILES = ["evaluation.csv", "summary.json", "config.json", "episodes.csv", "chose
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=list(HealthCheck))
+@example(file="chosen_lengths.csv", how="insert", where=1.0, byte=1)  # "1\x01" as a length
+@example(file="episodes.csv", how="insert", where=0.5, byte=ord("x"))
 @given(
     file=st.sampled_from(FILES),
     how=st.sampled_from(["truncate", "flip", "insert"]),

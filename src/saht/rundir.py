@@ -531,11 +531,18 @@ def _check_final(rows, summary: dict[str, Any], episodes: int, every: int) -> No
             raise RunDirectoryError(f"summary.json's final error of {name!r} is not evaluation.csv's")
 
 
-def _check_table(path: Path, header: tuple[str, ...], rows: int | None = None, more: str = "") -> None:
+def _check_table(
+    path: Path,
+    header: tuple[str, ...],
+    rows: int | None = None,
+    more: str = "",
+    counts: tuple[str, ...] = (),
+) -> None:
     """A per-run CSV file other than evaluation.csv, if present: complete rows, its header, and
     ``rows`` rows when given (runs from before the file existed have none). ``more``: the header
     may go on with further columns, the first named ``more`` (episodes.csv's goal and outcomes,
-    which runs from before they were recorded lack)."""
+    which runs from before they were recorded lack). The columns ``counts`` hold non-negative
+    integers in every row."""
     if not path.exists():
         return
     text = read_text(path, "run file")
@@ -548,9 +555,13 @@ def _check_table(path: Path, header: tuple[str, ...], rows: int | None = None, m
         raise RunDirectoryError(f"{path.name} does not start with the header {','.join(header)}")
     if rows is not None and len(lines) - 1 != rows:
         raise RunDirectoryError(f"{path.name} has {len(lines) - 1} rows, not {rows}")
+    columns = [names.index(name) for name in counts]
     for i, fields in enumerate(csv.reader(lines[1:])):
         if len(fields) != len(names):
             raise RunDirectoryError(f"{path.name} line {i + 2} has {len(fields)} fields, not {len(names)}")
+        for j in columns:
+            if not (fields[j].isascii() and fields[j].isdigit()):
+                raise RunDirectoryError(f"{path.name} line {i + 2}: {names[j]} is not a count: {fields[j]!r}")
 
 
 def read_finished_run(path: Path) -> FinishedRun:
@@ -567,8 +578,10 @@ def read_finished_run(path: Path) -> FinishedRun:
     summary = _check_summary(read_json(path / "summary.json", "run summary"), config, fingerprint)
     rows = read_evaluation_rows(path / "evaluation.csv")
     _check_final(rows, summary, config["run"]["episodes"], config["run"]["eval_every"])
-    _check_table(path / "episodes.csv", EPISODE_COLUMNS, config["run"]["episodes"], more="goal")
-    _check_table(path / "chosen_lengths.csv", CHOSEN_LENGTH_COLUMNS)
+    counts = ("episode", "policy_length", "mode", "failed")
+    _check_table(path / "episodes.csv", EPISODE_COLUMNS, config["run"]["episodes"], "goal", counts)
+    lengths = ("episode", "goal_index", "length")
+    _check_table(path / "chosen_lengths.csv", CHOSEN_LENGTH_COLUMNS, counts=lengths)
     digest = hashlib.sha256((path / "evaluation.csv").read_bytes()).hexdigest()
     return FinishedRun(path, config, summary, rows, fingerprint, digest)
 
