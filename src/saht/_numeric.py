@@ -8,9 +8,11 @@ Python wrappers that cost more than the work on a 50-point path.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["clip", "einsum"]
+__all__ = ["clip", "einsum", "norm", "row_norms"]
 
 try:
     from numpy._core.umath import clip
@@ -21,3 +23,14 @@ try:
     from numpy._core._multiarray_umath import c_einsum as einsum
 except ImportError:
     einsum = np.einsum
+
+
+def norm(v: np.ndarray) -> float:
+    """``float(np.linalg.norm(v))`` of a vector, with its arithmetic (√(v·v)) and less overhead."""
+    return math.sqrt(v.dot(v))
+
+
+def row_norms(v: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``np.linalg.norm(v, axis=axis)``, with its arithmetic (√ of the sum of squares along
+    ``axis``) and less overhead."""
+    return np.sqrt(np.add.reduce(v * v, axis=axis))

@@ -22,13 +22,14 @@ nothing the executor computes.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from saht._numeric import clip as _clip  # np.clip's ufunc: same results, less overhead
+from saht._numeric import norm as _norm
+from saht._numeric import row_norms
 from saht.models.hierarchy import ModelHierarchy, ModelRecord
 from saht.models.model import InverseResult, Model
 from saht.models.restore import check_array, check_keys
@@ -387,7 +388,7 @@ class Planner:
         if start.size != 2:
             return None
         towards = goal - start
-        if math.sqrt(towards.dot(towards)) > 2 * step:  # np.linalg.norm's arithmetic
+        if _norm(towards) > 2 * step:
             return None
         angles = np.arctan2(towards[1], towards[0]) + _DETOUR_TURNS
         turned = np.empty((len(angles), 2))
@@ -412,7 +413,7 @@ class Planner:
         parents = np.full(p.max_iterations + 2, -1)
         nodes[0], n = start, 1
         towards = goal - start
-        length = math.sqrt(towards.dot(towards))  # np.linalg.norm's arithmetic
+        length = _norm(towards)
         sigma = p.segment_spread * max(length, step)
         goal_row = goal[None, :]
         tried = 0
@@ -424,7 +425,7 @@ class Planner:
             samples[rng.random(m) < p.goal_bias] = goal
             samples = np.minimum(np.maximum(samples, 0.0), 1.0)
             diff = nodes[None, :n, :] - samples[:, None, :]
-            d = np.sqrt(np.add.reduce(diff * diff, axis=2))  # np.linalg.norm(axis=2)'s arithmetic
+            d = row_norms(diff, axis=2)
             near, dist = d.argmin(axis=1), d.min(axis=1)
             keep = dist > 1e-9
             if not keep.all():
@@ -441,7 +442,7 @@ class Planner:
                     path = self._shortcut(self._path(nodes, parents, n - 1), free)
                     return Plan(path, "reached", tried)
         left = nodes[:n] - goal
-        nearest = int(np.sqrt(np.add.reduce(left * left, axis=1)).argmin())
+        nearest = int(row_norms(left).argmin())
         if nearest == 0:
             return Plan(start[None, :].copy(), "failed", tried)
         path = self._shortcut(self._path(nodes, parents, nearest), free)
@@ -481,7 +482,7 @@ def _free_moves(
 
     def free(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         move = b - a
-        ok = np.sqrt(np.add.reduce(move * move, axis=1)) <= limit  # np.linalg.norm's arithmetic
+        ok = row_norms(move) <= limit
         if len(blockers):
             ok &= ~blockers.blocked(a, b)
         if ok.any():
@@ -681,11 +682,6 @@ class Executor:
         current = self.state[spec.feature]
         target = _unit(current + feature if spec.relative else feature)
         return self.reach(spec.feature, target, controlled=controlled | {spec.outcome})
-
-
-def _norm(v: np.ndarray) -> float:
-    """``float(np.linalg.norm(v))`` of a vector, with the same arithmetic (√(v·v)) and less overhead."""
-    return math.sqrt(v.dot(v))
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

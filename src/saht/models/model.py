@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from saht._numeric import clip as _clip  # np.clip's ufunc: same results, less overhead
+from saht._numeric import norm, row_norms
 from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
@@ -429,11 +430,10 @@ class Model:
         y, z = self.encode_transition(before, primitive, after)
         fit = self._neighbour_fits((z / self._z_scale)[None, :])
         predicted = fit.intercept[0]
-        size = math.sqrt(predicted.dot(predicted))  # np.linalg.norm's arithmetic
+        size = norm(predicted)
         if size < self.params.min_move or fit.residual[0] > self.params.confidence * size:
             return None, predicted
-        miss = predicted - y
-        deviation = math.sqrt(miss.dot(miss))
+        deviation = norm(predicted - y)
         if deviation > failure_ratio * size:
             return "failed", predicted
         return ("ok" if deviation < 0.2 * size else None), predicted
@@ -656,7 +656,7 @@ class Model:
         diagonal = np.arange(jac.shape[2])
         gram[:, diagonal, diagonal] += p.inverse_damping
         delta = np.linalg.solve(gram, np.einsum("mki,mk->mi", jac, target)[..., None])[..., 0]
-        size = _row_norms(delta)  # trust region: no farther than the neighbours
+        size = row_norms(delta)  # trust region: no farther than the neighbours
         delta *= np.minimum(1.0, trust / np.maximum(size, 1e-12))[:, None]
         low = -1.0 if self.spec.relative and not self.feature_is_primitive else 0.0
         z = np.empty_like(z0)  # (x, c) of each solution
@@ -668,18 +668,12 @@ class Model:
         else:
             c[:] = c_now
         predicted = fits(z)
-        score = _row_norms(predicted - y_goal) + fits.residual  # mismatch + fit residual
+        score = row_norms(predicted - y_goal) + fits.residual  # mismatch + fit residual
         if free_context and self.dc:
-            score = score + p.context_cost * _row_norms((c - c_now) * scale_c)
+            score = score + p.context_cost * row_norms((c - c_now) * scale_c)
         best = int(score.argmin())
-        miss = predicted[best] - wanted
-        error = float(math.sqrt(miss.dot(miss)) + fits.residual[best])  # np.linalg.norm's arithmetic
+        error = float(norm(predicted[best] - wanted) + fits.residual[best])
         return InverseResult(x[best] * scale_x, c[best] * scale_c, error)
-
-
-def _row_norms(v: np.ndarray) -> np.ndarray:
-    """``np.linalg.norm(v, axis=1)`` with the same arithmetic and less overhead."""
-    return np.sqrt(np.add.reduce(v * v, axis=1))
 
 
 def _model_index(dim: int) -> NearestNeighbourIndex:
