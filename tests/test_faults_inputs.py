@@ -331,7 +331,7 @@ def test_an_unreachable_scheduler_gives_up_quickly(tmp_path, monkeypatch):
 
     import saht.sweep
 
-    monkeypatch.setattr(saht.sweep, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(saht.sweep.execution, "CONNECT_TIMEOUT", 1.0)
     start = time.monotonic()
     argv = ["sweep", "--env", "simple-arm", "--env-config", "low_dimensional", "--learners", "random"]
     argv += ["--seeds", "0", "--episodes", "5", "--out", tmp_path / "s", "--no-progress"]

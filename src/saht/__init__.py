@@ -4,15 +4,9 @@ Implements the SGIM-SAHT architecture, its two published implementations SGIM-PB
 their baselines (SAGG-RIAC, SGIM-ACTS, IM-PB, random exploration) and the unified SGIM-SAHT.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
+from saht._version import __version__
 from saht.api import LoadedRun, load
 from saht.envs import Environment, check_environment, make
 from saht.spaces import Box
-
-try:
-    __version__ = version("saht")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+unknown"
 
 __all__ = ["Box", "Environment", "LoadedRun", "check_environment", "load", "make", "__version__"]

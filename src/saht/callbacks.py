@@ -3,45 +3,16 @@ on failed episodes."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from saht.errors import TooManyFailures
 from saht.evaluation import EvaluationResult, Evaluator
 from saht.interest import interest_maps
-
-if TYPE_CHECKING:
-    from saht.learners.base import Learner
+from saht.learners.base import Callback, Learner
 
 __all__ = ["Callback", "EvaluationCallback", "FailureLimit", "InterestSnapshots", "ProgressCallback"]
-
-
-class Callback:
-    """Base class: ``on_episode`` counts and calls :meth:`_on_episode` every ``every`` episodes.
-
-    Args:
-        every: call period in episodes.
-    """
-
-    def __init__(self, every: int = 1) -> None:
-        if every < 1:
-            raise ValueError(f"callback period must be >= 1, got {every}")
-        self.every = int(every)
-
-    def on_start(self, learner: Learner) -> None:
-        """Called once before the first episode of :meth:`Learner.learn`."""
-
-    def on_episode(self, learner: Learner) -> None:
-        """Called after every episode."""
-        if learner.episode % self.every == 0:
-            self._on_episode(learner)
-
-    def _on_episode(self, learner: Learner) -> None:
-        """Override: what to do every ``every`` episodes."""
-
-    def on_end(self, learner: Learner) -> None:
-        """Called once after the last episode."""
 
 
 class EvaluationCallback(Callback):

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from saht.errors import CheckpointError
-from saht.rundir import canonical_json
+from saht.files import canonical_json, write_atomic
 
 __all__ = [
     "FORMAT_VERSION",
@@ -71,28 +71,6 @@ def unflatten(tree: Any, arrays: dict[str, np.ndarray]) -> Any:
     if isinstance(tree, list):
         return [unflatten(v, arrays) for v in tree]
     return tree
-
-
-def write_atomic(path: Path, write, binary: bool = False, sync_directory: bool = False) -> None:
-    """Write a file through ``write(file)`` into a temporary name, fsync it and rename it into
-    place (a failure leaves no half-written file); ``sync_directory`` also fsyncs the rename."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "wb") if binary else open(tmp, "w", newline="") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written file behind
-        raise
-    if sync_directory:
-        dir_fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
 
 
 def _write_bytes(path: Path, data: bytes) -> None:

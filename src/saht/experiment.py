@@ -1,4 +1,5 @@
-"""Runs: a typed run configuration, the run directory and what a run writes.
+"""Runs: building a run from its configuration (:mod:`saht.run_config`), learning with the run's
+callbacks, resuming it from a checkpoint, and writing its final outputs.
 
 A run directory holds ``config.json`` (everything needed to rerun), ``test_goals.npz``,
 ``evaluation.csv`` (``episode, subspace, mean_error, mean_raw_error``), ``episodes.csv`` (one row
@@ -10,17 +11,15 @@ final state, read by :func:`saht.load`).
 those of every episode since are appended and flushed, so a killed run keeps every row up to its
 last evaluation; :func:`resume_experiment` cuts them back to its checkpoint and continues them.
 The other outputs are written at the end, beside the run, and moved into place when complete
-(:mod:`saht.rundir`, which also decides who may write a run directory).
+(:mod:`saht.rundir`, which also decides who may write a run directory). What is written as the
+run goes is :mod:`saht.run_outputs`.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import hashlib
 import json
 import math
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -29,18 +28,25 @@ from typing import Any
 
 import numpy as np
 
-import saht
 from saht import rundir
-from saht.callbacks import Callback, EvaluationCallback, FailureLimit, InterestSnapshots, ProgressCallback
-from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint, write_atomic
+from saht.callbacks import EvaluationCallback, FailureLimit, InterestSnapshots, ProgressCallback
+from saht.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
 from saht.envs.checker import OutcomeBounds, bound_outcomes, call_environment, check_environment
-from saht.envs.registry import env_spec, make, resolve_config
+from saht.envs.registry import make
 from saht.errors import CheckpointError, ConfigError, EnvironmentFailure, RunDirectoryError, SahtError
 from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
-from saht.learners.base import Learner
-from saht.learners.registry import learner_spec, make_learner, resolve_params
-from saht.plugins import import_user_modules, resolve_import
-from saht.rundir import CHOSEN_LENGTH_COLUMNS, EPISODE_COLUMNS, EVALUATION_COLUMNS
+from saht.files import write_atomic, write_compact_json, write_json
+from saht.learners.base import Callback, Learner
+from saht.learners.registry import make_learner
+from saht.run_config import RunConfig, full_config, run_identity, run_name
+from saht.run_outputs import (
+    CheckpointCallback,
+    LiveOutputs,
+    RunClock,
+    run_state,
+    summarise,
+    write_chosen_lengths,
+)
 
 __all__ = [
     "RunConfig",
@@ -57,429 +63,6 @@ __all__ = [
 FAILURE_LIMIT_MINIMUM = 100
 #: The directory of a run's final state (a checkpoint of its last episode, see :func:`saht.load`).
 FINAL_STATE = "final"
-
-
-@dataclass
-class RunConfig:
-    """One run: environment × learner × seed, with a budget and an evaluation period.
-
-    Attributes:
-        env: registered environment name.
-        env_config: named configuration (preset) of the environment; its default if None.
-        env_params: environment parameters overriding the preset.
-        learner: registered learner name.
-        learner_params: learner parameters overriding its defaults.
-        episodes: number of episodes.
-        seed: the run's seed.
-        eval_every: evaluation period in episodes.
-        out: run directory; ``runs/ENV__LEARNER__SEED`` if None (with ``__HASH`` of the
-            parameters that differ from their defaults, see :func:`run_name`).
-        checkpoint_every: save the full state every this many episodes (0: never); a multiple
-            of the environment's ``reset_every``.
-        imports: modules or ``.py`` files imported before the run is built (they register user
-            environments or learners; see :mod:`saht.plugins`); files by absolute path.
-        max_failed_fraction: the run stops (:class:`~saht.errors.TooManyFailures`) when more
-            than this fraction of its episodes failed (checked at each evaluation from episode
-            100 on, and at the end); 1 never stops it.
-        outside_box: what an outcome outside its subspace's box is: ``"fail"`` (a failed
-            episode; in evaluation, a goal not reached) or ``"clip"`` (moved onto the box and
-            counted in ``summary.json``'s ``clipped_outcomes``).
-    """
-
-    env: str = "simple-arm"
-    env_config: str | None = None
-    env_params: dict[str, Any] = field(default_factory=dict)
-    learner: str = "sagg-riac"
-    learner_params: dict[str, Any] = field(default_factory=dict)
-    episodes: int = 2000
-    seed: int = 0
-    eval_every: int = 500
-    out: str | None = None
-    checkpoint_every: int = 0
-    imports: list[str] = field(default_factory=list)
-    max_failed_fraction: float = 0.5
-    outside_box: str = "fail"
-
-    def validate(self) -> RunConfig:
-        """Check every value up front; raise ConfigError naming the bad key."""
-        for key in ("episodes", "seed", "eval_every", "checkpoint_every"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ConfigError(f"{key} must be an integer, got {value!r}")
-        if self.episodes < 1:
-            raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
-        if self.seed < 0:
-            raise ConfigError(f"seed must be >= 0, got {self.seed}")
-        if self.eval_every < 1:
-            raise ConfigError(f"eval_every must be >= 1, got {self.eval_every}")
-        if self.checkpoint_every < 0:
-            raise ConfigError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
-        self._validate_failures()
-        if self.out is not None and (not isinstance(self.out, str) or not self.out or "\x00" in self.out):
-            raise ConfigError(f"out must be a path string, got {self.out!r}")
-        for key in ("env_params", "learner_params"):
-            if not isinstance(getattr(self, key), dict):
-                raise ConfigError(f"{key} must be a mapping of parameter names to values")
-        if not isinstance(self.imports, list) or not all(isinstance(n, str) for n in self.imports):
-            raise ConfigError(f"imports must be a list of module names or .py files, got {self.imports!r}")
-        self.imports = [resolve_import(name) for name in self.imports]
-        import_user_modules(self.imports)
-        env_spec(self.env)
-        if not rundir.safe_name(self.env) or not rundir.safe_name(self.learner):
-            raise ConfigError(f"env and learner must be plain names, got {self.env!r} and {self.learner!r}")
-        if self.env_config is not None and not isinstance(self.env_config, str):
-            raise ConfigError(f"env_config must be a string, got {self.env_config!r}")
-        resolve_config(self.env, self.env_config, **self.env_params)
-        learner_spec(self.learner)
-        resolve_params(self.learner, self.learner_params)
-        return self
-
-    def _validate_failures(self) -> None:
-        limit = self.max_failed_fraction
-        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not 0 <= limit <= 1:
-            raise ConfigError(f"max_failed_fraction must be a number in [0, 1], got {limit!r}")
-        if self.outside_box not in OutcomeBounds.MODES:
-            raise ConfigError(
-                f"outside_box must be one of {', '.join(OutcomeBounds.MODES)}, got {self.outside_box!r}"
-            )
-
-    @property
-    def run_dir(self) -> Path:
-        """The run directory."""
-        return Path(self.out) if self.out else Path("runs") / run_name(self)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict of the fields."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> RunConfig:
-        """Build from a dict, rejecting unknown keys with the list of valid ones."""
-        if not isinstance(data, dict):
-            raise ConfigError("a run configuration must be a JSON object")
-        valid = [f.name for f in dataclasses.fields(cls)]
-        unknown = [k for k in data if k not in valid]
-        if unknown:
-            raise ConfigError(f"unknown run configuration key {unknown[0]!r}; valid: {', '.join(valid)}")
-        return cls(**data)
-
-
-def run_name(config: RunConfig) -> str:
-    """``ENV__LEARNER__SEED`` when every environment and learner parameter is at its
-    default, else ``ENV__LEARNER__SEED__HASH`` with :func:`params_hash` of those that are not:
-    two runs that differ in a parameter never share a default directory."""
-    base = f"{config.env}__{config.learner}__{config.seed}"
-    changed = non_default_params(
-        config.env, config.env_config, config.env_params, config.learner, config.learner_params
-    )
-    return f"{base}__{params_hash(changed)}" if changed else base
-
-
-def params_hash(changed: dict[str, Any]) -> str:
-    """8 hex digits of the SHA-256 of the canonical JSON of ``changed``."""
-    plain = json.loads(json.dumps(changed, default=rundir.json_default))
-    return hashlib.sha256(rundir.canonical_json(plain).encode()).hexdigest()[:8]
-
-
-def non_default_params(
-    env: str, env_config: str | None, env_params: dict[str, Any], learner: str, learner_params: dict[str, Any]
-) -> dict[str, Any]:
-    """The environment and learner parameters of a run that differ from their defaults, as
-    ``{"env": {...}, "learner": {...}}`` (sections without one are left out): the resolved
-    configuration of the environment (preset and parameters) against that of its default preset,
-    the resolved learner parameters against the learner's defaults. Parameters that cannot be
-    resolved (an unknown name, a bad value: the run will be refused) count as given."""
-
-    def plain(value: Any) -> Any:
-        return json.loads(json.dumps(value, default=rundir.json_default))
-
-    changed: dict[str, Any] = {}
-    try:
-        default, now = plain(resolve_config(env, None)), plain(resolve_config(env, env_config, **env_params))
-        env_changed = {k: v for k, v in now.items() if k not in default or default[k] != v}
-    except Exception:  # the run is refused later, naming the problem
-        given = env_params if isinstance(env_params, dict) else {"env_params": env_params}
-        env_changed = {**({"env_config": env_config} if env_config is not None else {}), **given}
-    try:
-        default = plain(dataclasses.asdict(resolve_params(learner, None)))
-        now = plain(dataclasses.asdict(resolve_params(learner, learner_params)))
-        learner_changed = {k: v for k, v in now.items() if default.get(k) != v}
-    except Exception:
-        given = learner_params if isinstance(learner_params, dict) else {"learner_params": learner_params}
-        learner_changed = dict(given)
-    if env_changed:
-        changed["env"] = env_changed
-    if learner_changed:
-        changed["learner"] = learner_changed
-    return changed
-
-
-def write_json(path: Path, data: Any) -> None:
-    """Write JSON atomically (temporary file, fsync, rename)."""
-
-    def dump(fh) -> None:
-        json.dump(data, fh, indent=2, sort_keys=False, default=rundir.json_default)
-        fh.write("\n")
-
-    write_atomic(Path(path), dump)
-
-
-def _compact_json(fh, data: Any) -> None:
-    """JSON without indentation (the C encoder: interest snapshots run to megabytes)."""
-    json.dump(data, fh, separators=(",", ":"))
-    fh.write("\n")
-
-
-def _fmt(value: float) -> str:
-    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.8g}"
-
-
-def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
-    """config.json: the run config plus the resolved environment and learner parameters."""
-    return {
-        "saht_version": saht.__version__,
-        "run": config.to_dict(),
-        "resolved": {
-            "env": {"name": config.env, "params": call_environment(env, "get_config()", env.get_config)},
-            "learner": {"name": config.learner, "params": dataclasses.asdict(learner.params)},
-        },
-        "python_seed_note": "all randomness derives from numpy SeedSequence(run.seed)",
-    }
-
-
-def run_identity(config: dict[str, Any]) -> dict[str, Any]:
-    """What binds a checkpoint to its run: environment, learner, seed and the fingerprint of the
-    whole ``config.json`` (:func:`saht.rundir.run_fingerprint`)."""
-    run = config["run"]
-    return {
-        "env": run["env"],
-        "learner": run["learner"],
-        "seed": run["seed"],
-        "config_sha256": rundir.run_fingerprint(config),
-    }
-
-
-def _evaluation_rows(results: list[EvaluationResult]) -> list[list]:
-    return [[r.episode, r.test_set, _fmt(r.mean_error), _fmt(r.mean_raw_error)] for r in results]
-
-
-def write_evaluation(path: Path, results: list[EvaluationResult]) -> None:
-    """evaluation.csv: one row per (evaluation episode, test set)."""
-    with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(EVALUATION_COLUMNS)
-        writer.writerows(_evaluation_rows(results))
-
-
-def write_chosen_lengths(path: Path, episode: int, lengths: dict[str, np.ndarray], env) -> None:
-    """chosen_lengths.csv: per test goal, the number of primitives of the policy the learner
-    chooses for it without exploration noise (0: none reaches the subspace), at ``episode``."""
-    with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(CHOSEN_LENGTH_COLUMNS)
-        for name, values in lengths.items():
-            subspace = env.test_set_subspace(name)
-            writer.writerows([episode, name, subspace, i, int(n)] for i, n in enumerate(values))
-
-
-def episode_columns(learner: Learner) -> tuple[str, ...]:
-    """The header of a learner's ``episodes.csv``: :data:`~saht.rundir.EPISODE_COLUMNS`, then
-    ``goal`` and one ``outcome_<subspace>`` column per outcome subspace."""
-    return (*EPISODE_COLUMNS, "goal", *(f"outcome_{name}" for name in learner.log.outcome))
-
-
-def _points(rows: np.ndarray) -> list[str]:
-    """Each row as space-separated numbers, "" where it is not defined (NaN; a goal of a
-    subspace narrower than the widest keeps only its own coordinates)."""
-    full = " ".join(["%.8g"] * rows.shape[1]) if rows.ndim == 2 else ""
-    partial = np.isnan(rows).any(axis=-1).tolist()
-    return [
-        " ".join(f"{x:.8g}" for x in row if x == x) if part else full % tuple(row)
-        for row, part in zip(rows.tolist(), partial, strict=True)
-    ]  # "%.8g" % x is f"{x:.8g}"; one format string for the rows that need no skipping
-
-
-def episode_rows(learner: Learner, start: int = 0, stop: int | None = None) -> list[list]:
-    """The rows of episodes ``start`` to ``stop`` (default: all) of ``episodes.csv``."""
-    log = learner.log
-    stop = len(log) if stop is None else stop
-    subspaces, strategies, procedures = log.subspaces, log.strategies, log.procedures
-    columns = zip(
-        *(getattr(log, name).data[start:stop].tolist() for name in EPISODE_COLUMNS[1:]),
-        strict=True,
-    )
-    points = [
-        _points(log.goal.data[start:stop]),
-        *(_points(r.data[start:stop]) for r in log.outcome.values()),
-    ]
-    return [
-        [
-            episode,
-            subspaces[sub] if sub >= 0 else "",
-            strategies[strat],
-            length,
-            procedures[proc] if proc >= 0 else "",
-            _fmt(comp),
-            mode,
-            int(failed),
-            *(column[episode - start] for column in points),
-        ]
-        for episode, (sub, strat, length, proc, comp, mode, failed) in enumerate(columns, start)
-    ]
-
-
-def write_episodes(path: Path, learner: Learner) -> None:
-    """episodes.csv: one row per episode (goal subspace, strategy, policy length, procedure,
-    competence, mode, failed, the goal and the outcome reached in every subspace)."""
-    with open(path, "w", newline="") as fh:
-        _csv(fh, episode_columns(learner), episode_rows(learner))
-
-
-def summarise(
-    config: RunConfig,
-    learner: Learner,
-    results: list[EvaluationResult],
-    wall: float,
-    cpu: float,
-    extra: dict[str, Any] | None = None,
-) -> dict[str, Any]:
-    """summary.json: final error per test set, mean final error, speed, failures and the run's
-    identity (``config_sha256``, the fingerprint of its ``config.json``)."""
-    last = max(r.episode for r in results)
-    final = {r.test_set: r.mean_error for r in results if r.episode == last}
-    final_raw = {r.test_set: r.mean_raw_error for r in results if r.episode == last}
-    return {
-        "final_error": final,
-        "final_raw_error": final_raw,
-        "mean_final_error": float(np.mean(list(final.values()))),
-        "episodes": learner.episode,
-        "wall_seconds": wall,
-        "cpu_seconds": cpu,
-        "episodes_per_second": learner.episode / wall if wall > 0 else float("inf"),
-        "failed_episodes": learner.failed_episodes,
-        "env": config.env,
-        "learner": config.learner,
-        "seed": config.seed,
-        **(extra or {}),
-        "saht_version": saht.__version__,
-    }
-
-
-class LiveOutputs(Callback):
-    """Appends ``evaluation.csv`` and ``episodes.csv`` as the run goes: at every evaluation (and
-    at the start and end of learning), the new evaluation rows and the rows of every episode
-    since, flushed to the operating system, so that a killed run keeps all of them.
-
-    Give it the evaluation period and put it right after the :class:`EvaluationCallback`.
-    """
-
-    def __init__(self, run_dir: Path, evaluation: EvaluationCallback, every: int) -> None:
-        super().__init__(every)
-        self.run_dir = Path(run_dir)
-        self.evaluation = evaluation
-        self._files: dict[str, Any] = {}
-        self._written = {"evaluation": 0, "episodes": 0}
-
-    def open(self, learner: Learner) -> None:
-        """Write both files anew up to the learner's state (atomically), then open them to append."""
-        results = self.evaluation.results
-        paths = {"evaluation": self.run_dir / "evaluation.csv", "episodes": self.run_dir / "episodes.csv"}
-        write_atomic(paths["evaluation"], lambda fh: _csv(fh, EVALUATION_COLUMNS, _evaluation_rows(results)))
-        write_atomic(paths["episodes"], lambda fh: _csv(fh, episode_columns(learner), episode_rows(learner)))
-        self._written = {"evaluation": len(results), "episodes": len(learner.log)}
-        self._files = {key: open(path, "a", newline="") for key, path in paths.items()}  # noqa: SIM115
-
-    def on_start(self, learner: Learner) -> None:
-        """Write the first evaluation."""
-        self._sync(learner)
-
-    def _on_episode(self, learner: Learner) -> None:
-        self._sync(learner)
-
-    def on_end(self, learner: Learner) -> None:
-        """Write the last rows."""
-        self._sync(learner)
-
-    def _sync(self, learner: Learner) -> None:
-        results = self.evaluation.results[self._written["evaluation"] :]
-        rows = episode_rows(learner, self._written["episodes"])
-        csv.writer(self._files["episodes"], lineterminator="\n").writerows(rows)
-        csv.writer(self._files["evaluation"], lineterminator="\n").writerows(_evaluation_rows(results))
-        for fh in self._files.values():
-            fh.flush()
-        self._written = {"evaluation": len(self.evaluation.results), "episodes": len(learner.log)}
-
-    def close(self) -> None:
-        """Close both files."""
-        for fh in self._files.values():
-            fh.close()
-        self._files = {}
-
-
-def _csv(fh, header: tuple[str, ...], rows: list[list]) -> None:
-    writer = csv.writer(fh, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(rows)
-
-
-class CheckpointCallback(Callback):
-    """Saves the run's full state every ``every`` episodes (learner, evaluation so far, timing,
-    clipped outcomes, interest snapshots), bound to the run by ``identity`` (see
-    :func:`run_identity`)."""
-
-    def __init__(
-        self,
-        every: int,
-        run_dir: Path,
-        evaluation: EvaluationCallback,
-        clock: _Clock,
-        identity: dict[str, Any] | None = None,
-        bounds: tuple[OutcomeBounds, OutcomeBounds] | None = None,
-        interest: InterestSnapshots | None = None,
-    ) -> None:
-        super().__init__(every)
-        self.directory = Path(run_dir) / "checkpoints"
-        self.evaluation = evaluation
-        self.clock = clock
-        self.identity = identity
-        self.bounds = bounds
-        self.interest = interest
-
-    def _on_episode(self, learner: Learner) -> None:
-        state = run_state(learner, self.evaluation, self.clock.elapsed(), self.bounds, self.interest)
-        save_checkpoint(self.directory, learner.episode, state, run=self.identity)
-
-
-def run_state(
-    learner: Learner,
-    evaluation: EvaluationCallback,
-    clock: tuple[float, float],
-    bounds: tuple[OutcomeBounds, OutcomeBounds] | None,
-    interest: InterestSnapshots | None,
-) -> dict[str, Any]:
-    """What a checkpoint holds: the learner's state, the evaluations so far, the CPU and wall
-    time, the clipped-outcome counts and the interest snapshots so far."""
-    return {
-        "learner": learner.state(),
-        "evaluation": [dataclasses.asdict(r) for r in evaluation.results],
-        "clock": list(clock),
-        "clipped": [b.clipped for b in bounds] if bounds else [0, 0],
-        "interest": interest.snapshots if interest is not None else [],
-    }
-
-
-class _Clock:
-    """Wall and CPU time of a run, carried over across resumes."""
-
-    def __init__(self, wall: float = 0.0, cpu: float = 0.0) -> None:
-        self.base_wall, self.base_cpu = wall, cpu
-        self.wall0, self.cpu0 = time.perf_counter(), time.process_time()
-
-    def elapsed(self) -> tuple[float, float]:
-        return (
-            self.base_wall + time.perf_counter() - self.wall0,
-            self.base_cpu + time.process_time() - self.cpu0,
-        )
 
 
 @dataclass
@@ -761,10 +344,10 @@ def _learn(
     write_atomic(out / "test_goals.npz", lambda fh: save_test_goals(fh, test_goals), binary=True)
     eval_seed = evaluation_seed(config.seed)
     evaluation = EvaluationCallback(Evaluator(run.eval_env, test_goals, eval_seed), config.eval_every)
-    clock = _Clock()
+    clock = RunClock()
     if restored is not None:
         evaluation.results = list(restored.results)
-        clock = _Clock(*restored.clock)
+        clock = RunClock(*restored.clock)
         for bounds, clipped in zip(run.bounds, restored.clipped, strict=True):
             bounds.clipped = clipped
     interest = InterestSnapshots(config.eval_every)
@@ -816,10 +399,10 @@ def save_final_state(
 
 
 def _finish(
-    run: _Run, evaluation: EvaluationCallback, clock: _Clock, interest: InterestSnapshots
+    run: _Run, evaluation: EvaluationCallback, clock: RunClock, interest: InterestSnapshots
 ) -> dict[str, Any]:
     """Write the final outputs beside the run, then move them into place (summary.json last)."""
-    from saht.plots import write_run_figures
+    from saht.run_figures import write_run_figures  # matplotlib only when the figures are drawn
 
     config, env, learner = run.config, run.env, run.learner
     out = config.run_dir
@@ -836,9 +419,9 @@ def _finish(
         "config_sha256": rundir.run_fingerprint(run.written),
     }
     summary = summarise(config, learner, evaluation.results, wall, cpu, extra)
-    write_run_figures(stage, learner, evaluation.results, config.env)
+    write_run_figures(stage, learner, evaluation.results, config.env, lengths)
     if any(snapshot["maps"] for snapshot in interest.snapshots):
-        write_atomic(stage / "interest.json", lambda fh: _compact_json(fh, interest.snapshots))
+        write_compact_json(stage / "interest.json", interest.snapshots)
     save_final_state(stage / FINAL_STATE, run, evaluation, (wall, cpu))
     write_json(stage / "summary.json", summary)
     (out / "error.json").unlink(missing_ok=True)

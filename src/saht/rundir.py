@@ -27,7 +27,6 @@ import hashlib
 import json
 import math
 import os
-import re
 import shutil
 from collections import Counter
 from collections.abc import Iterator
@@ -36,9 +35,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from saht.errors import RunDirectoryError
+from saht.files import canonical_json, json_default, safe_name
+from saht.learners.base import EPISODE_COLUMNS
+from saht.run_config import RunConfig, run_fingerprint, run_name
 
 __all__ = [
     "CHOSEN_LENGTH_COLUMNS",
@@ -69,16 +70,6 @@ __all__ = [
 ]
 
 EVALUATION_COLUMNS = ("episode", "subspace", "mean_error", "mean_raw_error")
-EPISODE_COLUMNS = (
-    "episode",
-    "goal_subspace",
-    "strategy",
-    "policy_length",
-    "procedure",
-    "competence",
-    "mode",
-    "failed",
-)
 CHOSEN_LENGTH_COLUMNS = ("episode", "test_set", "subspace", "goal_index", "length")
 #: What a run writes in its directory; a directory holding any of them holds a run.
 RUN_ENTRIES = (
@@ -99,7 +90,6 @@ LOCK_NAME = ".lock"
 STAGING_NAME = ".staging"
 #: The largest JSON or CSV file saht reads as an input (a larger one is refused, not read).
 MAX_INPUT_BYTES = 256 * 2**20
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.:+-]{0,99}$")
 
 
 def system_error(err: OSError, what: str) -> RunDirectoryError:
@@ -147,38 +137,6 @@ def read_json(path: Path, what: str) -> Any:
         raise RunDirectoryError(f"{what} {path} is not valid JSON: {err}") from None
     except RecursionError:
         raise RunDirectoryError(f"{what} {path} is nested too deeply to be a saht file") from None
-
-
-def canonical_json(value: Any) -> str:
-    """The canonical JSON text of a JSON value (sorted keys, no spaces), for hashing."""
-    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True)
-
-
-def json_default(value: Any) -> Any:
-    """JSON form of the numpy values and tuples found in configurations and summaries."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, tuple):
-        return list(value)
-    raise TypeError(f"cannot write {type(value).__name__} to JSON")
-
-
-def run_fingerprint(config: dict[str, Any]) -> str:
-    """SHA-256 of a run's whole configuration as written in ``config.json`` (the run's options,
-    except its directory, and the resolved environment and learner parameters), the identity
-    that checkpoints and ``summary.json`` carry."""
-    run = {k: v for k, v in config.get("run", {}).items() if k != "out"}
-    body = {"run": run, "resolved": config.get("resolved")}
-    plain = json.loads(json.dumps(body, default=json_default))
-    return hashlib.sha256(canonical_json(plain).encode()).hexdigest()
-
-
-def safe_name(value: Any) -> bool:
-    """Whether ``value`` can be an environment or learner name in a file name (letters, digits,
-    ``_ . : + -``, not starting with a dot, no path separator)."""
-    return isinstance(value, str) and bool(_NAME.match(value)) and ".." not in value
 
 
 # -- ownership ------------------------------------------------------------------------------------
@@ -388,8 +346,6 @@ class FinishedRun:
     def name(self) -> str:
         """The default name of the run's directory (:func:`saht.experiment.run_name`):
         ``ENV__LEARNER__SEED``, with ``__HASH`` when a parameter is not at its default."""
-        from saht.experiment import RunConfig, run_name
-
         run = self.config["run"]
         keys = ("env", "env_config", "env_params", "learner", "learner_params", "seed")
         return run_name(RunConfig(**{k: run[k] for k in keys if k in run}))

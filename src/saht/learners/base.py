@@ -12,7 +12,7 @@ import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -23,13 +23,58 @@ from saht.errors import ConfigError, EnvironmentFailure
 from saht.interest import InterestConfig, Selection
 from saht.memory import EpisodicMemory, GrowingArray
 from saht.procedures import procedure_label
-from saht.rundir import EPISODE_COLUMNS
 from saht.strategies.base import FeatureSequence, Strategy
 
-if TYPE_CHECKING:
-    from saht.callbacks import Callback
+__all__ = [
+    "EPISODE_COLUMNS",
+    "Callback",
+    "LearnerParams",
+    "GoalSource",
+    "UniformGoals",
+    "NoGoals",
+    "Learner",
+    "EpisodeLog",
+]
 
-__all__ = ["LearnerParams", "GoalSource", "UniformGoals", "NoGoals", "Learner", "EpisodeLog"]
+#: What the loop records of every episode, as ``episodes.csv`` names its columns.
+EPISODE_COLUMNS = (
+    "episode",
+    "goal_subspace",
+    "strategy",
+    "policy_length",
+    "procedure",
+    "competence",
+    "mode",
+    "failed",
+)
+
+
+class Callback:
+    """What the episode loop (:meth:`Learner.learn`) calls: ``on_start``, ``on_episode`` after
+    every episode (which calls :meth:`_on_episode` every ``every`` episodes) and ``on_end``.
+
+    Args:
+        every: call period in episodes.
+    """
+
+    def __init__(self, every: int = 1) -> None:
+        if every < 1:
+            raise ValueError(f"callback period must be >= 1, got {every}")
+        self.every = int(every)
+
+    def on_start(self, learner: Learner) -> None:
+        """Called once before the first episode of :meth:`Learner.learn`."""
+
+    def on_episode(self, learner: Learner) -> None:
+        """Called after every episode."""
+        if learner.episode % self.every == 0:
+            self._on_episode(learner)
+
+    def _on_episode(self, learner: Learner) -> None:
+        """Override: what to do every ``every`` episodes."""
+
+    def on_end(self, learner: Learner) -> None:
+        """Called once after the last episode."""
 
 
 @dataclass(frozen=True)

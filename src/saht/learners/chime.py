@@ -30,6 +30,7 @@ import numpy as np
 from saht.envs.base import Environment, Outcomes
 from saht.envs.checker import validate_outcomes
 from saht.errors import EnvironmentFailure
+from saht.files import write_json
 from saht.interest import InterestMap, Selection
 from saht.learners.base import Learner, LearnerParams
 from saht.learners.registry import LearnerSpec, register_learner
@@ -446,8 +447,6 @@ class ChimeLearner(Learner):
     # -- outputs -------------------------------------------------------------------------------
     def write_outputs(self, run_dir: Path) -> None:
         """``models.json``: every model ever created in H, with its creation and disabling."""
-        from saht.experiment import write_json
-
         entries = [r.to_dict() for r in self.hierarchy.records]
         write_json(Path(run_dir) / "models.json", {"format_version": 1, "models": entries})
 

@@ -29,8 +29,6 @@ Every choice the paper leaves open is a parameter, described in ``docs/saht.md``
 from __future__ import annotations
 
 import dataclasses
-import json
-from pathlib import Path
 
 import numpy as np
 
@@ -234,29 +232,6 @@ class UnifiedLearner(ChimeLearner):
             raise KeyError("saht state: missing key 'procedures'")
         self.procedures.load_state(state["procedures"])
         self.plan_effort_of_last_episode = 0
-
-    def write_figures(self, figures_dir: Path) -> None:
-        """CHIME's figures (model selection, the discovered model graph) and the policy lengths
-        chosen for the test goals."""
-        super().write_figures(figures_dir)
-        _plot_run_chosen_lengths(self, Path(figures_dir))
-
-
-def _plot_run_chosen_lengths(learner: Learner, figures_dir: Path) -> None:
-    import pandas as pd
-
-    from saht.report import plot_chosen_lengths
-
-    path = figures_dir.parent / "chosen_lengths.csv"
-    if not path.is_file():
-        return
-    try:
-        env = json.loads((figures_dir.parent / "config.json").read_text())["run"]["env"]
-    except (OSError, ValueError, KeyError, TypeError):
-        env = type(learner.env).__name__
-    lengths = pd.read_csv(path, dtype={"test_set": str, "subspace": str})
-    lengths = lengths.assign(env=env, learner=learner.name, seed=learner.seed)
-    plot_chosen_lengths(lengths, env, learner.name, figures_dir / "chosen_lengths.png")
 
 
 def build_saht(env: Environment, params: LearnerParams, seed: int) -> Learner:

@@ -4,14 +4,23 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from saht.learners.base import Learner
+__all__ = ["FeatureSequence", "LearnerView", "Strategy"]
 
-__all__ = ["FeatureSequence", "Strategy"]
+
+class LearnerView(Protocol):
+    """What a strategy reads of the learner it is bound to (every
+    :class:`~saht.learners.base.Learner` is one): its environment, parameters, random
+    generator and episodic memory; a learner family's strategies may read more of their own
+    learner (CHIME's hierarchy and planner)."""
+
+    env: Any
+    params: Any
+    rng: np.random.Generator
+    memory: Any
 
 
 @dataclass
@@ -46,9 +55,9 @@ class Strategy(ABC):
     needs_goal: bool = True
 
     def __init__(self) -> None:
-        self.learner: Learner | None = None
+        self.learner: Any = None
 
-    def bind(self, learner: Learner) -> None:
+    def bind(self, learner: LearnerView) -> None:
         """Attach the strategy to the learner whose memory it uses."""
         self.learner = learner
 

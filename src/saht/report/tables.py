@@ -1,0 +1,281 @@
+"""The tables of a sweep report: every finished run checked and grouped by setup, the tidy
+table of their evaluations, final errors, mean errors over all evaluations, errors at chosen
+episodes, the policy lengths chosen for the test goals and the behaviour from ``episodes.csv``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from saht import rundir
+from saht.errors import ConfigError, SahtError
+from saht.plots import setup_labels
+from saht.rundir import EVALUATION_COLUMNS
+
+__all__ = [
+    "BEHAVIOUR_COLUMNS",
+    "LENGTH_COLUMNS",
+    "RUN_KEYS",
+    "TIDY_COLUMNS",
+    "behaviour_summary",
+    "checked_runs",
+    "chosen_length_summary",
+    "errors_at",
+    "final_errors",
+    "load_chosen_lengths",
+    "load_evaluations",
+    "run_groups",
+    "run_means",
+]
+
+
+TIDY_COLUMNS = ("env", "learner", "seed", "episode", "subspace", "mean_error", "mean_raw_error", "group")
+RUN_KEYS = ["env", "learner", "group", "seed"]
+BEHAVIOUR_COLUMNS = [
+    "env",
+    "learner",
+    "goal_subspace",
+    "median_length",
+    "teacher_early",
+    "teacher_late",
+    "episodes",
+    "group",
+]
+
+
+def checked_runs(sweep_dir: str | Path) -> tuple[list[rundir.FinishedRun], list[str]]:
+    """The sweep's runs that can be reported, and one line per other run directory with the
+    reason it is left out.
+
+    Every run is read through :func:`saht.rundir.read_finished_run` (finished, complete rows, the
+    same run in config.json and summary.json, errors inside [0, 1]) and the finished ones through
+    :func:`saht.rundir.comparable_runs` (one per run identity, the same final episode per
+    environment): a damaged, copied or mismatched run is never used, always listed.
+
+    Raises:
+        ConfigError: ``sweep_dir`` has no ``runs/``.
+    """
+    runs_dir = Path(sweep_dir) / "runs"
+    if not runs_dir.is_dir():
+        raise ConfigError(f"{sweep_dir} is not a sweep directory: it has no runs/")
+    finished, left_out = [], []
+    for run_dir in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
+        try:
+            finished.append(rundir.read_finished_run(run_dir))
+        except SahtError as err:
+            left_out.append(f"{run_dir.name}: {_why_left_out(run_dir, err)}")
+    kept, others = rundir.comparable_runs(finished)
+    left_out += [f"{path.name}: {reason}" for path, reason in others]
+    return kept, left_out
+
+
+def _why_left_out(run_dir: Path, err: SahtError) -> str:
+    if (run_dir / "summary.json").is_file():
+        return f"damaged: {err}"
+    try:
+        error = json.loads((run_dir / "error.json").read_text())
+        return f"failed: {error['type']}: {error['message']}".splitlines()[0]
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        return "not finished"
+
+
+def _runs(sweep_dir: str | Path) -> list[rundir.FinishedRun]:
+    runs, left_out = checked_runs(sweep_dir)
+    if not runs:
+        more = f" (and {len(left_out) - 1} more)" if len(left_out) > 1 else ""
+        why = f"; left out: {left_out[0]}{more}" if left_out else ""
+        raise ConfigError(f"{sweep_dir} has no finished run to report{why}")
+    return runs
+
+
+def run_groups(runs: list[rundir.FinishedRun]) -> dict[Path, str]:
+    """Each run's group (by its directory): runs of one environment share a group when they
+    share its configuration, the learner and its parameters (all but the seed); the group is
+    named by the learner, and by the parameters that differ when one learner has several setups
+    (:func:`saht.plots.setup_labels`)."""
+    groups: dict[Path, str] = {}
+    for env in dict.fromkeys(r.env for r in runs):
+        of_env = [r for r in runs if r.env == env]
+        labels = setup_labels(of_env)
+        groups.update({r.path: labels[r.setup] for r in of_env})
+    return groups
+
+
+def _evaluations(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
+    groups = run_groups(runs)
+    parts = [
+        pd.DataFrame(list(run.rows), columns=list(EVALUATION_COLUMNS)).assign(
+            env=run.env, learner=run.learner, seed=run.seed, group=groups[run.path]
+        )
+        for run in runs
+    ]
+    table = pd.concat(parts, ignore_index=True)[list(TIDY_COLUMNS)].astype(
+        {"episode": "int64", "seed": "int64", "mean_error": "float64", "mean_raw_error": "float64"}
+    )
+    return table.sort_values([*RUN_KEYS, "episode"], kind="stable", ignore_index=True)
+
+
+def load_evaluations(sweep_dir: str | Path) -> pd.DataFrame:
+    """The tidy table of every reportable run's evaluation (columns :data:`TIDY_COLUMNS`; see
+    :func:`checked_runs`).
+
+    Raises:
+        ConfigError: ``sweep_dir`` has no ``runs/`` or no run that can be reported.
+    """
+    return _evaluations(_runs(sweep_dir))
+
+
+def final_errors(table: pd.DataFrame) -> pd.DataFrame:
+    """Each run's errors at its last evaluation: one row per env × learner × seed × subspace."""
+    last = table.groupby(RUN_KEYS)["episode"].transform("max")
+    return table[table["episode"] == last].reset_index(drop=True)
+
+
+def run_means(table: pd.DataFrame) -> pd.DataFrame:
+    """Each run's mean error over all its evaluations, per test set: the area under the error
+    curve (trapezoid rule over the evaluation episodes) divided by the curve's length.
+
+    Returns:
+        Columns ``env, learner, seed, subspace, first_episode, last_episode, mean_error,
+        mean_log10_error`` (the same mean of log10 of the error, errors floored at 1e-12); a run
+        with one evaluation gets that evaluation's value.
+    """
+    rows = []
+    for (env, learner, group, seed, subspace), run in table.groupby([*RUN_KEYS, "subspace"], sort=False):
+        run = run.sort_values("episode")
+        x = run["episode"].to_numpy(dtype=float)
+        y = run["mean_error"].to_numpy(dtype=float)
+        rows.append(
+            {
+                "env": env,
+                "learner": learner,
+                "group": group,
+                "seed": seed,
+                "subspace": subspace,
+                "first_episode": int(x[0]),
+                "last_episode": int(x[-1]),
+                "mean_error": _curve_mean(x, y),
+                "mean_log10_error": _curve_mean(x, np.log10(np.maximum(y, 1e-12))),
+            }
+        )
+    columns = [*RUN_KEYS, "subspace", "first_episode", "last_episode", "mean_error", "mean_log10_error"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def _curve_mean(x: np.ndarray, y: np.ndarray) -> float:
+    if len(x) < 2 or x[-1] == x[0]:
+        return float(y.mean())
+    return float(np.trapezoid(y, x) / (x[-1] - x[0]))
+
+
+def errors_at(table: pd.DataFrame, episodes: list[int]) -> pd.DataFrame:
+    """Each run's error per test set at the given evaluation episodes (runs without an
+    evaluation at an episode are left out at that episode)."""
+    return table[table["episode"].isin(list(episodes))].reset_index(drop=True)
+
+
+def _read_episodes(run: rundir.FinishedRun) -> pd.DataFrame | None:
+    """One run's episodes.csv (goal subspace, strategy, length) with its env, learner and seed
+    (None if the run has none; read_finished_run has checked it is complete)."""
+    path = run.path / "episodes.csv"
+    if not path.is_file():
+        return None
+    columns = ["episode", "goal_subspace", "strategy", "policy_length"]
+    episodes = pd.read_csv(path, usecols=columns, dtype={"goal_subspace": str, "strategy": str})
+    return episodes.assign(env=run.env, learner=run.learner, seed=run.seed)
+
+
+def _with_groups(parts: list[tuple[rundir.FinishedRun, pd.DataFrame]], runs) -> list[pd.DataFrame]:
+    groups = run_groups(runs)
+    return [table.assign(group=groups[run.path]) for run, table in parts]
+
+
+def behaviour_summary(sweep_dir: str | Path, fraction: float = 0.2) -> pd.DataFrame:
+    """What each learner did, from its runs' ``episodes.csv``: per env × learner × goal subspace,
+    ``median_length`` (policy length over all episodes of all seeds) and ``teacher_early`` /
+    ``teacher_late``, the share of episodes with a teacher strategy in the first and last
+    ``fraction`` of each run. Empty when no run has per-episode records."""
+    return _behaviour_of(_runs(sweep_dir), fraction)
+
+
+def _behaviour_of(runs: list[rundir.FinishedRun], fraction: float = 0.2) -> pd.DataFrame:
+    read = [(run, _read_episodes(run)) for run in runs]
+    parts = _with_groups([(r, t) for r, t in read if t is not None and len(t)], runs)
+    if not parts:
+        return pd.DataFrame(columns=BEHAVIOUR_COLUMNS)
+    episodes = pd.concat(parts, ignore_index=True).dropna(subset=["goal_subspace"])
+    last = episodes.groupby(RUN_KEYS)["episode"].transform("max") + 1
+    teacher = episodes["strategy"].str.contains("teacher", na=False)
+    episodes = episodes.assign(
+        teacher=teacher,
+        early=episodes["episode"] < fraction * last,
+        late=episodes["episode"] >= (1 - fraction) * last,
+    )
+    pooled = episodes.assign(goal_subspace="(all)")
+    return pd.concat([_behaviour(episodes), _behaviour(pooled)], ignore_index=True).sort_values(
+        ["env", "learner"], kind="stable", ignore_index=True
+    )
+
+
+def _behaviour(episodes: pd.DataFrame) -> pd.DataFrame:
+    keys = ["env", "learner", "group", "goal_subspace"]
+    grouped = episodes.groupby(keys, sort=False)
+    summary = grouped.agg(median_length=("policy_length", "median"), episodes=("episode", "size"))
+    summary["teacher_early"] = episodes[episodes["early"]].groupby(keys, sort=False)["teacher"].mean()
+    summary["teacher_late"] = episodes[episodes["late"]].groupby(keys, sort=False)["teacher"].mean()
+    return summary.reset_index()[BEHAVIOUR_COLUMNS]
+
+
+LENGTH_COLUMNS = [
+    "env",
+    "learner",
+    "seed",
+    "test_set",
+    "goals",
+    "mean_length",
+    "median_length",
+    "share_length_1",
+    "share_none",
+    "group",
+]
+
+
+def load_chosen_lengths(sweep_dir: str | Path) -> pd.DataFrame:
+    """Every finished run's ``chosen_lengths.csv`` (policy length chosen for each test goal at
+    the end of the run) with its env, learner and seed; empty if no run has one."""
+    return _chosen_lengths_of(_runs(sweep_dir))
+
+
+def _chosen_lengths_of(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
+    parts = []
+    for run in runs:
+        path = run.path / "chosen_lengths.csv"
+        if path.is_file():
+            lengths = pd.read_csv(path, dtype={"test_set": str, "subspace": str})
+            parts.append((run, lengths.assign(env=run.env, learner=run.learner, seed=run.seed)))
+    parts = _with_groups(parts, runs)
+    columns = [*RUN_KEYS, "episode", "test_set", "subspace", "goal_index", "length"]
+    if not parts:
+        return pd.DataFrame(columns=columns)
+    return pd.concat(parts, ignore_index=True)[columns]
+
+
+def chosen_length_summary(lengths: pd.DataFrame) -> pd.DataFrame:
+    """Per env × learner × seed × test set: mean and median chosen length, the share of
+    length-1 policies and of goals with no policy (length 0). Columns :data:`LENGTH_COLUMNS`."""
+    if not len(lengths):
+        return pd.DataFrame(columns=LENGTH_COLUMNS)
+    grouped = lengths.assign(one=lengths["length"] == 1, none=lengths["length"] == 0).groupby(
+        [*RUN_KEYS, "test_set"], sort=False
+    )
+    summary = grouped.agg(
+        goals=("length", "size"),
+        mean_length=("length", "mean"),
+        median_length=("length", "median"),
+        share_length_1=("one", "mean"),
+        share_none=("none", "mean"),
+    )
+    return summary.reset_index()[LENGTH_COLUMNS]

@@ -1,0 +1,274 @@
+"""Figures of one run, written into ``RUN_DIR/figures`` when it ends (docs/algorithms.md §8):
+the error curve, strategy and policy-length choice (the paper's Fig. 7), the procedure-use matrix
+(the discovered hierarchy), the policy lengths chosen for the test goals, and the learner's own
+figures (CHIME's model selection, Fig. 4). Also what every saht figure shares: the formats it
+writes and how it saves one. matplotlib is imported when a figure is drawn, not with the run."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from saht import rundir
+from saht.errors import ConfigError
+
+if TYPE_CHECKING:
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+__all__ = [
+    "FIGURE_FORMATS",
+    "figure_path",
+    "plot_chosen_lengths",
+    "plot_evaluation",
+    "plot_policy_lengths",
+    "plot_procedure_matrix",
+    "plot_run_chosen_lengths",
+    "plot_strategy_choice",
+    "procedure_matrix",
+    "save_figure",
+    "spans_decades",
+    "write_run_figures",
+]
+
+
+def pyplot():
+    """matplotlib's pyplot on the Agg backend (no screen), imported on first use."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def spans_decades(values: np.ndarray) -> bool:
+    """Whether positive errors span a factor of 10 or more (then a log axis reads better)."""
+    values = np.asarray(values, dtype=float)
+    positive = values[values > 0]
+    return len(positive) > 1 and positive.max() >= 10 * positive.min()
+
+
+def _curves(rows) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    curves: dict[str, list[tuple[int, float]]] = defaultdict(list)
+    for episode, test_set, error, _ in rows:
+        curves[test_set].append((episode, error))
+    return {k: (np.array([e for e, _ in v]), np.array([m for _, m in v])) for k, v in curves.items()}
+
+
+def _grid(n: int) -> tuple[plt.Figure, np.ndarray]:
+    plt = pyplot()
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    return fig, axes.ravel()
+
+
+def plot_evaluation(results, path: Path, title: str) -> None:
+    """Mean error per test set vs episodes for one run."""
+    plt = pyplot()
+    curves: dict[str, list[tuple[int, float]]] = defaultdict(list)
+    for r in results:
+        curves[r.test_set].append((r.episode, r.mean_error))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, points in curves.items():
+        ax.plot([e for e, _ in points], [m for _, m in points], marker=".", label=name)
+    ax.set_xlabel("episodes")
+    ax.set_ylabel("mean error (normalised)")
+    if spans_decades(np.array([r.mean_error for r in results])):
+        ax.set_yscale("log")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_strategy_choice(learner, path: Path, bins: int = 20) -> None:
+    """Share of each strategy over time, per goal subspace (which strategy for which task)."""
+    plt = pyplot()
+    log = learner.log
+    sub, strat = log.goal_subspace.data, log.strategy.data
+    names = [n for i, n in enumerate(log.subspaces) if np.any(sub == i)]
+    if not names:
+        return
+    edges = np.linspace(0, len(strat), bins + 1).astype(int)
+    fig, axes = _grid(len(names))
+    for ax, name in zip(axes, names, strict=False):
+        mask = sub == log.subspaces.index(name)
+        centres, shares = [], []
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+            window = strat[lo:hi][mask[lo:hi]]
+            counts = np.bincount(window, minlength=len(log.strategies))
+            shares.append(counts / max(1, counts.sum()))
+            centres.append((lo + hi) / 2)
+        shares_arr = np.array(shares)
+        ax.stackplot(centres, shares_arr.T, labels=log.strategies)
+        ax.set_title(f"goals in {name}")
+        ax.set_xlabel("episodes")
+        ax.set_ylim(0, 1)
+    axes[0].set_ylabel("strategy share")
+    axes[0].legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_policy_lengths(learner, path: Path) -> None:
+    """Histogram of the policy length chosen per goal subspace (the paper's Fig. 7)."""
+    plt = pyplot()
+    log = learner.log
+    sub, length = log.goal_subspace.data, log.policy_length.data
+    names = [n for i, n in enumerate(log.subspaces) if np.any(sub == i)]
+    if not names:
+        return
+    n_max = int(length.max()) if len(length) else 1
+    fig, axes = _grid(len(names))
+    for ax, name in zip(axes, names, strict=False):
+        lengths = length[sub == log.subspaces.index(name)]
+        counts = np.bincount(lengths, minlength=n_max + 1)[1:]
+        ax.bar(np.arange(1, n_max + 1), counts / max(1, counts.sum()))
+        ax.set_title(f"{name} (median {int(np.median(lengths))})")
+        ax.set_xlabel("policy length")
+        ax.set_xticks(np.arange(1, n_max + 1))
+    axes[0].set_ylabel("share of episodes")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def procedure_matrix(learner) -> tuple[list[str], list[str], np.ndarray]:
+    """Counts of procedure types (rows, e.g. ``object1+object2``) used per goal subspace (columns)."""
+    log = learner.log
+    proc, sub = log.procedure.data, log.goal_subspace.data
+    counts = np.zeros((len(log.procedures), len(log.subspaces)), dtype=int)
+    used = (proc >= 0) & (sub >= 0)
+    np.add.at(counts, (proc[used], sub[used]), 1)
+    return list(log.procedures), list(log.subspaces), counts
+
+
+def plot_procedure_matrix(learner, path: Path) -> None:
+    """The procedure-use matrix: which subspace pairs are used to reach which subspace."""
+    plt = pyplot()
+    rows, cols, counts = procedure_matrix(learner)
+    if not rows:
+        return
+    share = counts / np.maximum(1, counts.sum(axis=0, keepdims=True))
+    fig, ax = plt.subplots(figsize=(1.2 * len(cols) + 2, 0.35 * len(rows) + 1.5))
+    image = ax.imshow(share, cmap="viridis", aspect="auto", vmin=0, vmax=max(1e-9, share.max()))
+    ax.set_xticks(range(len(cols)), cols)
+    ax.set_yticks(range(len(rows)), rows)
+    ax.set_xlabel("goal subspace")
+    ax.set_ylabel("procedure")
+    fig.colorbar(image, ax=ax, label="share of the subspace's procedures")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_run_figures(
+    run_dir: Path,
+    learner,
+    results,
+    env_name: str | None = None,
+    lengths: dict[str, np.ndarray] | None = None,
+) -> None:
+    """All figures of one run into ``run_dir/figures``, titled with the environment's registered
+    name ``env_name`` (its class name if None); ``lengths`` are the policy lengths chosen for
+    each test set's goals at the end (drawn for learners of complex policies)."""
+    figures = Path(run_dir) / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    env_name = env_name or type(learner.env).__name__
+    plot_evaluation(results, figures / "evaluation.png", f"{learner.name} on {env_name}, seed {learner.seed}")
+    if len(learner.log.strategies) > 1:
+        plot_strategy_choice(learner, figures / "strategies.png")
+    if learner.params.max_policy_length > 1:
+        plot_policy_lengths(learner, figures / "policy_lengths.png")
+    plot_procedure_matrix(learner, figures / "procedures.png")
+    if learner.params.max_policy_length > 1 and lengths:
+        plot_run_chosen_lengths(learner, lengths, env_name, figures / "chosen_lengths.png")
+    extra = getattr(learner, "write_figures", None)
+    if extra is not None:
+        extra(figures)
+
+
+#: The figure formats ``saht plot --out`` writes (by file suffix); others are refused.
+FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff")
+
+
+def figure_path(out: Path) -> Path:
+    """``out``, if matplotlib can write its format (named by its suffix)."""
+    out = Path(out)
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = [f for f in FIGURE_FORMATS if f in FigureCanvasBase.get_supported_filetypes()]
+    if out.suffix[1:].lower() not in formats:
+        raise ConfigError(f"--out {out}: the figure format must be one of {', '.join(sorted(formats))}")
+    if out.is_dir():
+        raise ConfigError(f"--out {out} is a directory; give a file name such as fig.png")
+    return out
+
+
+def save_figure(fig: plt.Figure, out: Path, dpi: int = 110) -> Path:
+    """Write ``fig`` to ``out`` (its directories made) and close it; an operating-system error
+    (a full disk, no permission) becomes one line."""
+    plt = pyplot()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=dpi, bbox_inches="tight")
+    except OSError as err:
+        raise rundir.system_error(err, "write the figure") from None
+    finally:
+        plt.close(fig)
+    return out
+
+
+def plot_run_chosen_lengths(learner, lengths: dict[str, np.ndarray], env: str, path: Path) -> Path:
+    """:func:`plot_chosen_lengths` of one run: the policy lengths its learner chose for each
+    test set's goals at the end (``lengths``: test set → length per goal, 0 = no policy)."""
+    import pandas as pd
+
+    frame = pd.DataFrame(
+        [(env, learner.name, learner.seed, name, int(n)) for name, values in lengths.items() for n in values],
+        columns=["env", "learner", "seed", "test_set", "length"],
+    )
+    return plot_chosen_lengths(frame, env, learner.name, path)
+
+
+def plot_chosen_lengths(lengths: pd.DataFrame, env: str, learner: str, path: str | Path) -> Path:
+    """Histogram of the policy lengths ``learner`` (a group when ``lengths`` has a ``group``
+    column, see :func:`run_groups`) chose for each test set's goals at the end of its runs on
+    ``env`` (all seeds pooled; share of goals per length, 0 = no policy)."""
+    plt = pyplot()
+    column = "group" if "group" in lengths.columns else "learner"
+    rows = lengths[(lengths["env"] == env) & (lengths[column] == learner)]
+    test_sets = list(dict.fromkeys(rows["test_set"]))
+    top = int(rows["length"].max()) if len(rows) else 1
+    fig, ax = plt.subplots(figsize=(min(10.0, 2.5 + 0.8 * (top + 1)), 3.6))
+    width = 0.8 / max(1, len(test_sets))
+    for k, name in enumerate(test_sets):
+        counts = np.bincount(rows.loc[rows["test_set"] == name, "length"].to_numpy(int), minlength=top + 1)
+        ax.bar(
+            np.arange(top + 1) + (k - (len(test_sets) - 1) / 2) * width,
+            counts / counts.sum(),
+            width,
+            label=name,
+        )
+    n = rows["seed"].nunique()
+    ax.set_xticks(range(top + 1), ["none", *map(str, range(1, top + 1))])
+    ax.set_xlabel("length of the chosen policy (primitives)")
+    ax.set_ylabel("share of test goals")
+    ax.set_title(f"{env}: {learner}, policies chosen for the test goals (n={n} seeds)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
