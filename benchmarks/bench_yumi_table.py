@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from saht.envs.yumi_table import YumiTable
+from saht.envs.yumi import YumiTable
 
 
 def setup_costs() -> dict[str, float]:

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle, Rectangle
 
-from saht.envs.yumi_table import YumiTable
+from saht.envs.yumi import YumiTable
 
 OUT = Path(__file__).parent / "images" / "yumi-table.png"
 COLOURS = {"object1": "tab:blue", "object2": "tab:green"}

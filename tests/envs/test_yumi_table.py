@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 import saht
 from saht.envs import check_environment
 from saht.envs.yumi.kinematics import joint_table, load_right_arm
-from saht.envs.yumi_table import SUBSPACES, YumiTable
+from saht.envs.yumi import SUBSPACES, YumiTable
 
 PRESS_LIFT = [0.0] * 6 + [1.0, 1.0, 0.0]  # shape weights of a press: lift, come down late
 

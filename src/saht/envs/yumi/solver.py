@@ -17,17 +17,57 @@ within ``solver_tolerance`` of their goal are kept.
 from __future__ import annotations
 
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from saht.envs.yumi_table import WorldState, YumiTable
+from saht.envs.base import Outcomes
+from saht.envs.yumi.reach import ReachMap
+from saht.envs.yumi.state import WorldState
+from saht.envs.yumi.table import SoundMaps
+from saht.spaces import Box
 
-__all__ = ["Procedure", "YumiSolver"]
+__all__ = ["Procedure", "TableWorld", "YumiSolver"]
 
 Procedure = tuple[tuple[str, np.ndarray], tuple[str, np.ndarray]]
-Solution = tuple[np.ndarray, "WorldState", dict]
+Solution = tuple[np.ndarray, WorldState, dict]
+
+
+class TableWorld(Protocol):
+    """What the solver knows of the ``yumi-table`` world: its geometry, its spaces, where the arm
+    can reach, and its rules (run a complex policy from a state, read a state's outcomes).
+    :class:`~saht.envs.yumi.environment.YumiTable` is one."""
+
+    table_height: float
+    contact_margin: float
+    object_radius: float
+    object1_start: tuple[float, ...]
+    object2_start: tuple[float, ...]
+    play_low: tuple[float, ...]
+    play_high: tuple[float, ...]
+    move_threshold: float
+    solver_tolerance: float
+    policy_space: Box
+    outcome_spaces: dict[str, Box]
+    sounds: SoundMaps
+
+    @property
+    def reach_map(self) -> ReachMap:
+        """The arm's reach map (where the tip goes when sent to a point)."""
+        ...
+
+    def start_state(self) -> WorldState:
+        """The reset state."""
+        ...
+
+    def run(self, policy: np.ndarray, state: WorldState | None = None) -> tuple[WorldState, list[Outcomes]]:
+        """Run a complex policy noise-free from ``state``: the final state and the outcomes after
+        each primitive."""
+        ...
+
+    def outcomes(self, state: WorldState) -> Outcomes:
+        """The outcomes of the episode so far in ``state``."""
+        ...
 
 
 class YumiSolver:
@@ -44,7 +84,7 @@ class YumiSolver:
 
     def __init__(
         self,
-        env: YumiTable,
+        env: TableWorld,
         drag_depth: float = 0.01,
         lift: float = 1.0,
         corrections: int = 3,

@@ -20,7 +20,6 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -32,10 +31,11 @@ from saht.envs.yumi.dmp import TipDMP
 from saht.envs.yumi.kinematics import ArmChain, load_right_arm
 from saht.envs.yumi.reach import ReachMap, build_reach_map
 from saht.envs.yumi.solver import YumiSolver
+from saht.envs.yumi.state import WorldState
 from saht.envs.yumi.table import Holding, SoundMaps, drag_objects
 from saht.spaces import Box
 
-__all__ = ["START_JOINTS", "SUBSPACES", "WorldState", "YumiTable"]
+__all__ = ["START_JOINTS", "SUBSPACES", "YumiTable"]
 
 #: Start posture (rad, chain order 1, 2, 7, 3, 4, 5, 6): tip 0.1 m above the play area's centre,
 #: gripper pointing down, every joint at least 27 % of its range from its limits.
@@ -43,41 +43,6 @@ START_JOINTS = (1.2767, -1.1292, -1.2163, 0.3816, -1.7342, 1.322, -0.987)
 
 #: The outcome subspaces, in order.
 SUBSPACES = ("touch", "object1", "object2", "sound1", "sound2")
-
-
-@dataclass
-class WorldState:
-    """The world between two primitives: arm, objects, and what the current episode has seen.
-
-    Attributes:
-        tip: gripper tip position (m).
-        joints: joint angles (only tracked with ``tracking="dls"``; ``None`` with the reach map).
-        objects: ``(2, 2)`` object centres.
-        holding: what the tip holds.
-        episode_objects: object centres when the episode began.
-        last_touch: where the tip last touched the interactive area (in the latest primitive, or in
-            this episode: ``touch_scope``), or ``None``.
-    """
-
-    tip: np.ndarray
-    joints: np.ndarray | None
-    objects: np.ndarray
-    holding: Holding = field(default_factory=Holding)
-    episode_objects: np.ndarray | None = None
-    last_touch: np.ndarray | None = None
-
-    def copy(self) -> WorldState:
-        """An independent copy."""
-        return replace(
-            self,
-            tip=self.tip.copy(),
-            joints=None if self.joints is None else self.joints.copy(),
-            objects=self.objects.copy(),
-            holding=Holding(self.holding.state, self.holding.offset),
-            episode_objects=self.objects.copy()
-            if self.episode_objects is None
-            else self.episode_objects.copy(),
-        )
 
 
 @lru_cache(maxsize=4)
