@@ -1,9 +1,10 @@
 """CHIME's models: local linear regression, models M(Ω_i → O_j | C), hierarchy H (docs/algorithms.md §5)."""
 
 from saht.models.hierarchy import HierarchyParams, ModelHierarchy, ModelRecord, default_coding
-from saht.models.model import InverseResult, Model, ModelParams, ModelSpec, quality, same_kind
+from saht.models.model import Model
 from saht.models.observation import HEADING, Observer, TransitionLog
 from saht.models.regression import LocalFit, fit_local, predict_local
+from saht.models.spec import InverseResult, ModelParams, ModelSpec, quality, same_kind
 
 __all__ = [
     "HEADING",

@@ -26,9 +26,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from saht.models.model import Model, ModelParams, ModelSpec, same_kind
+from saht.models.model import Model
 from saht.models.observation import TransitionLog
 from saht.models.restore import check_array, check_int, check_keys
+from saht.models.spec import ModelParams, ModelSpec, same_kind
 from saht.spaces import Box
 
 __all__ = ["HierarchyParams", "ModelRecord", "ModelHierarchy", "default_coding"]

@@ -22,7 +22,8 @@ import numpy as np
 from saht._numeric import clip as _clip  # np.clip's ufunc: same results, less overhead
 from saht._numeric import norm as _norm
 from saht.models.hierarchy import ModelHierarchy, ModelRecord
-from saht.models.model import InverseResult, Model
+from saht.models.model import Model
+from saht.models.spec import InverseResult
 from saht.planning.obstacles import ObstacleMap
 from saht.planning.planner import Plan, Planner
 
