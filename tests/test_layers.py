@@ -81,10 +81,10 @@ def test_no_import_chain_runs_in_a_circle(graph):
 
 
 def test_the_cycle_finder_finds_a_circle():
-    class Graph:
-        imports = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    imports = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
 
+    class Graph:
         def find_modules_directly_imported_by(self, module):
-            return self.imports[module]
+            return imports[module]
 
     assert _cycles(Graph(), {"a", "b", "c", "d"}) == [["a", "b", "c"]]

@@ -109,7 +109,7 @@ def _snapshot(env, tips: np.ndarray | None) -> dict[str, Any]:
 def _kind(env) -> str:
     from saht.envs.playground import Playground
     from saht.envs.simple_arm import SimpleArm
-    from saht.envs.yumi_table import YumiTable
+    from saht.envs.yumi import YumiTable
 
     for kind, cls in (("yumi-table", YumiTable), ("playground", Playground), ("simple-arm", SimpleArm)):
         if isinstance(env, cls):

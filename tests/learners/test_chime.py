@@ -94,7 +94,7 @@ def test_evaluating_does_not_change_learning():
 
 def test_run_directory_and_report(tmp_path, capsys):
     from saht.experiment import RunConfig, run_experiment
-    from saht.models.report import discovery, main
+    from saht.report.models import discovery, main
 
     out = tmp_path / "run"
     run_experiment(

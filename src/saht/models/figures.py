@@ -4,7 +4,6 @@ error on spot goals of several learners with bands over seeds."""
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -15,7 +14,7 @@ import numpy as np
 
 from saht.models.hierarchy import ModelHierarchy
 
-__all__ = ["plot_model_selection", "plot_model_graph", "plot_spot_goals", "graph_levels"]
+__all__ = ["plot_model_selection", "plot_model_graph", "graph_levels"]
 
 
 def plot_model_selection(learner, path: Path, bins: int = 25) -> None:
@@ -115,11 +114,3 @@ def plot_model_graph(hierarchy: ModelHierarchy, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def plot_spot_goals(run_dirs: Sequence[Path], out: Path, test_sets: Sequence[str] = ("reward",)) -> Path:
-    """Error on spot goals (test set ``reward``) vs episodes, one line per learner with a
-    min–max band over seeds (paper Fig. 5), from run directories (e.g. CHIME and SAGG-RIAC)."""
-    from saht.plots import plot_runs
-
-    return plot_runs([Path(d) for d in run_dirs], Path(out), test_sets=tuple(test_sets))

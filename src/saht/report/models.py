@@ -1,6 +1,6 @@
 """Reports over CHIME run directories: the hierarchy each seed discovered and the final errors.
 
-    python -m saht.models.report runs/chime_* [--compare runs/sagg_*] [--figure spots.png]
+    python -m saht.report.models runs/chime_* [--compare runs/sagg_*] [--figure spots.png]
 
 Prints, per CHIME run, its models (creation and disabling episodes), whether the playground's
 hierarchy was found in order (M(robot → wheels) first, then an object → robot model, then a
@@ -17,6 +17,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+
+from saht.plots import plot_runs
 
 __all__ = ["EXPECTED", "discovery", "final_errors", "main"]
 
@@ -120,10 +122,14 @@ def main(argv: Sequence[str] | None = None) -> None:
         ratio = means[0] / means[1] if len(means) > 1 and means[1] > 0 else float("nan")
         print(f"| {name} | " + " | ".join(cells) + f" | {ratio:.2f} |")
     if args.figure:
-        from saht.models.figures import plot_spot_goals
-
         print(f"\nfigure: {plot_spot_goals([*args.runs, *args.compare], args.figure)}")
 
 
 if __name__ == "__main__":
     main()
+
+
+def plot_spot_goals(run_dirs: Sequence[Path], out: Path, test_sets: Sequence[str] = ("reward",)) -> Path:
+    """Error on spot goals (test set ``reward``) vs episodes, one line per learner with a
+    min–max band over seeds (paper Fig. 5), from run directories (e.g. CHIME and SAGG-RIAC)."""
+    return plot_runs([Path(d) for d in run_dirs], Path(out), test_sets=tuple(test_sets))
