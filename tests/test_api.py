@@ -44,7 +44,7 @@ def _final_csv(run_dir: Path) -> dict[str, str]:
     lines = (run_dir / "evaluation.csv").read_text().splitlines()[1:]
     rows = [line.split(",") for line in lines]
     last = rows[-1][0]
-    return {name: error for episode, name, error, _ in rows if episode == last}
+    return {name: error for episode, name, error, *_ in rows if episode == last}
 
 
 @pytest.mark.parametrize("learner", list(RUNS))

@@ -113,7 +113,7 @@ DAMAGES = {
     "evaluation-text": (lambda r, s: _replace_row(r, 2, 2, "small"), "is not a number"),
     "evaluation-empty-value": (lambda r, s: _replace_row(r, 2, 3, ""), "is not a number"),
     "evaluation-episode-text": (lambda r, s: _replace_row(r, 2, 0, "twenty"), "is not an integer"),
-    "evaluation-extra-field": (lambda r, s: _replace_row(r, 2, 3, "0.1,0.2"), "fields, not 4"),
+    "evaluation-extra-field": (lambda r, s: _replace_row(r, 2, 3, "0.1,0.2"), "fields, not 6"),
     "evaluation-missing-evaluation": (
         lambda r, s: _text(
             r / "evaluation.csv", lambda t: "".join(t.splitlines(True)[:2] + t.splitlines(True)[3:])
@@ -284,7 +284,7 @@ def test_runs_ending_at_another_episode_are_not_compared_as_final(sweep, longer,
     shutil.rmtree(s / "runs" / VICTIM)
     copy_run(longer, s / "runs" / VICTIM)
     left = _left_out(_report(s))
-    assert "ends at episode 80; the other runs of simple-arm end at 60" in left[VICTIM]
+    assert "ends at episode 80; the other runs of simple-arm end at episode 60" in left[VICTIM]
     line = saht_cli(
         "plot", s / "runs" / VICTIM, s / "runs" / _name("random", 0), "--out", tmp_path / "f.png"
     ).one_line_error(2)

@@ -38,7 +38,9 @@ def mixed(tmp_path_factory):
 
 def _legend(monkeypatch, *args, **kwargs) -> tuple[list[str], str, list]:
     figures = []
-    monkeypatch.setattr(plots.plt, "close", figures.append)
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr(plt, "close", figures.append)
     plot_runs(*args, **kwargs)
     (fig,) = figures
     (legend,) = fig.legends
@@ -48,12 +50,15 @@ def _legend(monkeypatch, *args, **kwargs) -> tuple[list[str], str, list]:
 
 def test_the_mixed_runs_figure_keeps_each_setup_apart(mixed, tmp_path, monkeypatch):
     runs = [mixed[k] for k in ("seed0", "seed1", "length2", "n_joints", "high")]
-    texts, title, fig = _legend(monkeypatch, runs, tmp_path / "f.png")
+    with pytest.raises(ConfigError, match=r"not a fair comparison .*evaluation budgets .*K=2"):
+        plot_runs(runs, tmp_path / "f.png")  # max_policy_length=2 replays 2 primitives, the others 1
+    texts, title, fig = _legend(monkeypatch, runs, tmp_path / "f.png", allow_unequal_budgets=True)
     assert len(texts) == 4, texts  # the two seeds are one line, nothing else merges
     assert sum("(n=2)" in t for t in texts) == 1 and sum("(n=1)" in t for t in texts) == 3
     assert any("max_policy_length=2" in t for t in texts) and any("n_joints=4" in t for t in texts)
     assert title == "mean, 95 % bootstrap CI of the mean"
-    assert fig._suptitle.get_text() == "simple-arm"  # the registered name, not the class
+    env, note = fig._suptitle.get_text().split("\n")
+    assert env == "simple-arm" and note.startswith("unequal budgets")  # the registered name, not the class
     assert all(t.startswith("random") for t in texts)
 
 
@@ -70,7 +75,7 @@ def test_runs_of_one_setup_at_other_episodes_are_refused_in_one_line(mixed, tmp_
         plot_runs([mixed["seed0"], mixed["longer"]], tmp_path / "f.png")
     assert "\n" not in str(err.value) and not (tmp_path / "f.png").exists()
     # of different setups, they may end elsewhere: each setup has its own x axis
-    plot_runs([mixed["length2"], mixed["longer"]], tmp_path / "g.png")
+    plot_runs([mixed["length2"], mixed["longer"]], tmp_path / "g.png", allow_unequal_budgets=True)
 
 
 def test_a_copy_under_another_name_is_refused(mixed, tmp_path):

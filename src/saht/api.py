@@ -40,7 +40,7 @@ class LoadedRun:
         env: the learner's environment.
         eval_env: the run's evaluation environment (a second instance, as in the run).
         test_goals: the run's test sets (``test_goals.npz``), name → ``(n, dim)`` goals.
-        eval_seed: the base seed of the run's evaluation resets.
+        evaluator: the run's evaluation protocol (its resets, K and R; docs/protocol.md).
         episode: the episode of the saved state.
         finished: the state is the run's final state (else its newest checkpoint).
         results: the run's evaluations up to ``episode``, at full precision.
@@ -53,46 +53,37 @@ class LoadedRun:
     env: Environment
     eval_env: Environment
     test_goals: dict[str, np.ndarray]
-    eval_seed: int
+    evaluator: Evaluator
     episode: int
     finished: bool
     results: list[EvaluationResult]
     state_path: Path
 
-    def goal_seed(self, test_set: str, index: int) -> int:
-        """The reset seed the run's evaluation gives goal ``index`` of ``test_set`` (the goals of
-        all test sets are numbered one after the other, in order)."""
-        if test_set not in self.test_goals:
-            raise ConfigError(f"unknown test set {test_set!r}; known: {', '.join(self.test_goals)}")
-        offset = 0
-        for name, goals in self.test_goals.items():
-            if name == test_set:
-                if not 0 <= index < len(goals):
-                    raise ConfigError(f"test set {test_set!r} has {len(goals)} goals, not goal {index}")
-                return self.eval_seed + offset + index
-            offset += len(goals)
-        raise AssertionError("unreachable")
+    def goal_seed(self, test_set: str, index: int, repeat: int = 0) -> int:
+        """The reset seed the run's evaluation gives attempt ``repeat`` of goal ``index`` of
+        ``test_set`` (the goals of all test sets are numbered one after the other, in order)."""
+        return self.evaluator.reset_seed(test_set, index, repeat)
 
     def subspace(self, test_set: str) -> str:
         """The outcome subspace of a test set."""
         return self.eval_env.test_set_subspace(test_set)
 
-    def reach_test_goal(self, test_set: str, index: int) -> np.ndarray | None:
+    def reach_test_goal(self, test_set: str, index: int, repeat: int = 0) -> np.ndarray | None:
         """Reach test goal ``index`` of ``test_set`` exactly as the run's evaluation did (on the
-        evaluation environment, reset with the same seed); the outcome reached, or None."""
-        goal = self.test_goals[test_set][index] if test_set in self.test_goals else None
-        seed = self.goal_seed(test_set, index)
-        return self.learner.reach(self.subspace(test_set), goal, env=self.eval_env, seed=seed)
+        evaluation environment, from the same reset, within the same K); the outcome reached,
+        or None."""
+        return self.evaluator.reach(self.learner, test_set, index, repeat)
 
     def evaluate(self) -> list[EvaluationResult]:
         """Evaluate the learner on the run's test goals as the run does (one result per test set);
         for a finished run, these are its final evaluation's errors."""
-        return Evaluator(self.eval_env, self.test_goals, self.eval_seed).evaluate(self.learner)
+        return self.evaluator.evaluate(self.learner)
 
     def goal_errors(self) -> dict[str, np.ndarray]:
         """Per test set, one row per goal: (normalised error, raw error, primitives executed), as
-        the run's evaluation attempts them; their means are :meth:`evaluate`'s."""
-        return Evaluator(self.eval_env, self.test_goals, self.eval_seed).goal_errors(self.learner)
+        the run's evaluation attempts them (averaged over its attempts); their means are
+        :meth:`evaluate`'s."""
+        return self.evaluator.goal_errors(self.learner)
 
     def final_errors(self) -> dict[str, float]:
         """The mean errors of the run's last evaluation up to :attr:`episode`, per test set."""
@@ -109,7 +100,7 @@ def load(run_dir: str | Path) -> LoadedRun:
             saht cannot build).
         CheckpointError: it holds no saved state, or a corrupt one or one of another run.
     """
-    from saht.experiment import FINAL_STATE, _build, _read_config, _restore, evaluation_seed
+    from saht.experiment import FINAL_STATE, _build, _read_config, _restore, make_evaluator
 
     path = Path(run_dir)
     try:
@@ -136,7 +127,7 @@ def load(run_dir: str | Path) -> LoadedRun:
         env=run.env,
         eval_env=run.eval_env,
         test_goals=test_goals,
-        eval_seed=evaluation_seed(config.seed),
+        evaluator=make_evaluator(config, run.eval_env, test_goals),
         episode=run.learner.episode,
         finished=final is not None,
         results=restored.results,

@@ -18,8 +18,8 @@ __all__ = ["Callback", "EvaluationCallback", "FailureLimit", "InterestSnapshots"
 class EvaluationCallback(Callback):
     """Evaluates the learner every ``every`` episodes (and at the start and end of learning)."""
 
-    def __init__(self, evaluator: Evaluator, every: int) -> None:
-        super().__init__(every)
+    def __init__(self, evaluator: Evaluator, every: int, every_primitives: int | None = None) -> None:
+        super().__init__(every, every_primitives)
         self.evaluator = evaluator
         self.results: list[EvaluationResult] = []
 
@@ -46,8 +46,8 @@ class InterestSnapshots(Callback):
     ``every`` episodes and at the start and end of learning, as a run's ``interest.json``:
     ``[{"episode": e, "maps": {label: InterestMap.snapshot()}}, ...]``."""
 
-    def __init__(self, every: int) -> None:
-        super().__init__(every)
+    def __init__(self, every: int, every_primitives: int | None = None) -> None:
+        super().__init__(every, every_primitives)
         self.snapshots: list[dict[str, Any]] = []
 
     def _record(self, learner: Learner) -> None:
@@ -76,10 +76,16 @@ class ProgressCallback(Callback):
     over the test sets of ``evaluation`` (an :class:`EvaluationCallback`) when given."""
 
     def __init__(
-        self, total: int, every: int = 100, description: str = "episodes", evaluation: Any = None
+        self,
+        total: int,
+        every: int = 100,
+        description: str = "episodes",
+        evaluation: Any = None,
+        unit: str = "episodes",
     ) -> None:
         super().__init__(every)
         self.total = total
+        self.unit = unit
         self.description = description
         self.evaluation = evaluation
         self._bar = None
@@ -99,14 +105,17 @@ class ProgressCallback(Callback):
 
         self._bar = tqdm(
             total=self.total,
-            initial=learner.episode,
+            initial=self._done(learner),
             desc=self.description,
-            unit="ep",
+            unit="ep" if self.unit == "episodes" else "prim",
             dynamic_ncols=True,
             smoothing=0.1,
         )
-        self._shown = learner.episode
+        self._shown = self._done(learner)
         self._show_error()
+
+    def _done(self, learner: Learner) -> int:
+        return learner.episode if self.unit == "episodes" else min(learner.primitives, self.total)
 
     def _show_error(self) -> None:
         error = self.error()
@@ -116,8 +125,9 @@ class ProgressCallback(Callback):
     def _on_episode(self, learner: Learner) -> None:
         if self._bar is not None:
             self._show_error()
-            self._bar.update(learner.episode - self._shown)
-            self._shown = learner.episode
+            done = self._done(learner)
+            self._bar.update(done - self._shown)
+            self._shown = done
 
     def on_end(self, learner: Learner) -> None:
         """Close the bar."""
@@ -141,8 +151,15 @@ class FailureLimit(Callback):
         name: the environment's name, for the message.
     """
 
-    def __init__(self, limit: float, every: int, minimum: int, name: str = "the environment") -> None:
-        super().__init__(every)
+    def __init__(
+        self,
+        limit: float,
+        every: int,
+        minimum: int,
+        name: str = "the environment",
+        every_primitives: int | None = None,
+    ) -> None:
+        super().__init__(every, every_primitives)
         self.limit, self.minimum, self.name = float(limit), int(minimum), name
 
     def _on_episode(self, learner: Learner) -> None:

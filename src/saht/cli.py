@@ -109,6 +109,7 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--eval-every", type=int, help=f"evaluation period in episodes (default {DEFAULT_RUN['eval_every']})"
     )
+    _add_protocol_arguments(parser)
     parser.add_argument(
         "--out",
         help="run directory (default runs/ENV__LEARNER__SEED, with __HASH of the parameters that are "
@@ -190,6 +191,14 @@ def build_parser() -> argparse.ArgumentParser:
     scale.add_argument("--log", action="store_const", const=True, dest="log", help="logarithmic error axis")
     scale.add_argument("--linear", action="store_const", const=False, dest="log", help="linear error axis")
     plot.add_argument(
+        "--x",
+        choices=("episodes", "primitives"),
+        dest="x_axis",
+        help="horizontal axis: episodes, or primitives executed by learning (default: primitives when "
+        "every run's budget is in primitives)",
+    )
+    _add_unequal_argument(plot)
+    plot.add_argument(
         "--band",
         choices=("ci", "minmax", "sd", "none"),
         default="ci",
@@ -207,6 +216,43 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_parsers(sub)
     _add_render_parser(sub)
     return parser
+
+
+def _add_protocol_arguments(parser: argparse.ArgumentParser) -> None:
+    """The fair protocol's options of ``saht run`` and ``saht sweep`` (docs/protocol.md)."""
+    parser.add_argument(
+        "--primitives",
+        type=int,
+        metavar="N",
+        help="budget in primitives executed by learning instead of --episodes (the run stops at the "
+        "first episode boundary at or after N)",
+    )
+    parser.add_argument(
+        "--eval-every-primitives",
+        type=int,
+        metavar="M",
+        help="evaluation period in primitives executed by learning instead of --eval-every",
+    )
+    parser.add_argument(
+        "--eval-budget",
+        type=int,
+        metavar="K",
+        help="most primitives one test-goal attempt may execute, the same for every learner compared "
+        "(default: each learner's own)",
+    )
+    parser.add_argument(
+        "--eval-repeats",
+        type=int,
+        metavar="R",
+        help="attempts averaged per test goal, each from its own reset (default: 1 on deterministic "
+        "worlds, 3 on stochastic ones)",
+    )
+
+
+def _protocol_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The protocol options given on the command line (those not None)."""
+    keys = ("primitives", "eval_every_primitives", "eval_budget", "eval_repeats")
+    return {key: getattr(args, key) for key in keys if getattr(args, key) is not None}
 
 
 def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
@@ -231,6 +277,7 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--episodes", type=int, help="episodes per run")
     sweep.add_argument("--eval-every", type=int, help="evaluation period in episodes")
     sweep.add_argument("--checkpoint-every", type=int, help="checkpoint period in episodes")
+    _add_protocol_arguments(sweep)
     _add_import_argument(sweep)
     sweep.add_argument("--out", type=Path, required=True, help="sweep directory")
     where = sweep.add_mutually_exclusive_group()
@@ -251,6 +298,15 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
         help="also compare the learners at these evaluation episodes, e.g. 1000,5000",
     )
     report.add_argument("--no-figures", action="store_true", help="tables and report.md only (faster)")
+    _add_unequal_argument(report)
+
+
+def _add_unequal_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--allow-unequal-budgets",
+        action="store_true",
+        help="compare runs of different budget units or evaluation budgets K (said in the output)",
+    )
 
 
 def _episode_list(text: str) -> tuple[int, ...]:
@@ -308,6 +364,12 @@ def run_config_from_args(args: argparse.Namespace):
         value = getattr(args, key)
         if value is not None:
             values[key] = value
+    protocol = _protocol_options(args)
+    if "primitives" in protocol and args.episodes is None:
+        values["episodes"] = None  # the default budget in episodes gives way to --primitives
+    if "eval_every_primitives" in protocol and args.eval_every is None:
+        values["eval_every"] = None
+    values.update(protocol)
     values["imports"] = [*values.get("imports", []), *args.imports]
     values["env_params"] = {**values.get("env_params", {}), **dict(args.env_param)}
     values["learner_params"] = {**values.get("learner_params", {}), **dict(args.learner_param)}
@@ -355,7 +417,16 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         for option in ("at", "strategy", "maps"):
             if getattr(args, option):
                 raise ConfigError(f"--{option.rstrip('s')} goes with --interest")
-        print(plot_runs(args.run_dirs, args.out, log_scale=args.log, band=args.band))
+        print(
+            plot_runs(
+                args.run_dirs,
+                args.out,
+                log_scale=args.log,
+                band=args.band,
+                x=args.x_axis,
+                allow_unequal_budgets=args.allow_unequal_budgets,
+            )
+        )
         return 0
     if len(args.run_dirs) != 1:
         raise ConfigError(f"{one_run} draws one run, got {len(args.run_dirs)}")
@@ -429,6 +500,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         eval_every=args.eval_every,
         checkpoint_every=args.checkpoint_every,
         imports=args.imports or None,
+        **_protocol_options(args),
     )
     for key, value in args.learner_param:
         learner, _, name = key.rpartition(":")
@@ -454,7 +526,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from saht.report import write_report
 
-    print(write_report(args.sweep_dir, at=args.at, figures=not args.no_figures))
+    print(
+        write_report(
+            args.sweep_dir,
+            at=args.at,
+            figures=not args.no_figures,
+            allow_unequal_budgets=args.allow_unequal_budgets,
+        )
+    )
     return 0
 
 

@@ -38,7 +38,8 @@ from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.files import write_atomic, write_compact_json, write_json
 from saht.learners.base import Callback, Learner
 from saht.learners.registry import make_learner
-from saht.run_config import RunConfig, full_config, run_identity, run_name
+from saht.run_config import STOCHASTIC_EVAL_REPEATS, RunConfig, full_config, run_identity, run_name
+from saht.seeding import derive_seed
 from saht.run_outputs import (
     CheckpointCallback,
     LiveOutputs,
@@ -196,6 +197,7 @@ def _build(config: RunConfig, written: dict[str, Any] | None) -> _Run:
     bounds += (bound_outcomes(eval_env, config.outside_box),)
     try:
         learner = make_learner(config.learner, env, config.seed, config.learner_params)
+        learner.eval_budget = config.eval_budget
     except SahtError:
         raise
     except Exception as err:
@@ -231,7 +233,7 @@ def _restore(run: _Run, path: Path | None) -> _Restored | None:
     if not isinstance(state, dict) or set(state) - {"interest"} != _STATE_KEYS:
         keys = sorted(state) if isinstance(state, dict) else type(state).__name__
         raise CheckpointError(f"checkpoint {path} holds {keys}, not a run's state")
-    if episode > run.config.episodes:
+    if run.config.episodes is not None and episode > run.config.episodes:
         raise CheckpointError(
             f"checkpoint {path} is of episode {episode}, beyond the run's {run.config.episodes}"
         )
@@ -251,7 +253,7 @@ def _restore(run: _Run, path: Path | None) -> _Restored | None:
             f"checkpoint {path}: its learner's episode counts do not match episode {episode}"
         )
     names = list(call_environment(run.env, "test_goals()", run.env.test_goals))
-    results = _restored_results(path, state["evaluation"], episode, run.config.eval_every, names)
+    results = _restored_results(path, state["evaluation"], learner, run.config, names)
     clock = _pair(path, state["clock"], float, "clock")
     interest = _snapshots(path, state.get("interest", []), episode)
     return _Restored(results, clock, _clipped(path, state["clipped"]), path, interest)
@@ -271,27 +273,57 @@ def _snapshots(path: Path, data: Any, episode: int) -> list[dict[str, Any]]:
     return list(data)
 
 
+def evaluation_episodes(learner: Learner, config: RunConfig, upto: int) -> list[int]:
+    """The episodes up to ``upto`` at which the run's schedule evaluates: 0, then every
+    ``eval_every`` episodes, or each episode whose primitives cross a multiple of
+    ``eval_every_primitives`` (as the learner's log records them)."""
+    period = config.eval_every_primitives
+    if period is None:
+        return list(range(0, upto + 1, config.eval_every))
+    after = np.cumsum(learner.log.policy_length.data[:upto], dtype=np.int64)
+    before = after - learner.log.policy_length.data[:upto]
+    return [0, *(np.flatnonzero(after // period > before // period) + 1).tolist()]
+
+
 def _restored_results(
-    path: Path, data: Any, episode: int, every: int, names: list[str]
+    path: Path, data: Any, learner: Learner, config: RunConfig, names: list[str]
 ) -> list[EvaluationResult]:
-    """The evaluations a checkpoint holds: one per test set at episode 0 and every ``every``."""
-    expected = [(e, name) for e in range(0, episode + 1, every) for name in names]
-    if not isinstance(data, list) or len(data) != len(expected):
+    """The evaluations a checkpoint of episode E holds: one per test set at each episode of
+    :func:`evaluation_episodes` up to E, and at E itself when the run ended there (its final
+    evaluation); the primitives of each as the log counts them."""
+    episode = learner.episode
+    scheduled = evaluation_episodes(learner, config, episode)
+    final = sorted({*scheduled, episode})
+    count = len(data) // max(1, len(names)) if isinstance(data, list) else -1
+    episodes = scheduled if count == len(scheduled) else final
+    if not isinstance(data, list) or len(data) != len(episodes) * len(names):
         raise CheckpointError(f"checkpoint {path} does not hold the evaluations up to episode {episode}")
+    expected = [(e, name) for e in episodes for name in names]
+    return [
+        _restored_result(path, item, e, name, learner) for item, (e, name) in zip(data, expected, strict=True)
+    ]
+
+
+def _restored_result(path: Path, item: Any, episode: int, name: str, learner: Learner) -> EvaluationResult:
+    """One evaluation of a checkpoint, checked (checkpoints from before primitives were
+    counted lack them: they are counted from the log, the attempts' as 0)."""
     fields = {f.name for f in dataclasses.fields(EvaluationResult)}
-    results = []
-    for item, (e, name) in zip(data, expected, strict=True):
-        ok = (
-            isinstance(item, dict)
-            and set(item) == fields
-            and item["episode"] == e
-            and item["test_set"] == name
-        )
-        errors = [item.get("mean_error"), item.get("mean_raw_error")] if ok else []
-        if not ok or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in errors):
-            raise CheckpointError(f"checkpoint {path}: evaluation {e} of {name!r} is malformed")
-        results.append(EvaluationResult(e, name, float(errors[0]), float(errors[1])))
-    return results
+    required = {"episode", "test_set", "mean_error", "mean_raw_error"}
+    ok = isinstance(item, dict) and required <= set(item) <= fields
+    ok = ok and item["episode"] == episode and item["test_set"] == name
+    errors = [item.get("mean_error"), item.get("mean_raw_error")] if ok else []
+    counts = [item.get("primitives", 0), item.get("attempt_primitives", 0)] if ok else []
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in errors)
+    if (
+        not ok
+        or not numbers
+        or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in counts)
+    ):
+        raise CheckpointError(f"checkpoint {path}: evaluation {episode} of {name!r} is malformed")
+    primitives = learner.log.primitives_before(episode)
+    if "primitives" in item and item["primitives"] != primitives:
+        raise CheckpointError(f"checkpoint {path}: evaluation {episode} of {name!r} does not match its log")
+    return EvaluationResult(episode, name, float(errors[0]), float(errors[1]), primitives, counts[1])
 
 
 def _pair(path: Path, value: Any, kind, what: str) -> tuple:
@@ -330,9 +362,32 @@ def _check_test_goals(run: _Run) -> None:
         )
 
 
-def evaluation_seed(seed: int) -> int:
-    """The base seed of a run's evaluation resets (test goal ``i`` meets ``reset(seed=base + i)``)."""
-    return int(np.random.SeedSequence([seed, 1]).generate_state(1)[0] % 2**31)
+def evaluation_seed(env) -> int:
+    """The base seed of a run's evaluation resets, from the test stream: the environment's
+    ``test_set_seed`` (0 when it has none), never the run's seed, so that every run, learner
+    and seed meets the same test situations (test goal ``i``, attempt ``r`` of ``N`` goals in
+    all, meets ``reset(seed=base + r·N + i)``)."""
+    return derive_seed(int(getattr(env, "test_set_seed", 0) or 0) % 2**63, "evaluation") % 2**31
+
+
+def eval_repeats(config: RunConfig, env) -> int:
+    """R of the run: ``config.eval_repeats``, else 1 on a deterministic environment and
+    :data:`~saht.run_config.STOCHASTIC_EVAL_REPEATS` on a stochastic one."""
+    if config.eval_repeats is not None:
+        return config.eval_repeats
+    return 1 if getattr(env, "deterministic", False) is True else STOCHASTIC_EVAL_REPEATS
+
+
+def make_evaluator(config: RunConfig, eval_env, test_goals: dict[str, np.ndarray]) -> Evaluator:
+    """The run's evaluation protocol: its test goals from the test stream's resets, K =
+    ``config.eval_budget`` and R = :func:`eval_repeats` (docs/protocol.md)."""
+    return Evaluator(
+        eval_env,
+        test_goals,
+        evaluation_seed(eval_env),
+        budget=config.eval_budget,
+        repeats=eval_repeats(config, eval_env),
+    )
 
 
 def _learn(
@@ -342,24 +397,24 @@ def _learn(
     out = config.run_dir
     test_goals = call_environment(env, "test_goals()", env.test_goals)
     write_atomic(out / "test_goals.npz", lambda fh: save_test_goals(fh, test_goals), binary=True)
-    eval_seed = evaluation_seed(config.seed)
-    evaluation = EvaluationCallback(Evaluator(run.eval_env, test_goals, eval_seed), config.eval_every)
+    every = (config.eval_every or 1, config.eval_every_primitives)
+    evaluation = EvaluationCallback(make_evaluator(config, run.eval_env, test_goals), *every)
     clock = RunClock()
     if restored is not None:
         evaluation.results = list(restored.results)
         clock = RunClock(*restored.clock)
         for bounds, clipped in zip(run.bounds, restored.clipped, strict=True):
             bounds.clipped = clipped
-    interest = InterestSnapshots(config.eval_every)
+    interest = InterestSnapshots(*every)
     if restored is not None:
         interest.snapshots = list(restored.interest)
-    live = LiveOutputs(out, evaluation, config.eval_every)
-    minimum = min(config.episodes, FAILURE_LIMIT_MINIMUM)
+    live = LiveOutputs(out, evaluation, *every)
+    minimum = min(config.episodes or FAILURE_LIMIT_MINIMUM, FAILURE_LIMIT_MINIMUM)
     callbacks: list[Callback] = [
         evaluation,
         interest,
         live,
-        FailureLimit(config.max_failed_fraction, config.eval_every, minimum, repr(config.env)),
+        FailureLimit(config.max_failed_fraction, every[0], minimum, repr(config.env), every[1]),
         *(extra_callbacks or []),
     ]
     if config.checkpoint_every:
@@ -370,11 +425,12 @@ def _learn(
             )
         )
     if progress:
-        bar = ProgressCallback(config.episodes, description=run_name(config), evaluation=evaluation)
+        total, unit = config.primitives or config.episodes, config.budget_unit
+        bar = ProgressCallback(total, description=run_name(config), evaluation=evaluation, unit=unit)
         callbacks.append(bar)
     live.open(learner)
     try:
-        learner.learn(config.episodes, callbacks)
+        learner.learn(config.episodes, callbacks, primitives=config.primitives)
     except (SahtError, SystemExit) as err:
         write_json(out / "error.json", {"type": type(err).__name__, "message": str(err)})
         raise

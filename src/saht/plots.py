@@ -163,6 +163,54 @@ def group_runs(runs: list[rundir.FinishedRun]) -> dict[str, list[rundir.Finished
     return dict(groups)
 
 
+def budget_note(runs: list[rundir.FinishedRun], allow: bool = False) -> str | None:
+    """Check that ``runs`` may be compared: one budget unit (episodes or primitives) and one
+    evaluation budget K (docs/protocol.md). Returns None when they share both; with ``allow``,
+    a line saying what differs (for the figure or table), else refuses.
+
+    Raises:
+        ConfigError: the runs differ in budget unit or K and ``allow`` is False.
+    """
+    units = {run.budget[0] for run in runs}
+    budgets = dict.fromkeys((run.learner, run.eval_budget) for run in runs)
+    differs = []
+    if len(units) > 1:
+        differs.append(f"budgets in {' and '.join(sorted(units))}")
+    if len({k for _, k in budgets}) > 1:
+        said = ", ".join(f"{name} K={'?' if k is None else k}" for name, k in budgets)
+        differs.append(f"evaluation budgets ({said})")
+    if not differs:
+        return None
+    note = "unequal budgets: " + "; ".join(differs)
+    if not allow:
+        raise ConfigError(
+            f"these runs are not a fair comparison ({note}); give every run the same --primitives or "
+            "--episodes and the same --eval-budget, or pass --allow-unequal-budgets"
+        )
+    return note
+
+
+def _x_values(run: rundir.FinishedRun, x: str) -> list[int]:
+    """Per row of the run's evaluation.csv, its episode or the primitives executed before it."""
+    if x == "episodes":
+        return [row[0] for row in run.rows]
+    if not run.primitives or None in run.primitives:
+        raise ConfigError(f"{run.path} was written before primitives were counted; plot it with --x episodes")
+    return list(run.primitives)
+
+
+def _shared_evaluations(label: str, runs: list[rundir.FinishedRun], x: str) -> None:
+    """Refuse, in one line, runs of one setup that were not evaluated at the same points: the
+    same episodes (``x`` episodes) or as many evaluations (``x`` primitives: the k-th of each
+    seed is drawn at their mean primitive count)."""
+    if x == "primitives":
+        counts = {len(run.rows) for run in runs}
+        if len(counts) > 1:
+            raise ConfigError(f"the runs of one setup ({label}) hold different numbers of evaluations")
+        return
+    _shared_episodes(label, runs)
+
+
 def _shared_episodes(label: str, runs: list[rundir.FinishedRun]) -> None:
     """Refuse, in one line, runs of one setup that were not evaluated at the same episodes."""
     first = runs[0]
@@ -185,16 +233,22 @@ def plot_runs(
     test_sets: tuple[str, ...] | None = None,
     log_scale: bool | None = None,
     band: str = "ci",
+    x: str | None = None,
+    allow_unequal_budgets: bool = False,
 ) -> Path:
-    """Mean error per test set vs episodes (the paper's Fig. 5-6), one line per setup: runs are
+    """Mean error per test set vs episodes or primitives (``x``; None: primitives when every
+    run's budget is in primitives, else episodes), the paper's Fig. 5-6, one line per setup: runs are
     averaged only when they share environment, its configuration, learner and parameters (all
     but the seed; :func:`group_runs`), and are labelled by the learner and what differs between
     setups. The band is ``band`` (:func:`error_band`; named in the legend's title); only the
     named ``test_sets`` when given; a logarithmic error axis with ``log_scale``, linear with
     False, and when None logarithmic where a test set's errors span a decade or more.
 
-    Every run is checked first (finished, complete rows, one per run identity); the runs of one
-    setup must share their evaluation episodes; the figure's format is its suffix.
+    Every run is checked first (finished, complete rows, one per run identity); the runs must
+    share their budget unit and evaluation budget K unless ``allow_unequal_budgets`` (then the
+    figure says what differs, :func:`budget_note`); the runs of one setup must share their
+    evaluation episodes (with ``x`` primitives, their number of evaluations); the figure's
+    format is its suffix.
 
     Raises:
         ConfigError: a run cannot be plotted, runs of one setup were evaluated at different
@@ -203,10 +257,15 @@ def plot_runs(
     out = figure_path(out)
     if band not in BANDS:
         raise ConfigError(f"--band must be one of {', '.join(BANDS)}, got {band!r}")
-    groups = group_runs(_finished_runs(run_dirs))
+    finished = _finished_runs(run_dirs)
+    note = budget_note(finished, allow_unequal_budgets)
+    x = x or ("primitives" if all(r.budget[0] == "primitives" for r in finished) else "episodes")
+    if x not in ("episodes", "primitives"):
+        raise ConfigError(f"--x must be episodes or primitives, got {x!r}")
+    groups = group_runs(finished)
     for label, runs in groups.items():
-        _shared_episodes(label, runs)
-    curves = {label: [_curves(run.rows) for run in runs] for label, runs in groups.items()}
+        _shared_evaluations(label, runs, x)
+    curves = {label: [_curves(run.rows, _x_values(run, x)) for run in runs] for label, runs in groups.items()}
     found = list(dict.fromkeys(name for runs in curves.values() for run in runs for name in run))
     test_sets = found if test_sets is None else [t for t in test_sets if t in found]
     if not test_sets:
@@ -219,7 +278,7 @@ def plot_runs(
             per_run = [run[name] for run in runs if name in run]
             if not per_run:
                 continue
-            episodes = per_run[0][0]
+            episodes = np.mean([c[0] for c in per_run], axis=0)  # x: the seeds' mean
             values = np.array([c[1] for c in per_run])
             mean, low, high = error_band(values, band)
             (line,) = ax.plot(episodes, mean, label=f"{label} (n={len(per_run)})")
@@ -227,14 +286,14 @@ def plot_runs(
                 ax.fill_between(episodes, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
             drawn.append(values)
         ax.set_title(name)
-        ax.set_xlabel("episodes")
+        ax.set_xlabel("episodes" if x == "episodes" else "primitives executed by learning")
         if log_scale or (
             log_scale is None and drawn and spans_decades(np.concatenate([v.ravel() for v in drawn]))
         ):
             ax.set_yscale("log")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("mean error (normalised)")
-    fig.suptitle(", ".join(envs), fontsize=10)
+    fig.suptitle(", ".join(envs) + (f"\n{note}" if note else ""), fontsize=10)
     fig.tight_layout()
     handles = {}
     for ax in axes[: len(test_sets)]:

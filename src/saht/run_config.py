@@ -27,7 +27,20 @@ __all__ = [
     "run_fingerprint",
     "run_identity",
     "run_name",
+    "DEFAULT_EPISODES",
+    "DEFAULT_EVAL_EVERY",
+    "STOCHASTIC_EVAL_REPEATS",
 ]
+
+
+#: A run's budget and evaluation period when none is given.
+DEFAULT_EPISODES = 2000
+DEFAULT_EVAL_EVERY = 500
+#: Attempts averaged per test goal on a stochastic environment when ``eval_repeats`` is None.
+STOCHASTIC_EVAL_REPEATS = 3
+#: The protocol's keys (docs/protocol.md), added after the others: a ``config.json`` written
+#: before them has none, and its fingerprint leaves them out while they are None.
+_PROTOCOL_KEYS = ("primitives", "eval_every_primitives", "eval_budget", "eval_repeats")
 
 
 @dataclass
@@ -40,9 +53,10 @@ class RunConfig:
         env_params: environment parameters overriding the preset.
         learner: registered learner name.
         learner_params: learner parameters overriding its defaults.
-        episodes: number of episodes.
+        episodes: the budget in episodes (2000 when neither it nor ``primitives`` is given).
         seed: the run's seed.
-        eval_every: evaluation period in episodes.
+        eval_every: evaluation period in episodes (500 when neither it nor
+            ``eval_every_primitives`` is given).
         out: run directory; ``runs/ENV__LEARNER__SEED`` if None (with ``__HASH`` of the
             parameters that differ from their defaults, see :func:`run_name`).
         checkpoint_every: save the full state every this many episodes (0: never); a multiple
@@ -55,6 +69,17 @@ class RunConfig:
         outside_box: what an outcome outside its subspace's box is: ``"fail"`` (a failed
             episode; in evaluation, a goal not reached) or ``"clip"`` (moved onto the box and
             counted in ``summary.json``'s ``clipped_outcomes``).
+        primitives: the budget in primitives instead of episodes: the run stops at the first
+            episode boundary at or after this many primitives executed by learning (teachers'
+            demonstrations and evaluation attempts are not counted; see docs/protocol.md).
+        eval_every_primitives: evaluation period in primitives executed by learning instead of
+            episodes (an evaluation at the first episode boundary at or after each multiple).
+        eval_budget: K, the most primitives one test-goal attempt may execute, the same for
+            every learner of a comparison (open-loop learners replay their best policy of at
+            most K primitives, closed-loop ones act with feedback within K); None: each
+            learner's own (its longest policy, or CHIME's ``eval_budget``).
+        eval_repeats: R, attempts averaged per test goal, each from its own reset (None: 1 on a
+            deterministic environment, :data:`STOCHASTIC_EVAL_REPEATS` on a stochastic one).
     """
 
     env: str = "simple-arm"
@@ -62,27 +87,39 @@ class RunConfig:
     env_params: dict[str, Any] = field(default_factory=dict)
     learner: str = "sagg-riac"
     learner_params: dict[str, Any] = field(default_factory=dict)
-    episodes: int = 2000
+    episodes: int | None = None
     seed: int = 0
-    eval_every: int = 500
+    eval_every: int | None = None
     out: str | None = None
     checkpoint_every: int = 0
     imports: list[str] = field(default_factory=list)
     max_failed_fraction: float = 0.5
     outside_box: str = "fail"
+    primitives: int | None = None
+    eval_every_primitives: int | None = None
+    eval_budget: int | None = None
+    eval_repeats: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.episodes is None and self.primitives is None:
+            self.episodes = DEFAULT_EPISODES
+        if self.eval_every is None and self.eval_every_primitives is None:
+            self.eval_every = DEFAULT_EVAL_EVERY
+
+    @property
+    def budget_unit(self) -> str:
+        """``"primitives"`` when the run's budget is in primitives, else ``"episodes"``."""
+        return "primitives" if self.primitives is not None else "episodes"
 
     def validate(self) -> RunConfig:
         """Check every value up front; raise ConfigError naming the bad key."""
-        for key in ("episodes", "seed", "eval_every", "checkpoint_every"):
+        for key in ("seed", "checkpoint_every"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"{key} must be an integer, got {value!r}")
-        if self.episodes < 1:
-            raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
+        self._validate_budget()
         if self.seed < 0:
             raise ConfigError(f"seed must be >= 0, got {self.seed}")
-        if self.eval_every < 1:
-            raise ConfigError(f"eval_every must be >= 1, got {self.eval_every}")
         if self.checkpoint_every < 0:
             raise ConfigError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
         self._validate_failures()
@@ -104,6 +141,19 @@ class RunConfig:
         learner_spec(self.learner)
         resolve_params(self.learner, self.learner_params)
         return self
+
+    def _validate_budget(self) -> None:
+        for budget, period in (("episodes", "primitives"), ("eval_every", "eval_every_primitives")):
+            if getattr(self, budget) is not None and getattr(self, period) is not None:
+                raise ConfigError(f"give {budget} or {period}, not both")
+        for key in ("episodes", "eval_every", *_PROTOCOL_KEYS):
+            value = getattr(self, key)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"{key} must be an integer, got {value!r}")
+            if value < 1:
+                raise ConfigError(f"{key} must be >= 1, got {value}")
 
     def _validate_failures(self) -> None:
         limit = self.max_failed_fraction
@@ -214,7 +264,11 @@ def run_fingerprint(config: dict[str, Any]) -> str:
     """SHA-256 of a run's whole configuration as written in ``config.json`` (the run's options,
     except its directory, and the resolved environment and learner parameters), the identity
     that checkpoints and ``summary.json`` carry."""
-    run = {k: v for k, v in config.get("run", {}).items() if k != "out"}
+    run = {
+        k: v
+        for k, v in config.get("run", {}).items()
+        if k != "out" and not (k in _PROTOCOL_KEYS and v is None)
+    }
     body = {"run": run, "resolved": config.get("resolved")}
     plain = json.loads(json.dumps(body, default=json_default))
     return hashlib.sha256(canonical_json(plain).encode()).hexdigest()

@@ -52,10 +52,12 @@ def spans_decades(values: np.ndarray) -> bool:
     return len(positive) > 1 and positive.max() >= 10 * positive.min()
 
 
-def _curves(rows) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def _curves(rows, xs=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per test set of evaluation rows, (x values, mean errors): x the rows' episodes, or
+    ``xs`` (one value per row, e.g. the primitives executed before each)."""
     curves: dict[str, list[tuple[int, float]]] = defaultdict(list)
-    for episode, test_set, error, _ in rows:
-        curves[test_set].append((episode, error))
+    for i, (episode, test_set, error, _) in enumerate(rows):
+        curves[test_set].append((episode if xs is None else xs[i], error))
     return {k: (np.array([e for e, _ in v]), np.array([m for _, m in v])) for k, v in curves.items()}
 
 

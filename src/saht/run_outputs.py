@@ -42,7 +42,18 @@ def _fmt(value: float) -> str:
 
 
 def evaluation_rows(results: list[EvaluationResult]) -> list[list]:
-    return [[r.episode, r.test_set, _fmt(r.mean_error), _fmt(r.mean_raw_error)] for r in results]
+    """The rows of ``evaluation.csv`` (:data:`~saht.rundir.EVALUATION_COLUMNS`) of ``results``."""
+    return [
+        [
+            r.episode,
+            r.test_set,
+            _fmt(r.mean_error),
+            _fmt(r.mean_raw_error),
+            r.primitives,
+            r.attempt_primitives,
+        ]
+        for r in results
+    ]
 
 
 def write_evaluation(path: Path, results: list[EvaluationResult]) -> None:
@@ -125,7 +136,9 @@ def summarise(
     cpu: float,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """summary.json: final error per test set, mean final error, speed, failures and the run's
+    """summary.json: final error per test set, mean final error, the budget spent (episodes and
+    primitives executed by learning; the primitives of the teachers' demonstrations and of the
+    evaluation attempts apart), the evaluation protocol (K, R), speed, failures and the run's
     identity (``config_sha256``, the fingerprint of its ``config.json``)."""
     last = max(r.episode for r in results)
     final = {r.test_set: r.mean_error for r in results if r.episode == last}
@@ -135,6 +148,11 @@ def summarise(
         "final_raw_error": final_raw,
         "mean_final_error": float(np.mean(list(final.values()))),
         "episodes": learner.episode,
+        "primitives": learner.primitives,
+        "budget_unit": config.budget_unit,
+        "teacher_demonstration_primitives": teacher_demonstration_primitives(learner),
+        "evaluation_primitives": sum(r.attempt_primitives for r in results),
+        "eval_budget": learner.evaluation_budget(),
         "wall_seconds": wall,
         "cpu_seconds": cpu,
         "episodes_per_second": learner.episode / wall if wall > 0 else float("inf"),
@@ -147,6 +165,18 @@ def summarise(
     }
 
 
+def teacher_demonstration_primitives(learner: Learner) -> int:
+    """Primitives in the policy demonstrations of the teachers the learner asked (each was
+    replayed once by its environment to check it): not counted as learning. A procedural
+    teacher's demonstrations are outcome pairs, whose solving the environment does not report."""
+    total = 0
+    for strategy in learner.strategies.values():
+        count = getattr(strategy, "demonstration_primitives", None)
+        if count is not None:
+            total += count()
+    return total
+
+
 class LiveOutputs(Callback):
     """Appends ``evaluation.csv`` and ``episodes.csv`` as the run goes: at every evaluation (and
     at the start and end of learning), the new evaluation rows and the rows of every episode
@@ -155,8 +185,10 @@ class LiveOutputs(Callback):
     Give it the evaluation period and put it right after the :class:`EvaluationCallback`.
     """
 
-    def __init__(self, run_dir: Path, evaluation: EvaluationCallback, every: int) -> None:
-        super().__init__(every)
+    def __init__(
+        self, run_dir: Path, evaluation: EvaluationCallback, every: int, every_primitives: int | None = None
+    ) -> None:
+        super().__init__(every, every_primitives)
         self.run_dir = Path(run_dir)
         self.evaluation = evaluation
         self._files: dict[str, Any] = {}

@@ -45,6 +45,7 @@ __all__ = [
     "CHOSEN_LENGTH_COLUMNS",
     "EPISODE_COLUMNS",
     "EVALUATION_COLUMNS",
+    "EVALUATION_ROW",
     "RUN_ENTRIES",
     "FinishedRun",
     "canonical_json",
@@ -55,6 +56,7 @@ __all__ = [
     "publish",
     "describe",
     "json_default",
+    "read_evaluation",
     "read_evaluation_rows",
     "read_finished_run",
     "read_json",
@@ -69,7 +71,19 @@ __all__ = [
     "system_error",
 ]
 
-EVALUATION_COLUMNS = ("episode", "subspace", "mean_error", "mean_raw_error")
+#: ``evaluation.csv``'s columns: per evaluation and test set, the episode, the mean errors, the
+#: primitives executed by learning before it and those its attempts were charged.
+EVALUATION_COLUMNS = (
+    "episode",
+    "subspace",
+    "mean_error",
+    "mean_raw_error",
+    "primitives",
+    "attempt_primitives",
+)
+#: What :attr:`FinishedRun.rows` holds of each row (also the whole header of runs written
+#: before primitives were counted).
+EVALUATION_ROW = EVALUATION_COLUMNS[:4]
 CHOSEN_LENGTH_COLUMNS = ("episode", "test_set", "subspace", "goal_index", "length")
 #: What a run writes in its directory; a directory holding any of them holds a run.
 RUN_ENTRIES = (
@@ -313,6 +327,8 @@ class FinishedRun:
         rows: ``evaluation.csv`` as ``(episode, test set, mean error, mean raw error)`` rows.
         fingerprint: :func:`run_fingerprint` of the configuration.
         results_sha256: SHA-256 of ``evaluation.csv`` (two runs with the same are one run).
+        primitives: per row, the primitives executed by learning before that evaluation (None
+            in runs written before they were counted).
     """
 
     path: Path
@@ -321,6 +337,23 @@ class FinishedRun:
     rows: tuple[tuple[int, str, float, float], ...]
     fingerprint: str
     results_sha256: str
+    primitives: tuple[int | None, ...] = ()
+
+    @property
+    def budget(self) -> tuple[str, int]:
+        """The run's budget: ``("episodes", N)`` or ``("primitives", N)``."""
+        run = self.config["run"]
+        if run.get("primitives") is not None:
+            return "primitives", run["primitives"]
+        return "episodes", run["episodes"]
+
+    @property
+    def eval_budget(self) -> int | None:
+        """K, the most primitives of one test-goal attempt in this run's evaluation (the
+        run's ``eval_budget``, else what ``summary.json`` says the learner used; None in runs
+        written before it was recorded)."""
+        given = self.config["run"].get("eval_budget")
+        return given if given is not None else self.summary.get("eval_budget")
 
     @property
     def env(self) -> str:
@@ -379,9 +412,12 @@ def _check_config(config: Any) -> dict[str, Any]:
     for key in ("env", "learner"):
         if not safe_name(run.get(key)):
             raise RunDirectoryError(f"config.json names {key} {run.get(key)!r}, which is not a valid name")
-    for key, low in (("seed", 0), ("episodes", 1), ("eval_every", 1)):
-        if not _is_int(run.get(key)) or run[key] < low:
-            raise RunDirectoryError(f"config.json has {key} {run.get(key)!r}, not an integer >= {low}")
+    if not _is_int(run.get("seed")) or run["seed"] < 0:
+        raise RunDirectoryError(f"config.json has seed {run.get('seed')!r}, not an integer >= 0")
+    for budget, other in (("episodes", "primitives"), ("eval_every", "eval_every_primitives")):
+        key = budget if run.get(other) is None else other
+        if not _is_int(run.get(key)) or run[key] < 1:
+            raise RunDirectoryError(f"config.json has {key} {run.get(key)!r}, not an integer >= 1")
     return config
 
 
@@ -389,9 +425,17 @@ def _check_summary(summary: Any, config: dict[str, Any], fingerprint: str) -> di
     run = config["run"]
     if not isinstance(summary, dict) or not isinstance(summary.get("final_error"), dict):
         raise RunDirectoryError("summary.json is not a saht summary")
-    if not _is_int(summary.get("episodes")) or summary["episodes"] != run["episodes"]:
+    episodes = run.get("episodes")
+    if not _is_int(summary.get("episodes")) or episodes not in (None, summary["episodes"]):
         raise RunDirectoryError(
-            f"summary.json says {summary.get('episodes')!r} episodes, config.json {run['episodes']}"
+            f"summary.json says {summary.get('episodes')!r} episodes, config.json {episodes}"
+        )
+    if run.get("primitives") is not None and not (
+        _is_int(summary.get("primitives")) and summary["primitives"] >= run["primitives"]
+    ):
+        raise RunDirectoryError(
+            f"summary.json says {summary.get('primitives')!r} primitives, config.json's budget is "
+            f"{run['primitives']}"
         )
     for key in ("env", "learner", "seed"):
         if summary.get(key) != run[key]:
@@ -413,10 +457,13 @@ def _number(text: str, line: int, column: str) -> float:
     return value
 
 
-def _row(fields: list[str], line: int) -> tuple[int, str, float, float]:
-    if len(fields) != len(EVALUATION_COLUMNS):
-        raise RunDirectoryError(f"evaluation.csv line {line} has {len(fields)} fields, not 4")
-    episode, test_set, error, raw = fields
+def _row(fields: list[str], line: int, width: int) -> tuple[int, str, float, float, int | None]:
+    if len(fields) != width:
+        raise RunDirectoryError(f"evaluation.csv line {line} has {len(fields)} fields, not {width}")
+    episode, test_set, error, raw = fields[:4]
+    counts = fields[4:]
+    if not all(c.isascii() and c.isdigit() for c in counts):
+        raise RunDirectoryError(f"evaluation.csv line {line}: primitive counts {counts} are not counts")
     if not episode.isdigit():
         raise RunDirectoryError(f"evaluation.csv line {line}: episode {episode!r} is not an integer")
     if not test_set:
@@ -427,13 +474,21 @@ def _row(fields: list[str], line: int) -> tuple[int, str, float, float]:
     raw_value = _number(raw, line, "mean_raw_error")
     if raw_value < 0:
         raise RunDirectoryError(f"evaluation.csv line {line}: mean_raw_error {raw} is negative")
-    return int(episode), test_set, value, raw_value
+    return int(episode), test_set, value, raw_value, int(counts[0]) if counts else None
 
 
 def read_evaluation_rows(path: Path) -> tuple[tuple[int, str, float, float], ...]:
-    """``evaluation.csv``'s rows, each checked: complete (the file ends with a line end), four
-    fields, an integer episode, errors that are numbers (``mean_error`` in [0, 1]), every
-    evaluation with the same test sets, episodes in order.
+    """``evaluation.csv``'s rows as ``(episode, test set, mean error, mean raw error)``, each
+    checked (see :func:`read_evaluation`)."""
+    return read_evaluation(path)[0]
+
+
+def read_evaluation(path: Path) -> tuple[tuple[tuple[int, str, float, float], ...], tuple[int | None, ...]]:
+    """``evaluation.csv``'s rows and, per row, the primitives executed by learning before that
+    evaluation (None in runs written before they were counted), each row checked: complete
+    (the file ends with a line end), its fields, an integer episode, errors that are numbers
+    (``mean_error`` in [0, 1]), counts, every evaluation with the same test sets, episodes in
+    order.
 
     Raises:
         RunDirectoryError: naming the line and what is wrong.
@@ -442,15 +497,17 @@ def read_evaluation_rows(path: Path) -> tuple[tuple[int, str, float, float], ...
     if not text.endswith("\n"):
         raise RunDirectoryError("evaluation.csv ends in an incomplete row")
     lines = text[:-1].split("\n")
-    if lines[0] != ",".join(EVALUATION_COLUMNS):
+    if lines[0] not in (",".join(EVALUATION_COLUMNS), ",".join(EVALUATION_ROW)):
         raise RunDirectoryError(
             f"evaluation.csv does not start with the header {','.join(EVALUATION_COLUMNS)}"
         )
     if len(lines) < 2:
         raise RunDirectoryError("evaluation.csv has no evaluation rows")
-    rows = tuple(_row(fields, i + 2) for i, fields in enumerate(csv.reader(lines[1:])))
+    width = lines[0].count(",") + 1
+    parsed = [_row(fields, i + 2, width) for i, fields in enumerate(csv.reader(lines[1:]))]
+    rows = tuple(row[:4] for row in parsed)
     _check_evaluations(rows)
-    return rows
+    return rows, tuple(row[4] for row in parsed)
 
 
 def _check_evaluations(rows: tuple[tuple[int, str, float, float], ...]) -> None:
@@ -471,12 +528,16 @@ def _check_evaluations(rows: tuple[tuple[int, str, float, float], ...]) -> None:
             )
 
 
-def _check_final(rows, summary: dict[str, Any], episodes: int, every: int) -> None:
+def _check_final(rows, summary: dict[str, Any], run: dict[str, Any]) -> None:
+    episodes = summary["episodes"]
     if rows[-1][0] != episodes:
         raise RunDirectoryError(f"evaluation.csv ends at episode {rows[-1][0]}, not at {episodes}")
-    expected = sorted({*range(0, episodes, every), episodes})
-    if list(dict.fromkeys(row[0] for row in rows)) != expected:
+    done = list(dict.fromkeys(row[0] for row in rows))
+    every = run.get("eval_every")
+    if every is not None and done != sorted({*range(0, episodes, every), episodes}):
         raise RunDirectoryError(f"evaluation.csv lacks or adds evaluations (every {every} episodes expected)")
+    if every is None and done[0] != 0:
+        raise RunDirectoryError("evaluation.csv does not start with the evaluation at episode 0")
     final = {name: error for episode, name, error, _ in rows if episode == episodes}
     written = summary["final_error"]
     if set(written) != set(final):
@@ -532,14 +593,25 @@ def read_finished_run(path: Path) -> FinishedRun:
     config = _check_config(read_json(path / "config.json", "run configuration"))
     fingerprint = run_fingerprint(config)
     summary = _check_summary(read_json(path / "summary.json", "run summary"), config, fingerprint)
-    rows = read_evaluation_rows(path / "evaluation.csv")
-    _check_final(rows, summary, config["run"]["episodes"], config["run"]["eval_every"])
+    rows, primitives = read_evaluation(path / "evaluation.csv")
+    _check_final(rows, summary, config["run"])
     counts = ("episode", "policy_length", "mode", "failed")
-    _check_table(path / "episodes.csv", EPISODE_COLUMNS, config["run"]["episodes"], "goal", counts)
+    _check_table(path / "episodes.csv", EPISODE_COLUMNS, summary["episodes"], "goal", counts)
     lengths = ("episode", "goal_index", "length")
     _check_table(path / "chosen_lengths.csv", CHOSEN_LENGTH_COLUMNS, counts=lengths)
     digest = hashlib.sha256((path / "evaluation.csv").read_bytes()).hexdigest()
-    return FinishedRun(path, config, summary, rows, fingerprint, digest)
+    return FinishedRun(path, config, summary, rows, fingerprint, digest, primitives)
+
+
+def _end(run: FinishedRun) -> tuple[str, int]:
+    """Where a run ends: its final episode, or its primitive budget (its episodes vary)."""
+    unit, value = run.budget
+    return (unit, value) if unit == "primitives" else ("episodes", run.final_episode)
+
+
+def _said(end: tuple[str, int]) -> str:
+    unit, value = end
+    return f"episode {value}" if unit == "episodes" else f"a budget of {value} primitives"
 
 
 def comparable_runs(runs: list[FinishedRun]) -> tuple[list[FinishedRun], list[tuple[Path, str]]]:
@@ -549,8 +621,9 @@ def comparable_runs(runs: list[FinishedRun]) -> tuple[list[FinishedRun], list[tu
     same identity, or of the same setup with byte-identical results (a copy whose seed was
     edited; two learners that happen to give the same results are not copies), is a copy (the
     one whose directory is named after its run, with or without the parameters' hash, is kept,
-    else the first). Per environment, the runs compared end at the same episode: the
-    most common final episode (the largest on ties); runs ending elsewhere are left out.
+    else the first). Per environment, the runs compared end at the same point: the most common
+    final episode, or primitive budget for runs budgeted in primitives (whose final episodes
+    differ); runs ending elsewhere are left out.
     """
     kept: list[FinishedRun] = []
     left: list[tuple[Path, str]] = []
@@ -564,15 +637,15 @@ def comparable_runs(runs: list[FinishedRun]) -> tuple[list[FinishedRun], list[tu
             continue
         seen[(run.setup, run.seed)] = seen[(run.setup, run.results_sha256)] = run
         kept.append(run)
-    final: dict[str, int] = {}
+    final: dict[str, tuple[str, int]] = {}
     for env in dict.fromkeys(r.env for r in kept):
-        counts = Counter(r.final_episode for r in kept if r.env == env)
-        final[env] = max(counts, key=lambda e: (counts[e], e))
-    comparable = [r for r in kept if r.final_episode == final[r.env]]
+        counts = Counter(_end(r) for r in kept if r.env == env)
+        final[env] = max(counts, key=lambda e: (counts[e], e[0] == "episodes", e[1]))
+    comparable = [r for r in kept if _end(r) == final[r.env]]
     left += [
-        (r.path, f"ends at episode {r.final_episode}; the other runs of {r.env} end at {final[r.env]}")
+        (r.path, f"ends at {_said(_end(r))}; the other runs of {r.env} end at {_said(final[r.env])}")
         for r in kept
-        if r.final_episode != final[r.env]
+        if _end(r) != final[r.env]
     ]
     order = {id(r): i for i, r in enumerate(runs)}
     return sorted(comparable, key=lambda r: order[id(r)]), left

@@ -51,24 +51,40 @@ EPISODE_COLUMNS = (
 
 class Callback:
     """What the episode loop (:meth:`Learner.learn`) calls: ``on_start``, ``on_episode`` after
-    every episode (which calls :meth:`_on_episode` every ``every`` episodes) and ``on_end``.
+    every episode (which calls :meth:`_on_episode` when due) and ``on_end``.
+
+    Due every ``every`` episodes, or, with ``every_primitives``, after the episode that crosses
+    a multiple of that many primitives executed by learning (:attr:`Learner.primitives`; one
+    call however many multiples the episode crosses). Neither keeps a state: a resumed run is
+    called at the same episodes.
 
     Args:
         every: call period in episodes.
+        every_primitives: call period in primitives instead.
     """
 
-    def __init__(self, every: int = 1) -> None:
-        if every < 1:
-            raise ValueError(f"callback period must be >= 1, got {every}")
+    def __init__(self, every: int = 1, every_primitives: int | None = None) -> None:
+        if every < 1 or (every_primitives is not None and every_primitives < 1):
+            raise ValueError(f"callback period must be >= 1, got {every_primitives or every}")
         self.every = int(every)
+        self.every_primitives = every_primitives
 
     def on_start(self, learner: Learner) -> None:
         """Called once before the first episode of :meth:`Learner.learn`."""
 
     def on_episode(self, learner: Learner) -> None:
         """Called after every episode."""
-        if learner.episode % self.every == 0:
+        if self.due(learner):
             self._on_episode(learner)
+
+    def due(self, learner: Learner) -> bool:
+        """Whether the episode just done ends a period."""
+        period = self.every_primitives
+        if period is None:
+            return learner.episode % self.every == 0
+        after = learner.primitives
+        before = after - int(learner.log.policy_length.data[learner.episode - 1])
+        return after // period > before // period
 
     def _on_episode(self, learner: Learner) -> None:
         """Override: what to do every ``every`` episodes."""
@@ -245,9 +261,15 @@ class EpisodeLog:
         self.outcome = {name: GrowingArray((dim,)) for name, dim in self.dims.items()}
         self._sub_ids = {name: i for i, name in enumerate(self.subspaces)}
         self._strat_ids = {name: i for i, name in enumerate(self.strategies)}
+        self.primitives = 0
 
     def __len__(self) -> int:
         return len(self.strategy)
+
+    def primitives_before(self, episode: int) -> int:
+        """Primitives executed by learning in the episodes before ``episode`` (the sum of their
+        policy lengths: a failed episode counts its policy's primitives)."""
+        return int(self.policy_length.data[:episode].sum(dtype=np.int64))
 
     def procedure_id(self, label: str | None) -> int:
         """Index of a procedure type label such as ``"object1+object2"`` (-1 for none)."""
@@ -280,6 +302,7 @@ class EpisodeLog:
         for name in self._COLUMNS:
             getattr(self, name).load_state(state[name])
         n = len(self)
+        self.primitives = self.primitives_before(n)
         self.goal.load_state(state.get("goal", np.full((n, self.goal.data.shape[1]), np.nan)))
         outcomes = state.get("outcomes", {})
         for name, rows in self.outcome.items():
@@ -298,6 +321,7 @@ class EpisodeLog:
         self.goal_subspace.append(-1 if selection.subspace is None else self._sub_ids[selection.subspace])
         self.strategy.append(self._strat_ids[selection.strategy])
         self.policy_length.append(length)
+        self.primitives += int(length)
         self.procedure.append(self.procedure_id(procedure))
         self.competence.append(comp)
         self.mode.append(selection.mode)
@@ -358,6 +382,9 @@ class Learner:
         self.episode = 0
         self.failed_episodes = 0
         self.last_failure: str | None = None
+        #: K of the run's evaluation protocol (docs/protocol.md): the most primitives one
+        #: test-goal attempt may execute; None: the learner's own (:meth:`own_evaluation_budget`).
+        self.eval_budget: int | None = None
         self._noise_scale = self.params.exploration_noise * env.policy_space.range
         self._needs_reset = True
 
@@ -365,17 +392,39 @@ class Learner:
         """The longest policy this learner may execute (procedures concatenate two policies)."""
         return self.params.max_policy_length
 
+    def own_evaluation_budget(self) -> int:
+        """The most primitives of one test-goal attempt when the run sets no K: the longest
+        policy it may execute (CHIME: its ``eval_budget``)."""
+        return self.longest_policy()
+
+    def evaluation_budget(self) -> int:
+        """K, the most primitives one test-goal attempt may execute: the run's
+        :attr:`eval_budget` when set, else :meth:`own_evaluation_budget`."""
+        return self.eval_budget if self.eval_budget is not None else self.own_evaluation_budget()
+
     def procedure_part_length(self) -> int:
         """The most primitives of one part of a procedure (n_max)."""
         return self.params.max_policy_length
 
     # -- the loop ----------------------------------------------------------------------------
-    def learn(self, n_episodes: int, callbacks: Iterable[Callback] = ()) -> Learner:
-        """Run episodes until ``n_episodes`` have been done in total, calling the callbacks."""
+    @property
+    def primitives(self) -> int:
+        """Primitives executed by learning so far (every episode's, teachers' demonstrations and
+        evaluation attempts not included)."""
+        return self.log.primitives
+
+    def learn(
+        self, n_episodes: int | None, callbacks: Iterable[Callback] = (), primitives: int | None = None
+    ) -> Learner:
+        """Run episodes until ``n_episodes`` have been done in total, or, with ``primitives``,
+        until the first episode boundary at or after that many primitives executed by learning
+        (:attr:`primitives`), calling the callbacks."""
+        if (n_episodes is None) == (primitives is None):
+            raise ValueError("learn needs a budget of episodes or of primitives (one of them)")
         callbacks = list(callbacks)
         for callback in callbacks:
             callback.on_start(self)
-        while self.episode < n_episodes:
+        while self.episode < n_episodes if primitives is None else self.primitives < primitives:
             self.step()
             for callback in callbacks:
                 callback.on_episode(self)
@@ -499,7 +548,10 @@ class Learner:
 
     def best_policy(self, subspace: str, goal: np.ndarray) -> np.ndarray | None:
         """The learner's best policy for ``goal``, without exploration noise (for evaluation)."""
-        return self.memory.best_policy(subspace, goal, self.params.gamma, self.params.candidates)
+        params = self.params
+        return self.memory.best_policy(
+            subspace, goal, params.gamma, params.candidates, max_length=self.eval_budget
+        )
 
     # -- using what was learned (saht.load) ----------------------------------------------------
     def _goal(self, subspace: str, goal) -> np.ndarray:

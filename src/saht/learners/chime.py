@@ -254,6 +254,11 @@ class ChimeLearner(Learner):
         """Most primitives one planned learning episode may run (CHIME: ``max_policy_length``)."""
         return self.params.max_policy_length
 
+    def own_evaluation_budget(self) -> int:
+        """The most primitives of one evaluation attempt when the run sets no K: CHIME's
+        ``eval_budget`` (60 by default)."""
+        return self.chime.eval_budget
+
     @property
     def planning(self) -> PlanningExploration:
         """The learner's planning strategy (autonomous exploration with planning)."""
@@ -415,7 +420,7 @@ class ChimeLearner(Learner):
         digest = zlib.crc32(np.asarray(goal, dtype=float).tobytes())
         rng = np.random.default_rng([self.seed, self.episode, digest])
         executor = strategy.executor(
-            act, state[0], obstacles, rng, self.chime.eval_budget, 0.0, learning=False
+            act, state[0], obstacles, rng, self.evaluation_budget(), 0.0, learning=False
         )
         self._reach_in_attempt(executor, subspace, goal)
         self.last_plan = [

@@ -202,7 +202,10 @@ class UnifiedLearner(ChimeLearner):
         if choice == "plan":
             self.planning.run(executor, subspace, goal)
             return
-        policy = self.memory.best_policy(subspace, goal, self.params.gamma, self.params.candidates)
+        params = self.params
+        policy = self.memory.best_policy(
+            subspace, goal, params.gamma, params.candidates, max_length=self.eval_budget
+        )
         for primitive in (policy if policy is not None else [])[: executor.budget]:
             executor.run_primitive(primitive)
 

@@ -11,7 +11,7 @@ import pandas as pd
 
 from saht import rundir
 from saht.errors import ConfigError
-from saht.plots import BOOTSTRAP_RESAMPLES
+from saht.plots import BOOTSTRAP_RESAMPLES, budget_note
 from saht.report.figures import plot_environment
 from saht.report.statistics import error_summary, welch_tests
 from saht.report.tables import (
@@ -219,7 +219,11 @@ def _markdown(
 
 
 def write_report(
-    sweep_dir: str | Path, out: str | Path | None = None, at: tuple[int, ...] = (), figures: bool = True
+    sweep_dir: str | Path,
+    out: str | Path | None = None,
+    at: tuple[int, ...] = (),
+    figures: bool = True,
+    allow_unequal_budgets: bool = False,
 ) -> Path:
     """Write the tidy table, the figures and ``report.md`` of a sweep; return ``report.md``.
 
@@ -228,12 +232,15 @@ def write_report(
         out: the report directory; ``SWEEP_DIR/report`` if None.
         at: evaluation episodes at which to compare the learners too (e.g. ``(1000, 5000)``).
         figures: draw the figures (without, only the tables and ``report.md``: faster).
+        allow_unequal_budgets: compare runs of one environment that differ in budget unit or
+            evaluation budget K (:func:`saht.plots.budget_note`; ``report.md`` says so).
 
     Every run is checked first (:func:`checked_runs`); those left out are listed with their
     reason in ``report.md``. Nothing is written outside ``out``, whatever a run's files say.
 
     Raises:
-        ConfigError: ``sweep_dir`` is not a sweep directory or has no run that can be reported.
+        ConfigError: ``sweep_dir`` is not a sweep directory or has no run that can be reported,
+            or the runs of an environment are not a fair comparison (unequal budgets).
         RunDirectoryError: ``out`` cannot be written.
     """
     sweep_dir = Path(sweep_dir)
@@ -241,11 +248,23 @@ def write_report(
     runs, missing = checked_runs(sweep_dir)
     if not runs:
         _runs(sweep_dir)  # raises, naming what was left out
+    notes = _budget_notes(runs, allow_unequal_budgets)
     rundir.check_output_path(out)
     try:
-        return _write(sweep_dir, out, runs, missing, at, figures)
+        return _write(sweep_dir, out, runs, missing, at, figures, notes)
     except OSError as err:
         raise rundir.system_error(err, "write the report") from err
+
+
+def _budget_notes(runs, allow: bool) -> list[str]:
+    """Per environment, what makes its runs an unfair comparison (none when they share the
+    budget unit and K); refuses unless ``allow``."""
+    notes = []
+    for env in dict.fromkeys(run.env for run in runs):
+        note = budget_note([run for run in runs if run.env == env], allow)
+        if note:
+            notes.append(f"- {env}: {note}")
+    return notes
 
 
 def _lengths_figure(env: str, group: str) -> str:
@@ -261,7 +280,15 @@ def _inside(out: Path, name: str) -> Path:
     return path
 
 
-def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, ...], figures: bool) -> Path:
+def _write(
+    sweep_dir: Path,
+    out: Path,
+    runs,
+    missing: list[str],
+    at: tuple[int, ...],
+    figures: bool,
+    notes: list[str] = (),
+) -> Path:
     table = _evaluations(runs)
     out.mkdir(parents=True, exist_ok=True)
     table.to_parquet(out / "evaluation.parquet", index=False)
@@ -291,5 +318,12 @@ def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, 
     for env, group in lengths[["env", "group"]].drop_duplicates().itertuples(index=False) if figures else ():
         plot_chosen_lengths(lengths, env, group, _inside(out, _lengths_figure(env, group)))
     path = out / "report.md"
-    path.write_text(_markdown(sweep_dir, table, tables, missing, figures))
+    text = _markdown(sweep_dir, table, tables, missing, figures)
+    if notes:  # compared although their budgets differ (--allow-unequal-budgets)
+        text += (
+            "\n## Not a fair comparison\n\nThe runs compared here differ in budget:\n\n"
+            + "\n".join(notes)
+            + "\n"
+        )
+    path.write_text(text)
     return path

@@ -13,7 +13,7 @@ import pandas as pd
 from saht import rundir
 from saht.errors import ConfigError, SahtError
 from saht.plots import setup_labels
-from saht.rundir import EVALUATION_COLUMNS
+from saht.rundir import EVALUATION_ROW
 
 __all__ = [
     "BEHAVIOUR_COLUMNS",
@@ -107,7 +107,7 @@ def run_groups(runs: list[rundir.FinishedRun]) -> dict[Path, str]:
 def _evaluations(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
     groups = run_groups(runs)
     parts = [
-        pd.DataFrame(list(run.rows), columns=list(EVALUATION_COLUMNS)).assign(
+        pd.DataFrame(list(run.rows), columns=list(EVALUATION_ROW)).assign(
             env=run.env, learner=run.learner, seed=run.seed, group=groups[run.path]
         )
         for run in runs

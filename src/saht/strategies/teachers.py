@@ -66,6 +66,11 @@ class _Teacher(Strategy):
         """Whether the learner can execute this demonstration as given (default: always)."""
         return True
 
+    def demonstration_primitives(self) -> int:
+        """Primitives in the demonstrations asked so far (0 for procedures, which are outcome
+        pairs; a policy teacher counts its policies')."""
+        return 0
+
     def nearest_demonstration(self, subspace: str, goal: np.ndarray):
         """The demonstration whose outcome is nearest the goal."""
         demos, outcomes = self.demonstrations(subspace)
@@ -99,6 +104,17 @@ class PolicyTeacher(_Teacher):
         """A demonstrated policy longer than the learner's longest is left out (cut short, it
         would not reach the outcome it claims)."""
         return len(np.atleast_2d(demonstration)) <= self.learner.longest_policy()
+
+    def demonstration_primitives(self) -> int:
+        """Primitives in the policies demonstrated for every subspace whose goals the learner
+        gave this teacher (as its log says, so that a resumed run counts what an uninterrupted
+        one does)."""
+        log = self.learner.log
+        if self.name not in log.strategies:
+            return 0
+        mine = log.goal_subspace.data[log.strategy.data == log.strategies.index(self.name)]
+        asked = [log.subspaces[i] for i in sorted(set(mine.tolist())) if i >= 0]
+        return sum(len(np.atleast_2d(demo)) for sub in asked for demo, _ in self.demonstrations(sub)[0])
 
     def build(self, subspace: str | None, goal: np.ndarray | None) -> FeatureSequence:
         """The nearest demonstration's policy plus ``teacher_noise`` Gaussian noise."""

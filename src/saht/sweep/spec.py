@@ -44,7 +44,13 @@ SWEEP_KEYS = (
     "imports",
     "max_failed_fraction",
     "outside_box",
+    "primitives",
+    "eval_every_primitives",
+    "eval_budget",
+    "eval_repeats",
 )
+#: The protocol's keys (docs/protocol.md): None when not given.
+_PROTOCOL = ("primitives", "eval_every_primitives", "eval_budget", "eval_repeats")
 
 
 def parse_seeds(value: Any) -> list[int]:
@@ -132,6 +138,10 @@ class SweepSpec:
             that register user environments or learners.
         max_failed_fraction: every run's limit on failed episodes (see :class:`RunConfig`).
         outside_box: what every run does with outcomes outside their box (``fail`` or ``clip``).
+        primitives: every run's budget in primitives instead of ``episodes``.
+        eval_every_primitives: evaluation period in primitives instead of ``eval_every``.
+        eval_budget: K, the most primitives of one test-goal attempt, for every learner.
+        eval_repeats: R, attempts averaged per test goal.
     """
 
     envs: list[str]
@@ -140,12 +150,16 @@ class SweepSpec:
     env_config: dict[str, str | None] = field(default_factory=dict)
     env_params: dict[str, dict[str, Any]] = field(default_factory=dict)
     learner_params: dict[str, dict[str, Any]] = field(default_factory=dict)
-    episodes: int = RunConfig.episodes
-    eval_every: int = RunConfig.eval_every
+    episodes: int | None = None
+    eval_every: int | None = None
     checkpoint_every: int = 0
     imports: list[str] = field(default_factory=list)
     max_failed_fraction: float = RunConfig.max_failed_fraction
     outside_box: str = RunConfig.outside_box
+    primitives: int | None = None
+    eval_every_primitives: int | None = None
+    eval_budget: int | None = None
+    eval_repeats: int | None = None
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SweepSpec:
@@ -177,12 +191,13 @@ class SweepSpec:
             env_config=_per_name(config, envs, "env_config", not isinstance(config, dict)),
             env_params=_per_name(data.get("env_params"), envs, "env_params", one_env),
             learner_params=_per_name(data.get("learner_params"), learners, "learner_params", False),
-            episodes=data.get("episodes", RunConfig.episodes),
-            eval_every=data.get("eval_every", RunConfig.eval_every),
+            episodes=data.get("episodes"),
+            eval_every=data.get("eval_every"),
             checkpoint_every=data.get("checkpoint_every", 0),
             imports=[resolve_import(n) for n in _names(imports, "imports")] if imports else [],
             max_failed_fraction=data.get("max_failed_fraction", RunConfig.max_failed_fraction),
             outside_box=data.get("outside_box", RunConfig.outside_box),
+            **{key: data.get(key) for key in _PROTOCOL},
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -212,6 +227,7 @@ class SweepSpec:
                         imports=list(self.imports),
                         max_failed_fraction=self.max_failed_fraction,
                         outside_box=self.outside_box,
+                        **{key: getattr(self, key) for key in _PROTOCOL},
                     )
                     config.out = str(_run_dir(Path(out) / "runs", config))
                     configs.append(config)
@@ -294,6 +310,9 @@ def spec_from_options(path: str | Path | None = None, **options: Any) -> SweepSp
             data.pop("env_config"), data.pop("env_params")
         if options.get("learners") is not None:
             data["learner_params"] = _kept_params(data, options["learners"])
+        for budget, other in (("episodes", "primitives"), ("eval_every", "eval_every_primitives")):
+            if options.get(other) is not None and options.get(budget) is None:
+                data.pop(budget, None)  # the option's unit replaces the file's
     data.update({k: v for k, v in options.items() if v is not None and v != {}})
     return SweepSpec.from_dict(data)
 
@@ -324,7 +343,12 @@ def _same_run(config: RunConfig) -> bool:
     if not isinstance(written, dict):
         return False
     written.pop("out", None), wanted.pop("out", None)
-    defaults = {"imports": [], "max_failed_fraction": RunConfig.max_failed_fraction, "outside_box": "fail"}
+    defaults = {
+        "imports": [],
+        "max_failed_fraction": RunConfig.max_failed_fraction,
+        "outside_box": "fail",
+        **dict.fromkeys(_PROTOCOL),
+    }
     for key, value in defaults.items():  # runs written before these keys existed
         written.setdefault(key, value)
     return written == wanted

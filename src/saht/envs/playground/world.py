@@ -55,6 +55,7 @@ from saht.envs.playground.geometry import (
     wrap_angle,
 )
 from saht.envs.playground.solver import PlaygroundSolver, Procedure
+from saht.seeding import derive_seed
 from saht.spaces import Box
 
 __all__ = ["Playground"]
@@ -76,7 +77,8 @@ class Playground(Environment):
             [−1, 1], drawn from the environment's generator (reseeded by ``reset(seed)``).
         n_test_goals: size of each position test set (``robot``, ``robot-behind-obstacle``,
             ``object1``).
-        n_reward_goals: size of the ``reward`` test set (alternately v = 0.5 and v = 1.0).
+        n_reward_goals: size of the ``reward`` test set (alternately v = 0.5 and v = 1.0), each
+            goal from its own initial configuration (:meth:`reset_for_test`).
         test_set_seed: seed of the test sets (fixed, independent of the run's seed).
         robot_start: the robot's start position (x, y).
         robot_start_heading: the robot's start heading (radians, 0 = facing +x).
@@ -119,7 +121,7 @@ class Playground(Environment):
         reset_every: int = 10,
         noise: float = 0.0,
         n_test_goals: int = 50,
-        n_reward_goals: int = 10,
+        n_reward_goals: int = 20,
         test_set_seed: int = 0,
         robot_start: tuple[float, float] = (-0.5, 0.0),
         robot_start_heading: float = 0.0,
@@ -291,6 +293,37 @@ class Playground(Environment):
         self._build_space()
         self.begin_episode()
 
+    def reset_for_test(self, test_set: str, index: int, seed: int) -> None:
+        """Start test goal ``index`` of ``test_set`` (the evaluation's reset): :meth:`reset`,
+        then, for a ``reward`` goal, both objects moved to the goal's own initial places, drawn
+        from the test stream (``test_set_seed`` and the goal's index, whatever the run), so that
+        goals of one value are different situations. Each object starts on its own start's side
+        of the inner wall, pushable (a robot's diameter from every wall), on no spot, clear of
+        the robot and of the other object."""
+        self.reset(seed=seed)
+        if test_set != "reward":
+            return
+        rng = np.random.default_rng(derive_seed(self.test_set_seed % 2**63, "reward start", index))
+        placed: list[tuple[tuple[float, float], float]] = [(self.robot_start, ROBOT_RADIUS)]
+        for body, start in zip(self._objects, (self.object1_start, self.object2_start), strict=True):
+            point = self._start_place(rng, start, placed)
+            body.position = point
+            placed.append((point, OBJECT_RADIUS))
+        self.begin_episode()
+
+    def _start_place(
+        self, rng: np.random.Generator, start: tuple[float, float], placed: list
+    ) -> tuple[float, float]:
+        """A random initial place for an object (see :meth:`reset_for_test`)."""
+        side = 1.0 if start[0] >= 0 else -1.0
+        while True:
+            point = tuple(float(v) for v in rng.uniform(-ARENA_HALF_WIDTH, ARENA_HALF_WIDTH, 2))
+            clear = all(math.dist(point, p) >= r + OBJECT_RADIUS for p, r in placed)
+            off_spots = all(math.dist(point, s) > SPOT_RADIUS + OBJECT_RADIUS for s in self.spots)
+            pushable = self.is_free(point, OBJECT_RADIUS, 2 * ROBOT_RADIUS)
+            if point[0] * side > 0 and clear and off_spots and pushable:
+                return point
+
     def begin_episode(self) -> None:
         """Mark the episode's start: object and reward outcomes are measured from here."""
         self._episode_objects = [self._position(body) for body in self._objects]
@@ -344,7 +377,8 @@ class Playground(Environment):
           them; going around the wall does);
         * ``object1``: object-1 positions uniform on its start side, at least a robot's diameter
           from every wall so the robot can get behind the object to push it there;
-        * ``reward``: v = 0.5 (one spot covered) and v = 1.0 (all covered), alternately.
+        * ``reward``: v = 0.5 (one spot covered) and v = 1.0 (all covered), alternately, each
+          from its own initial configuration (:meth:`reset_for_test`).
         """
         rng = np.random.default_rng(self.test_set_seed)
         start = np.array(self.robot_start)
