@@ -17,6 +17,7 @@ from scipy import stats
 from saht.cli import main
 from saht.experiment import RunConfig, run_experiment, run_name, write_json
 from saht.report import TIDY_COLUMNS, behaviour_summary, confidence_band, write_report
+from saht.report.statistics import bootstrap_interval
 from saht.sweep import SweepSpec
 
 LEARNERS = ("random", "sagg-riac")
@@ -116,24 +117,30 @@ def test_markdown_final_errors_match_the_run_directories(sweep_dir, env):
     for (learner, sub), values in _samples(sweep_dir, env).items():
         cell = rows[learner][header.index(sub)]
         mean, sd = statistics.mean(values), statistics.stdev(values)
-        assert cell == f"{mean:.4g} ± {sd:.4g} (n=3)"
+        low, high = bootstrap_interval(values)
+        assert cell == f"{mean:.4g} ± {sd:.4g} [{low:.4g}, {high:.4g}] (n=3)"
+        assert low <= mean <= high
 
 
 @pytest.mark.parametrize("env", ["simple-arm", "yumi-table"])
 def test_markdown_p_values_match_scipy(sweep_dir, env):
     markdown = (sweep_dir / "report" / "report.md").read_text()
-    _, welch, *_ = _section_tables(markdown, env)
-    header, (row,) = welch[0], welch[1:]
-    assert row[0] == "random vs sagg-riac"
+    _, compared, *_ = _section_tables(markdown, env)
+    header, rows = compared[0], compared[1:]
     samples = _samples(sweep_dir, env)
-    for sub in header[1:]:
-        a, b = samples[("random", sub)], samples[("sagg-riac", sub)]
-        cell = row[header.index(sub)]
+    assert [r[1] for r in rows] == list(dict.fromkeys(sub for _, sub in samples))
+    for row in rows:
+        assert row[0] == "random vs sagg-riac"
+        a, b = samples[("random", row[1])], samples[("sagg-riac", row[1])]
+        cell = row[header.index("Welch p")]
         if len(set(a)) == 1 and len(set(b)) == 1:  # constant samples: no test
             assert cell == "–"
             continue
         p = stats.ttest_ind(a, b, equal_var=False).pvalue
         assert cell == f"{p:.3g}"
+        u = stats.mannwhitneyu(a, b, alternative="two-sided").pvalue
+        assert row[header.index("Mann-Whitney p")] == f"{u:.3g}"
+        assert float(row[header.index("Welch p, Holm")]) >= float(cell)
     tests = pd.read_csv(sweep_dir / "report" / "welch.csv")
     assert set(tests["env"]) == {"simple-arm", "yumi-table"}
 

@@ -251,6 +251,24 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
         help="also compare the learners at these evaluation episodes, e.g. 1000,5000",
     )
     report.add_argument("--no-figures", action="store_true", help="tables and report.md only (faster)")
+    report.add_argument(
+        "--margin",
+        type=_positive_float,
+        default=0.1,
+        metavar="M",
+        help="non-inferiority margin, relative to the better mean of each pair (default 0.1)",
+    )
+
+
+def _positive_float(text: str) -> float:
+    """``--margin 0.1``: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 < value < float("inf"):  # nan fails too
+        raise argparse.ArgumentTypeError(f"expected a positive number, not {text!r}")
+    return value
 
 
 def _episode_list(text: str) -> tuple[int, ...]:
@@ -454,7 +472,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from saht.report import write_report
 
-    print(write_report(args.sweep_dir, at=args.at, figures=not args.no_figures))
+    print(write_report(args.sweep_dir, at=args.at, figures=not args.no_figures, margin=args.margin))
     return 0
 
 

@@ -13,7 +13,7 @@ from saht import rundir
 from saht.errors import ConfigError
 from saht.plots import BOOTSTRAP_RESAMPLES
 from saht.report.figures import plot_environment
-from saht.report.statistics import error_summary, welch_tests
+from saht.report.statistics import ALPHA, DEFAULT_MARGIN, comparisons, group_statistics, welch_tests
 from saht.report.tables import (
     RUN_KEYS,
     _behaviour_of,
@@ -24,6 +24,7 @@ from saht.report.tables import (
     chosen_length_summary,
     errors_at,
     final_errors,
+    per_seed_values,
     run_means,
 )
 from saht.run_figures import plot_chosen_lengths
@@ -43,20 +44,51 @@ def _table(header: list[str], body: list[list[str]]) -> list[str]:
     return [_row(header), _row(["---"] * len(header)), *(_row(r) for r in body)]
 
 
+def _summary_cell(r) -> str:
+    return f"{_number(r.mean)} ± {_number(r.sd)} [{_number(r.ci_low)}, {_number(r.ci_high)}] (n={r.n})"
+
+
 def _summary_table(summary: pd.DataFrame, subspaces: list[str]) -> list[str]:
-    cells = {
-        (r.group, r.subspace): f"{_number(r.mean)} ± {_number(r.sd)} (n={r.n})" for r in summary.itertuples()
-    }
+    """Groups × test sets of :func:`group_statistics` rows: mean ± sd [bootstrap CI] (n)."""
+    cells = {(r.group, r.subspace): _summary_cell(r) for r in summary.itertuples()}
     learners = list(dict.fromkeys(summary["group"]))
     body = [[lr, *(cells.get((lr, s), "–") for s in subspaces)] for lr in learners]
     return _table(["learner", *subspaces], body)
 
 
-def _welch_table(tests: pd.DataFrame, subspaces: list[str]) -> list[str]:
-    cells = {(r.learner_a, r.learner_b, r.subspace): _number(r.p, 3) for r in tests.itertuples()}
-    pairs = list(dict.fromkeys(zip(tests["learner_a"], tests["learner_b"], strict=True)))
-    body = [[f"{a} vs {b}", *(cells.get((a, b, s), "–") for s in subspaces)] for a, b in pairs]
-    return _table(["learners", *subspaces], body)
+COMPARISON_HEADER = [
+    "learners",
+    "test set",
+    "Hedges' g",
+    "Cliff's δ",
+    "Welch p",
+    "Welch p, Holm",
+    "Mann-Whitney p",
+    "Mann-Whitney p, Holm",
+    "difference (Welch, Holm)",
+    "non-inferiority (Holm p)",
+]
+
+
+def _comparison_row(r) -> list[str]:
+    verdict = f"{r.tested}: {r.noninferiority} ({_number(r.noninferiority_p_holm, 3)})"
+    return [
+        f"{r.learner_a} vs {r.learner_b}",
+        r.subspace,
+        _number(r.hedges_g, 3),
+        _number(r.cliffs_delta, 3),
+        _number(r.welch_p, 3),
+        _number(r.welch_p_holm, 3),
+        _number(r.mannwhitney_p, 3),
+        _number(r.mannwhitney_p_holm, 3),
+        r.difference,
+        verdict,
+    ]
+
+
+def _comparison_table(pairs: pd.DataFrame) -> list[str]:
+    """One row per pair × test set of :func:`comparisons` rows."""
+    return _table(COMPARISON_HEADER, [_comparison_row(r) for r in pairs.itertuples()])
 
 
 def _behaviour_table(rows: pd.DataFrame) -> list[str]:
@@ -83,26 +115,20 @@ def _behaviour_table(rows: pd.DataFrame) -> list[str]:
 
 
 def _value_tables(
-    title: str, rows: pd.DataFrame, value: str, subspaces: list[str], by: str | None = None
+    title: str, tables: dict[str, pd.DataFrame], measure: str, subspaces: list[str], by_episode: bool = False
 ) -> list[str]:
-    """A mean ± sd table of ``value`` and its Welch p-values (per ``by`` value, if given)."""
+    """The group table and the comparisons of one measure (per episode, if ``by_episode``)."""
+    groups = tables["groups"][tables["groups"]["measure"] == measure]
+    pairs = tables["comparisons"][tables["comparisons"]["measure"] == measure]
     lines: list[str] = []
-    for key, part in rows.groupby(by, sort=True) if by else [(None, rows)]:
-        heading = f"{title} {key}" if by else title
-        lines += [
-            f"### {heading}: mean ± sd over seeds",
-            "",
-            *_summary_table(error_summary(part, value), subspaces),
-            "",
-        ]
-        tests = welch_tests(part, value)
-        if len(tests):
-            lines += [
-                f"### Welch's t-test p-values between learners ({heading.lower()})",
-                "",
-                *_welch_table(tests, subspaces),
-                "",
-            ]
+    for episode in sorted(groups["episode"].unique()) if by_episode else [None]:
+        heading = f"{title} {episode}" if by_episode else title
+        here = groups if episode is None else groups[groups["episode"] == episode]
+        lines += [f"### {heading}: mean ± sd [95 % bootstrap CI of the mean] over seeds", ""]
+        lines += [*_summary_table(here, subspaces), ""]
+        compared = pairs if episode is None else pairs[pairs["episode"] == episode]
+        if len(compared):
+            lines += [f"### {heading}: comparisons", "", *_comparison_table(compared), ""]
     return lines
 
 
@@ -138,17 +164,18 @@ def _env_section(env: str, tables: dict[str, pd.DataFrame], figures: bool = True
     subspaces = list(dict.fromkeys(final["subspace"]))
     episodes = sorted(final["episode"].unique())
     lines = [f"## {env}", "", *([f"![{env}]({env}.png)", ""] if figures else [])]
+    of_env = {key: tables[key][tables[key]["env"] == env] for key in ("groups", "comparisons")}
     lines += _value_tables(
-        f"Final error (episode {', '.join(map(str, episodes))})", final, "mean_error", subspaces
+        f"Final error (episode {', '.join(map(str, episodes))})", of_env, "final_error", subspaces
     )
-    means = tables["run_means"][tables["run_means"]["env"] == env]
     lines += _value_tables(
-        "Mean error over all evaluations (area under the curve ÷ its length)", means, "mean_error", subspaces
+        "Mean error over all evaluations (area under the curve ÷ its length)",
+        of_env,
+        "run_mean_error",
+        subspaces,
     )
-    lines += _value_tables("Mean log10 error over all evaluations", means, "mean_log10_error", subspaces)
-    at = tables["at"][tables["at"]["env"] == env]
-    if len(at):
-        lines += _value_tables("Error at episode", at, "mean_error", subspaces, by="episode")
+    lines += _value_tables("Mean log10 error over all evaluations", of_env, "run_mean_log10_error", subspaces)
+    lines += _value_tables("Error at episode", of_env, "error_at", subspaces, by_episode=True)
     lengths = tables["lengths"][tables["lengths"]["env"] == env]
     if len(lengths):
         lines += [
@@ -173,12 +200,39 @@ def _env_section(env: str, tables: dict[str, pd.DataFrame], figures: bool = True
     return lines
 
 
+def _method(pairs: pd.DataFrame, margin: float) -> str:
+    """What the tables show and how to read their tests."""
+    counts = {
+        test: int(pairs[f"{test}_p"].notna().sum()) for test in ("welch", "mannwhitney", "noninferiority")
+    }
+    return (
+        "Tables: mean ± sample sd (ddof 1) over seeds, with the 95 % percentile bootstrap interval "
+        f"of the mean in brackets ({BOOTSTRAP_RESAMPLES} resamples of the seeds, fixed seed 0). "
+        "Per pair of learners a vs b: Hedges' g (bias-corrected, pooled sd) and Cliff's δ "
+        "(P(a > b) − P(a < b)), both positive when a's errors are higher; the p-values of Welch's "
+        "unequal-variance t-test (`scipy.stats.ttest_ind(equal_var=False)`) and of the two-sided "
+        "Mann-Whitney U test (`scipy.stats.mannwhitneyu`), each also Holm-corrected over every "
+        f"comparison of this report ({counts['welch']} Welch tests, {counts['mannwhitney']} "
+        "Mann-Whitney tests: all environments, test sets, pairs and measures); – where a test is "
+        "undefined (fewer than two seeds or constant samples). "
+        f'"difference" names the lower learner where Welch\'s Holm p < {ALPHA}; "no significant '
+        'difference" is absence of evidence, not evidence that the learners are alike. '
+        f'Non-inferiority at margin {margin:g}: a one-sided Welch test of H0 "the learner with the '
+        f'higher mean is worse by at least {margin:g} × the lower mean" (log10 errors: by '
+        f"log10(1 + {margin:g})), Holm-corrected over the report's {counts['noninferiority']} such "
+        f'tests; "non-inferior at margin {margin:g}" where its Holm p < {ALPHA}, else '
+        '"inconclusive". Every number is in `comparisons.csv`, `group_statistics.csv` and, per '
+        "seed, `per_seed.csv`."
+    )
+
+
 def _markdown(
     sweep_dir: Path,
     table: pd.DataFrame,
     tables: dict[str, pd.DataFrame],
     missing: list[str],
     figures: bool = True,
+    margin: float = DEFAULT_MARGIN,
 ) -> str:
     final = tables["final"]
     n_runs = len(final[RUN_KEYS].drop_duplicates())
@@ -194,13 +248,11 @@ def _markdown(
             "Figures: mean over seeds with the 95 % bootstrap interval of the mean "
             f"({BOOTSTRAP_RESAMPLES} resamples of the seeds, percentiles 2.5-97.5, clipped to "
             "[0, 1]); a logarithmic error axis where errors span a decade. "
-            "Tables: mean ± sample sd (ddof 1) over "
-            "seeds; p-values of Welch's unequal-variance t-test "
-            "(`scipy.stats.ttest_ind(equal_var=False)`), not corrected for multiple tests; "
-            "– where the test is undefined (fewer than two seeds or constant samples). "
             "The mean error over all evaluations is each run's area under its error curve "
             "(trapezoid rule) divided by the curve's length in episodes."
         ),
+        "",
+        _method(tables["comparisons"], margin),
         "",
     ]
     for env in dict.fromkeys(table["env"]):
@@ -219,7 +271,11 @@ def _markdown(
 
 
 def write_report(
-    sweep_dir: str | Path, out: str | Path | None = None, at: tuple[int, ...] = (), figures: bool = True
+    sweep_dir: str | Path,
+    out: str | Path | None = None,
+    at: tuple[int, ...] = (),
+    figures: bool = True,
+    margin: float = DEFAULT_MARGIN,
 ) -> Path:
     """Write the tidy table, the figures and ``report.md`` of a sweep; return ``report.md``.
 
@@ -228,14 +284,19 @@ def write_report(
         out: the report directory; ``SWEEP_DIR/report`` if None.
         at: evaluation episodes at which to compare the learners too (e.g. ``(1000, 5000)``).
         figures: draw the figures (without, only the tables and ``report.md``: faster).
+        margin: the non-inferiority margin, relative to the better mean of each pair
+            (:func:`saht.report.statistics.comparisons`); > 0.
 
     Every run is checked first (:func:`checked_runs`); those left out are listed with their
     reason in ``report.md``. Nothing is written outside ``out``, whatever a run's files say.
 
     Raises:
-        ConfigError: ``sweep_dir`` is not a sweep directory or has no run that can be reported.
+        ConfigError: ``sweep_dir`` is not a sweep directory or has no run that can be reported,
+            or ``margin`` is not a positive number.
         RunDirectoryError: ``out`` cannot be written.
     """
+    if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin > 0):
+        raise ConfigError(f"the non-inferiority margin must be a positive number, not {margin!r}")
     sweep_dir = Path(sweep_dir)
     out = Path(out) if out is not None else sweep_dir / "report"
     runs, missing = checked_runs(sweep_dir)
@@ -243,7 +304,7 @@ def write_report(
         _runs(sweep_dir)  # raises, naming what was left out
     rundir.check_output_path(out)
     try:
-        return _write(sweep_dir, out, runs, missing, at, figures)
+        return _write(sweep_dir, out, runs, missing, (at, figures, margin))
     except OSError as err:
         raise rundir.system_error(err, "write the report") from err
 
@@ -261,7 +322,43 @@ def _inside(out: Path, name: str) -> Path:
     return path
 
 
-def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, ...], figures: bool) -> Path:
+def _with_holm(tests: pd.DataFrame, pairs: pd.DataFrame, measure: str) -> pd.DataFrame:
+    """Welch's tests of one measure with ``p_holm``, their Holm-corrected p from ``pairs``
+    (:func:`comparisons`: corrected over every comparison of the report)."""
+    keys = ["env", "subspace", *(["episode"] if "episode" in tests else []), "learner_a", "learner_b"]
+    holm = pairs.loc[pairs["measure"] == measure, [*keys, "welch_p_holm"]]
+    return tests.merge(holm.rename(columns={"welch_p_holm": "p_holm"}), on=keys, how="left")
+
+
+def _statistics(tables: dict[str, pd.DataFrame], margin: float) -> None:
+    """Add the per-seed values, the group statistics and the comparisons to ``tables``."""
+    tables["per_seed"] = per_seed_values(tables["final"], tables["run_means"], tables["at"])
+    tables["groups"] = group_statistics(tables["per_seed"])
+    tables["comparisons"] = comparisons(tables["per_seed"], margin)
+
+
+def _write_tests(out: Path, tables: dict[str, pd.DataFrame], at: tuple[int, ...]) -> None:
+    """The per-seed values, the statistics and Welch's tests (``welch*.csv``, with ``p_holm``)."""
+    pairs = tables["comparisons"]
+    tables["per_seed"].to_csv(out / "per_seed.csv", index=False)
+    tables["groups"].to_csv(out / "group_statistics.csv", index=False)
+    pairs.to_csv(out / "comparisons.csv", index=False)
+    _with_holm(welch_tests(tables["final"]), pairs, "final_error").to_csv(out / "welch.csv", index=False)
+    means = tables["run_means"]
+    pd.concat(
+        [
+            _with_holm(welch_tests(means, v), pairs, f"run_{v}").assign(value=v)
+            for v in ("mean_error", "mean_log10_error")
+        ],
+        ignore_index=True,
+    ).to_csv(out / "welch_run_means.csv", index=False)
+    if at:
+        at_tests = welch_tests(tables["at"], by="episode")
+        _with_holm(at_tests, pairs, "error_at").to_csv(out / "welch_at.csv", index=False)
+
+
+def _write(sweep_dir: Path, out: Path, runs, missing: list[str], options: tuple) -> Path:
+    at, figures, margin = options
     table = _evaluations(runs)
     out.mkdir(parents=True, exist_ok=True)
     table.to_parquet(out / "evaluation.parquet", index=False)
@@ -274,16 +371,12 @@ def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, 
         "lengths": chosen_length_summary(lengths),
         "behaviour": _behaviour_of(runs),
     }
+    _statistics(tables, margin)
     tables["final"].to_csv(out / "final_errors.csv", index=False)
-    welch_tests(tables["final"]).to_csv(out / "welch.csv", index=False)
     tables["run_means"].to_csv(out / "run_means.csv", index=False)
-    pd.concat(
-        [welch_tests(tables["run_means"], v).assign(value=v) for v in ("mean_error", "mean_log10_error")],
-        ignore_index=True,
-    ).to_csv(out / "welch_run_means.csv", index=False)
+    _write_tests(out, tables, at)
     if at:
         tables["at"].to_csv(out / "errors_at.csv", index=False)
-        welch_tests(tables["at"], by="episode").to_csv(out / "welch_at.csv", index=False)
     tables["lengths"].to_csv(out / "chosen_lengths.csv", index=False)
     tables["behaviour"].to_csv(out / "behaviour.csv", index=False)
     for env in dict.fromkeys(table["env"]) if figures else ():
@@ -291,5 +384,5 @@ def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, 
     for env, group in lengths[["env", "group"]].drop_duplicates().itertuples(index=False) if figures else ():
         plot_chosen_lengths(lengths, env, group, _inside(out, _lengths_figure(env, group)))
     path = out / "report.md"
-    path.write_text(_markdown(sweep_dir, table, tables, missing, figures))
+    path.write_text(_markdown(sweep_dir, table, tables, missing, figures, margin))
     return path

@@ -18,6 +18,8 @@ from saht.rundir import EVALUATION_COLUMNS
 __all__ = [
     "BEHAVIOUR_COLUMNS",
     "LENGTH_COLUMNS",
+    "MEASURES",
+    "PER_SEED_COLUMNS",
     "RUN_KEYS",
     "TIDY_COLUMNS",
     "behaviour_summary",
@@ -27,6 +29,7 @@ __all__ = [
     "final_errors",
     "load_chosen_lengths",
     "load_evaluations",
+    "per_seed_values",
     "run_groups",
     "run_means",
 ]
@@ -175,6 +178,32 @@ def errors_at(table: pd.DataFrame, episodes: list[int]) -> pd.DataFrame:
     """Each run's error per test set at the given evaluation episodes (runs without an
     evaluation at an episode are left out at that episode)."""
     return table[table["episode"].isin(list(episodes))].reset_index(drop=True)
+
+
+#: The measures a report compares, each a value per run (seed) and test set, and its meaning.
+MEASURES = {
+    "final_error": "the error at the run's last evaluation",
+    "run_mean_error": "the mean error over all evaluations (area under the curve ÷ its length)",
+    "run_mean_log10_error": "the mean of log10 of the error over all evaluations",
+    "error_at": "the error at the evaluation episode (saht report --at)",
+}
+PER_SEED_COLUMNS = ["env", "learner", "group", "seed", "measure", "episode", "subspace", "value"]
+
+
+def per_seed_values(final: pd.DataFrame, means: pd.DataFrame, at: pd.DataFrame) -> pd.DataFrame:
+    """Every value the report's statistics are computed from, one row per run × measure (see
+    :data:`MEASURES`) × episode × test set: from :func:`final_errors`, :func:`run_means` (both of
+    its columns) and :func:`errors_at`. ``episode`` is the evaluation's episode, for a run mean
+    the last episode of the curve it averages. Columns :data:`PER_SEED_COLUMNS`."""
+    curve_end = means["last_episode"]
+    parts = [
+        final.assign(measure="final_error", value=final["mean_error"]),
+        means.assign(measure="run_mean_error", episode=curve_end, value=means["mean_error"]),
+        means.assign(measure="run_mean_log10_error", episode=curve_end, value=means["mean_log10_error"]),
+        at.assign(measure="error_at", value=at["mean_error"]),
+    ]
+    table = pd.concat([part[PER_SEED_COLUMNS] for part in parts], ignore_index=True)
+    return table.astype({"seed": "int64", "episode": "int64", "value": "float64"})
 
 
 def _read_episodes(run: rundir.FinishedRun) -> pd.DataFrame | None:
