@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from saht.memory_reference import nearest
 from saht.memory import ChunkedRows, EpisodicMemory, GrowingArray, NearestNeighbourIndex, PolicyIndex
 from saht.spaces import Box
 
@@ -29,7 +30,7 @@ def test_index_equals_brute_force_across_rebuilds(dim):
             expected = np.argsort(brute, kind="stable")[: len(idx)]
             assert np.allclose(dist, brute[expected])
             assert set(idx.tolist()) == set(expected.tolist())
-    assert index._n_tree > 0  # the tree was really rebuilt during the test
+    assert index._n_tree > 0  # the grid was really rebuilt during the test
 
 
 def test_index_handles_fewer_points_than_k():
@@ -91,7 +92,7 @@ def test_lazy_primitive_index_sees_old_and_new_policies():
     assert memory.nearest_primitives(np.array([0.49]), 1).tolist() == [[0.5]]
 
 
-def test_batched_queries_are_exact_across_tree_and_buffer():
+def test_batched_queries_are_exact_across_grid_and_buffer():
     rng = np.random.default_rng(1)
     index = NearestNeighbourIndex(3, min_buffer=64, max_buffer=2048, rebuild_factor=2.0)
     index.extend(rng.random((500, 3)))
@@ -109,20 +110,6 @@ def test_batched_queries_are_exact_across_tree_and_buffer():
         assert np.array_equal(single, i[0])
 
 
-def test_batch_queries_use_a_tree_over_the_scheduled_points():
-    rng = np.random.default_rng(4)
-    index = NearestNeighbourIndex(3, min_buffer=16)
-    points = rng.random((1000, 3))
-    index.extend(points[:500])
-    for p in points[500:]:
-        index.add(p)
-    queries = rng.random((20, 3))
-    dist, _ = index.query_batch(queries, 4)
-    brute = np.linalg.norm(points[None] - queries[:, None], axis=2)
-    assert np.allclose(dist, np.sort(brute, axis=1)[:, :4])
-    assert index._tree_size == index._n_tree > 0
-
-
 def test_append_prefix_pads_with_zeros():
     arr = GrowingArray((3, 2), capacity=1)
     arr.append_prefix(np.ones((3, 2)), 3)
@@ -130,48 +117,7 @@ def test_append_prefix_pads_with_zeros():
     assert arr.data[1].tolist() == [[5.0, 5.0], [0.0, 0.0], [0.0, 0.0]] and len(arr) == 2
 
 
-@pytest.mark.parametrize("dim", [1, 2])
-def test_grid_search_equals_the_tree_and_buffer_search(dim):
-    """Same distances (to the bit) and indices as the tree path, on spread, clustered and
-    duplicated points; a tie between the k-th and the (k+1)-th is left to the tree."""
-    rng = np.random.default_rng(dim)
-    ties = 0
-    for kind in ("spread", "clustered", "duplicates", "on the faces"):
-        n = 3000
-        if kind == "spread":
-            points = rng.random((n, dim))
-        elif kind == "clustered":
-            points = rng.normal(0.5, 0.01, (n, dim)) + (rng.random((n, 1)) < 0.3) * 0.4
-        elif kind == "duplicates":
-            points = np.round(rng.random((n, dim)), 2)
-        else:
-            points = np.clip(rng.normal(0.5, 0.5, (n, dim)), 0.0, 1.0)
-        index = NearestNeighbourIndex(dim, min_buffer=64)
-        for point in points:
-            index.add(point)
-        grid = index._current_grid()
-        for _ in range(200):
-            q = rng.random(dim) * 1.4 - 0.2 if rng.random() < 0.8 else points[rng.integers(n)].copy()
-            k = int(rng.integers(1, 12))
-            tree_d, tree_i = index._query_tree(q, k)
-            d, i = index.query(q, k)
-            assert d.tobytes() == tree_d.tobytes() and i.tolist() == tree_i.tolist()
-            ties += grid.query(q, k, index.points[index._n_tree :], index._n_tree) is None
-    assert ties > 0  # the duplicated points did meet the tie case
-
-
-def test_grid_search_leaves_non_finite_and_odd_queries_to_the_tree():
-    index = NearestNeighbourIndex(2, min_buffer=8)
-    index.extend(np.random.default_rng(0).random((100, 2)))
-    grid = index._current_grid()
-    buffer = index.points[index._n_tree :]
-    assert grid.query(np.array([np.nan, 0.5]), 3, buffer, index._n_tree) is None
-    assert grid.query(np.array([np.inf, 0.5]), 3, buffer, index._n_tree) is None
-    d, _ = index.query([0.5, 0.5], 3)  # a list: answered by the tree
-    assert np.array_equal(d, index._query_tree(np.array([0.5, 0.5]), 3)[0])
-
-
-def test_grid_grown_by_merges_answers_as_the_tree_does():
+def test_grid_grown_by_merges_answers_as_the_reference_does():
     """Queried while it grows, the grid is extended in its old cells (new points also outside
     its box, where they go to the edge cells) and refitted when the points double."""
     rng = np.random.default_rng(7)
@@ -185,8 +131,8 @@ def test_grid_grown_by_merges_answers_as_the_tree_does():
             q = rng.normal(0.5, 0.3 * spread, 2)
             k = int(rng.integers(1, 9))
             d, i = index.query(q, k)
-            tree_d, tree_i = index._query_tree(q, k)
-            assert d.tobytes() == tree_d.tobytes() and i.tolist() == tree_i.tolist()
+            ref_d, ref_i = nearest(index.points, q, k)
+            assert d.tobytes() == ref_d.tobytes() and i.tolist() == ref_i.tolist()
             if before is not None and index._grid is not before:
                 same_cells = index._grid.built_for == before.built_for
                 merged += same_cells

@@ -3,10 +3,10 @@
 One data point is stored per executed prefix π_1..π_k of a complex policy (docs/algorithms.md §2), with its
 length k. Each outcome subspace Ω_i has its own nearest-neighbour index over the (normalised)
 outcomes reached in it, so inverse look-ups ("which known policy reached nearest ω_g?") stay cheap
-as memory grows to 10^6 points: a scipy cKDTree over older points, rebuilt every few thousand
-inserts, plus a brute-force buffer of recent ones (the speed: ``benchmarks/bench_core.py``); in
-one or two dimensions, single queries search a compiled grid over the older points instead
-(:mod:`saht.memory_grid`, same answers).
+as memory grows to 10^6 points: a compiled grid over older points, brought up to date every few
+thousand inserts, plus a scanned buffer of recent ones (:mod:`saht.memory_grid`; the speed:
+``benchmarks/bench_core.py``). Which neighbours are returned is defined by (distance, insertion
+index) with one summation order (docs/design.md, "Memory"; :mod:`saht.memory_reference`).
 Storage is preallocated arrays that double when full (the policies: blocks of rows, never
 copied); nothing copies the whole memory per episode.
 """
@@ -15,15 +15,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from saht.memory_grid import MAX_DIM, PointGrid
+from saht.memory_grid import PointGrid
+from saht.memory_reference import nearest as nearest_reference
+from saht.memory_reference import nearest_batch as nearest_batch_reference
 from saht.spaces import Box
-
-if TYPE_CHECKING:
-    from scipy.spatial import cKDTree
 
 __all__ = ["ChunkedRows", "GrowingArray", "NearestNeighbourIndex", "PolicyIndex", "EpisodicMemory"]
 
@@ -138,38 +136,20 @@ class ChunkedRows:
         self._n = len(rows)
 
 
-class _Ranges:
-    """``[1, ..., k]`` (intp) for every k, made once: the tree's ``k`` argument in :meth:`query`."""
-
-    def __init__(self) -> None:
-        self._ranges: list[np.ndarray] = []
-
-    def __getitem__(self, k: int) -> np.ndarray:
-        while len(self._ranges) <= k:
-            self._ranges.append(np.arange(1, len(self._ranges) + 1, dtype=np.intp))
-        return self._ranges[k]
-
-
-_RANGES = _Ranges()
-_ARANGE = np.arange(1 << 16)
-
-
-def _arange(start: int, stop: int) -> np.ndarray:
-    """``np.arange(start, stop)`` (intp), from a cached range when it is short enough."""
-    if stop <= len(_ARANGE):
-        return _ARANGE[start:stop]
-    return np.arange(start, stop)
-
-
 class NearestNeighbourIndex:
-    """Exact k-nearest-neighbour index over a growing set of low-dimensional points.
+    """Exact k-nearest-neighbour index over a growing set of points, of any dimension.
 
-    Points up to ``n_tree`` live in a cKDTree; newer ones in a brute-force buffer. ``n_tree`` moves
-    to the end when the buffer exceeds ``rebuild_factor·√n`` points (at least ``min_buffer``, at
-    most ``max_buffer``), which keeps both the amortised rebuild cost and the buffer scan small.
-    The tree is built only when a query needs it (over the same points it is the same tree, so
-    results do not depend on when), so an index that is not queried between two moves of
-    ``n_tree`` builds no tree for the first.
+    The k nearest of a query are defined by the rules of docs/design.md ("Memory"): ordered by
+    (squared distance summed over dimensions in their order, insertion index), so which points
+    are returned never depends on how they are searched, on when the index was rebuilt, or on
+    the CPU (:func:`saht.memory_reference.nearest` computes the same by brute force).
+
+    Points up to ``n_tree`` live in a compiled grid (:class:`~saht.memory_grid.PointGrid`);
+    newer ones in a buffer that is scanned. ``n_tree`` moves to the end when the buffer exceeds
+    ``rebuild_factor·√n`` points (at least ``min_buffer``, at most ``max_buffer``), which keeps
+    both the amortised rebuild cost and the buffer scan small. The grid is brought up to date
+    only when a query needs it (newer points merged into its cells until the points double,
+    then fitted again).
 
     Args:
         dim: dimension of the points.
@@ -184,12 +164,10 @@ class NearestNeighbourIndex:
         self.max_buffer = max_buffer
         self.rebuild_factor = rebuild_factor
         self._points = GrowingArray((dim,))
-        self._tree: cKDTree | None = None
-        self._tree_size = 0
-        self._grid: PointGrid | None = None
-        self._grid_size = 0
+        self._grid = PointGrid(np.empty((0, dim)))
         self._n_tree = 0
         self._buffer_limit = min_buffer
+        self._finite = True  # every point finite: the grid applies (else the reference answers)
 
     def __len__(self) -> int:
         return len(self._points)
@@ -202,48 +180,42 @@ class NearestNeighbourIndex:
     def add(self, point: np.ndarray) -> int:
         """Insert one point; return its index."""
         index = self._points.append(point)
+        if self._finite and not _isfinite(self._points._data[index]).all():
+            self._finite = False
         if index + 1 - self._n_tree > self._buffer_limit:
             self._rebuild()
         return index
 
     def extend(self, points: np.ndarray) -> None:
         """Insert several points."""
+        start = len(self._points)
         self._points.extend(points)
+        if self._finite and not _isfinite(self._points.data[start:]).all():
+            self._finite = False
         if len(self._points) - self._n_tree > self._buffer_limit:
             self._rebuild()
 
     def _rebuild(self) -> None:
-        """Move ``n_tree`` to the end; the tree is built when a query needs it."""
+        """Move ``n_tree`` to the end; the grid is brought up to date when a query needs it."""
         n = len(self._points)
         self._n_tree = n
         limit = int(self.rebuild_factor * math.sqrt(n))
         self._buffer_limit = min(self.max_buffer, max(self.min_buffer, limit))
 
-    def _current_tree(self) -> cKDTree:
-        """The cKDTree over the first ``n_tree`` points (built on first use after they moved;
-        scipy.spatial is imported then, since grid searches may never need it)."""
-        if self._tree is None or self._tree_size != self._n_tree:
-            from scipy.spatial import cKDTree
-
-            points = self._points.data[: self._n_tree].copy()
-            self._tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
-            self._tree_size = self._n_tree
-        return self._tree
-
     def _current_grid(self) -> PointGrid:
-        """The :class:`~saht.memory_grid.PointGrid` over the first ``n_tree`` points (brought up
-        to date on first use after they moved, like the tree)."""
-        if self._grid is None or self._grid_size != self._n_tree:
-            grid, points = self._grid, self._points.data
-            if grid is not None and len(grid) < self._n_tree < 2 * grid.built_for:
-                self._grid = grid.extended(points[len(grid) : self._n_tree])  # same cells
+        """The :class:`~saht.memory_grid.PointGrid` over the first ``n_tree`` points."""
+        grid = self._grid
+        if len(grid) != self._n_tree:
+            points = self._points.data
+            if len(grid) and self._n_tree < 2 * grid.built_for:
+                grid = grid.extended(points[len(grid) : self._n_tree])  # same cells
             else:  # cells fitted to the points again each time they double
-                self._grid = PointGrid(points[: self._n_tree])
-            self._grid_size = self._n_tree
-        return self._grid
+                grid = PointGrid(points[: self._n_tree])
+            self._grid = grid
+        return grid
 
     def state(self) -> dict:
-        """Points and rebuild schedule (the tree is rebuilt over the same points on load)."""
+        """Points and rebuild schedule (the grid is rebuilt from the points on load)."""
         return {
             "points": self._points.state(),
             "n_tree": self._n_tree,
@@ -251,156 +223,78 @@ class NearestNeighbourIndex:
         }
 
     def load_state(self, state: dict) -> None:
-        """Restore :meth:`state`: same points, same tree/buffer split, so same query results."""
+        """Restore :meth:`state`: the same points and schedule, so the same queries after."""
         self._points.load_state(state["points"])
         self._n_tree = int(state["n_tree"])
         self._buffer_limit = int(state["buffer_limit"])
-        self._tree = self._grid = None
+        self._grid = PointGrid(np.empty((0, self.dim)))
+        self._finite = bool(_isfinite(self._points.data).all())
 
     def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """The ``k`` nearest points to ``q``: (Euclidean distances, indices), nearest first.
-
-        Ties are broken by insertion order. Returns fewer than ``k`` when the index holds fewer
-        points. The tree's squared distances (its distances squared) and the buffer's go through
-        one selection of the ``k`` smallest. In one or two dimensions a compiled grid search
-        (:mod:`saht.memory_grid`) gives the same answer without the tree's per-call overhead.
-        """
+        """The ``k`` nearest points to ``q``: (Euclidean distances, indices), by (distance,
+        insertion index); fewer when the index holds fewer points."""
         n = self._points._n
         if k > n:
             k = n
-        if k == 0:
+        if k <= 0:
             return np.empty(0), np.empty(0, dtype=np.intp)
+        if type(q) is not np.ndarray or q.dtype != np.float64 or q.shape != (self.dim,):
+            q = np.asarray(q, dtype=float).reshape(self.dim)
+        if not self._finite or not _isfinite(q).all():
+            return nearest_reference(self._points.data, q, k)
         n_tree = self._n_tree
-        if n_tree and self.dim <= MAX_DIM and type(q) is np.ndarray and q.shape == (self.dim,):
-            found = self._current_grid().query(q, k, self._points._data[n_tree:n], n_tree)
-            if found is not None:
-                return found
-        return self._query_tree(q, k)
-
-    def _query_tree(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`query` by the tree and the buffer scan (``1 <= k <= len(self)``)."""
-        n, n_tree = self._points._n, self._n_tree
-        diff = self._points._data[n_tree:n] - q
-        d2 = np.einsum("ij,ij->i", diff, diff)
-        if n_tree:
-            tree_d, tree_i = self._current_tree().query(q, k=_RANGES[k if k < n_tree else n_tree])
-            d2 = np.concatenate((tree_d * tree_d, d2))
-            idx = np.concatenate((tree_i, _arange(n_tree, n)))
-        else:
-            idx = _arange(0, n)
-        if len(d2) > k:
-            keep = np.argpartition(d2, k - 1)[:k]
-            d2, idx = d2[keep], idx[keep]
-        order = np.lexsort((idx, d2))
-        return np.sqrt(d2[order]), idx[order]
-
-    def _query_one(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`query_batch` for a single point (1-D arithmetic, less overhead)."""
-        n, n_tree = len(self._points), self._n_tree
-        parts_d, parts_i = [], []
-        if n_tree:
-            d, i = self._current_tree().query(q, k=min(k, n_tree))
-            parts_d.append(np.atleast_1d(d))
-            parts_i.append(np.atleast_1d(i))
-        if n > n_tree:
-            diff = self._points._data[n_tree:n] - q
-            d = np.sqrt((diff * diff).sum(axis=1))
-            i = np.arange(n_tree, n)
-            if len(d) > k:
-                keep = np.argpartition(d, k - 1)[:k]
-                d, i = d[keep], i[keep]
-            parts_d.append(d)
-            parts_i.append(i)
-        d = np.concatenate(parts_d) if len(parts_d) > 1 else parts_d[0]
-        i = np.concatenate(parts_i) if len(parts_i) > 1 else parts_i[0]
-        order = np.argsort(d, kind="stable")[:k]
-        return d[order][None, :], i[order][None, :]
+        return self._current_grid().query(q, k, self._points._data[n_tree:n], n_tree)
 
     def query_batch(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """The ``k`` nearest points of each query row, nearest first (one vectorised pass).
+        """The ``k`` nearest points of each query row, by (distance, insertion index), in one
+        compiled pass.
 
         Args:
-            queries: ``(m, dim)``.
+            queries: ``(m, dim)`` (or one point).
             k: neighbours wanted (fewer when the index holds fewer points).
 
         Returns:
-            ``(distances, indices)``, both ``(m, k')`` with k' = min(k, len(self)). Equal
-            distances keep a fixed order (tree first, then the buffer), so results are
-            deterministic.
+            ``(distances, indices)``, both ``(m, k')`` with k' = min(k, len(self)).
         """
-        q = np.asarray(queries, dtype=float)
+        q = np.ascontiguousarray(queries, dtype=float)
         if q.ndim == 1:
             q = q[None, :]
-        n, n_tree, m = len(self._points), self._n_tree, len(q)
-        k = min(k, n)
+        n, n_tree, m = self._points._n, self._n_tree, len(q)
+        k = max(0, min(k, n))
         if k == 0:
             return np.empty((m, 0)), np.empty((m, 0), dtype=np.intp)
-        if m == 1:
-            return self._query_one(q[0], k)
-        if n_tree:
-            kt = min(k, n_tree)
-            d, i = self._current_tree().query(q, k=kt)
-            if kt == 1:
-                d, i = d[:, None], i[:, None]
-            if n == n_tree:
-                return d, i
-        buffer = self._points._data[n_tree:n]
-        sq = np.einsum("nd,nd->n", buffer, buffer)
-        d2 = (q * q).sum(axis=1)[:, None] - 2.0 * (q @ buffer.T) + sq[None, :]
-        buffer_d = np.sqrt(np.maximum(d2, 0.0))
-        buffer_i = np.broadcast_to(np.arange(n_tree, n), buffer_d.shape)
-        if n_tree:
-            d, i = np.concatenate((d, buffer_d), axis=1), np.concatenate((i, buffer_i), axis=1)
-        else:
-            d, i = buffer_d, buffer_i
-        if k == 1:
-            j = np.argmin(d, axis=1)
-            rows1 = np.arange(m)
-            return d[rows1, j][:, None], i[rows1, j][:, None]
-        rows = np.arange(m)[:, None]
-        if d.shape[1] > k:
-            part = np.argpartition(d, k - 1, axis=1)[:, :k]
-            d, i = d[rows, part], i[rows, part]
-        order = np.argsort(d, axis=1, kind="stable")
-        return d[rows, order], i[rows, order]
+        if not self._finite or not _isfinite(q).all():
+            return nearest_batch_reference(self._points.data, q, k)
+        return self._current_grid().query_batch(q, k, self._points._data[n_tree:n], n_tree)
+
+
+_isfinite = np.isfinite
 
 
 class PolicyIndex:
-    """Nearest neighbours over primitive parameter vectors (20-60 dimensions).
-
-    A k-d tree prunes almost nothing in these dimensions, so this is a float32 brute-force scan with
-    cached squared norms, whose best candidates are re-ranked exactly in float64.
-    """
+    """Nearest neighbours over primitive parameter vectors (20-60 dimensions): the same rules
+    and compiled search as :class:`NearestNeighbourIndex` (a grid prunes little in these
+    dimensions; the search is then mostly a compiled scan in the fixed summation order)."""
 
     def __init__(self, dim: int) -> None:
         self.dim = dim
-        self._exact = GrowingArray((dim,))
-        self._f32 = GrowingArray((dim,), dtype=np.float32)
-        self._norms = GrowingArray((), dtype=np.float32)
+        self._index = NearestNeighbourIndex(dim)
 
     def __len__(self) -> int:
-        return len(self._exact)
+        return len(self._index)
+
+    @property
+    def primitives(self) -> np.ndarray:
+        """All primitives, in insertion order (a view)."""
+        return self._index.points
 
     def add(self, primitive: np.ndarray) -> int:
         """Insert one primitive; return its index."""
-        self._f32.append(primitive)
-        self._norms.append(float(np.dot(primitive, primitive)))
-        return self._exact.append(primitive)
+        return self._index.add(primitive)
 
     def query(self, q: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """The ``k`` nearest primitives to ``q``: (distances, indices), nearest first."""
-        n = len(self._exact)
-        k = min(k, n)
-        if k == 0:
-            return np.empty(0), np.empty(0, dtype=np.intp)
-        q32 = np.asarray(q, dtype=np.float32)
-        approx = self._norms.data - 2.0 * (self._f32.data @ q32)
-        n_cand = min(n, max(4 * k, k + 16))
-        cand = np.argpartition(approx, n_cand - 1)[:n_cand] if n_cand < n else np.arange(n)
-        diff = self._exact.data[cand] - q
-        d2 = np.einsum("ij,ij->i", diff, diff)
-        order = np.lexsort((cand, d2))[:k]
-        return np.sqrt(d2[order]), cand[order]
+        """The ``k`` nearest primitives to ``q``: (distances, indices), by (distance, index)."""
+        return self._index.query(q, k)
 
 
 class _SubspaceMemory:
@@ -605,4 +499,4 @@ class EpisodicMemory:
                 for primitive_row in self.policy(row):
                     self._primitive_index.add(primitive_row)
         _, idx = self._primitive_index.query(primitive, k)
-        return self._primitive_index._exact.data[idx].copy()
+        return self._primitive_index.primitives[idx].copy()

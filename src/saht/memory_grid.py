@@ -1,17 +1,17 @@
-"""The episodic memory's compiled single-point k-NN search: a uniform grid over its older points.
+"""The episodic memory's compiled k-NN search: a uniform grid over its older points.
 
-:class:`~saht.memory.NearestNeighbourIndex` keeps its older points in a tree and scans its
-newest ones; for one query point, scipy's tree costs ~15 µs of call overhead alone, more than
-the rest of a simple-arm episode's bookkeeping. For outcome spaces of at most
-:data:`MAX_DIM` dimensions, :class:`PointGrid` answers the same query in one compiled call
-(numba): the older points sorted by the cell of a uniform grid they fall in, searched ring of
-cells by ring around the query, and the newest points scanned.
+:class:`~saht.memory.NearestNeighbourIndex` keeps its older points in a :class:`PointGrid` and
+scans its newest ones. The grid's cells cover the first one or two coordinates (every dimension
+uses those: a distance is never less than its part on two coordinates, so a cell far from the
+query on them holds no neighbour); its points are sorted by cell and searched ring of cells by
+ring around the query, single queries and batches alike, in compiled code (numba).
 
-It returns exactly what the tree-and-buffer query returns. Distances are computed with the same
-arithmetic as the tree (a sequential sum of squared differences; the tree's distances squared
-again after their square root) and as the buffer's scan, and points are ordered by (squared
-distance, index). The only case where the tree's own order could matter is a tie between the
-k-th and the (k+1)-th nearest points; the search reports it and the index then asks the tree.
+The answer is defined without reference to how it is searched (docs/design.md, "Memory"): the
+``k`` points of least squared distance, the squared distance summed over dimensions in their
+order (``((x0 - q0)² + (x1 - q1)²) + ...`` in float64), ties by insertion index (lowest first),
+including which of several points tied with the k-th are returned. A cell or ring is passed
+over only when it lies strictly beyond the k-th best found (with a margin for rounding), so no
+tied point is missed. :mod:`saht.memory_reference` computes the same answer by brute force.
 """
 
 from __future__ import annotations
@@ -22,19 +22,16 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["MAX_DIM", "PointGrid", "load_compiled"]
+__all__ = ["GRID_AXES", "PointGrid", "load_compiled", "squared_distances"]
 
-#: Outcome spaces of up to this many dimensions are searched on the grid: there a sum of squares
-#: has one order (d0² + d1²), so the grid's equals the tree's and the scan's (numpy's einsum) to
-#: the bit; for three and more, einsum's order is its own (it may differ between CPUs).
-MAX_DIM = 2
+#: The grid's cells cover at most this many (the first) coordinates of the points.
+GRID_AXES = 2
 
 #: Points per grid cell aimed at when the grid is built.
 POINTS_PER_CELL = 8.0
 
-#: A cell is skipped only when this fraction of its distance bound is beyond the (k+1)-th best:
-#: points sit in their cell up to rounding, and the tree's squared distances pass through a
-#: square root and back, which may lower them by an ulp.
+#: A cell is passed over only when this fraction of its distance bound is beyond the k-th best:
+#: points sit in their cell up to rounding.
 _BOUND_MARGIN = 1.0 - 1e-6
 
 #: No cell is narrower than this fraction of the points' magnitude (so rounding stays far below
@@ -45,10 +42,13 @@ _MIN_CELL = 1e-6
 def load_compiled() -> None:
     """Load (or compile) every compiled function of the search now rather than on first use: a
     benchmark calls it so that no timed block pays numba's one-time cost."""
-    points = np.linspace(0.0, 1.0, 64).reshape(32, 2)
-    grid = PointGrid(points).extended(points[:4] + 0.5)
-    grid.query(np.array([0.3, 0.7]), 3, points[:2], len(grid))
-    PointGrid(points[:, :1]).query(np.array([0.5]), 2, points[:0, :1], 32)
+    points = np.linspace(0.0, 1.0, 96).reshape(32, 3)
+    for dim in (1, 2, 3):
+        grid = PointGrid(points[:, :dim]).extended(points[:4, :dim] + 0.5)
+        q = np.full(dim, 0.3)
+        grid.query(q, 3, points[:2, :dim], len(grid))
+        grid.query_batch(np.vstack([q, q]), 3, points[:2, :dim], len(grid))
+    squared_distances(points, points[0])
 
 
 def _compiled(function):
@@ -61,26 +61,30 @@ def _compiled(function):
 
 
 class PointGrid:
-    """A uniform grid of cells over ``points`` (the index's older points), sorted by cell, and
-    for every cell its Chebyshev distance in cells to the nearest non-empty one (so a query far
-    from every point starts its ring search near them). One-dimensional points use a grid one
-    cell high.
+    """A uniform grid of cells over ``points`` (the index's older points) on their first
+    ``min(dim, GRID_AXES)`` coordinates, the points sorted by cell, and for every cell its
+    Chebyshev distance in cells to the nearest non-empty one (so a query far from every point
+    starts its ring search near them). One-dimensional points use a grid one cell high.
 
     Args:
-        points: ``(n, dim)``, ``1 <= dim <= MAX_DIM``, finite.
+        points: ``(n, dim)``, ``dim >= 1``, finite; ``n = 0`` gives an empty grid.
     """
 
     def __init__(self, points: np.ndarray) -> None:
         n, dim = points.shape
+        axes = min(dim, GRID_AXES)
         points = np.ascontiguousarray(points, dtype=float)
-        low, high, magnitude = _extent(points)
-        per_axis = max(1, int((n / POINTS_PER_CELL) ** (1.0 / dim)))
-        size = np.maximum((high - low) / per_axis, _MIN_CELL * max(1.0, magnitude))
-        shape = (per_axis, per_axis if dim == 2 else 1)
-        self.low = np.zeros(2)
-        self.size = np.ones(2)
-        self.low[:dim], self.size[:dim] = low, size
-        self.min_size = float(size.min())
+        self.low = np.zeros(GRID_AXES)
+        self.size = np.ones(GRID_AXES)
+        if n:
+            low, high, magnitude = _extent(points, axes)
+            per_axis = max(1, int((n / POINTS_PER_CELL) ** (1.0 / axes)))
+            size = np.maximum((high - low) / per_axis, _MIN_CELL * max(1.0, magnitude))
+            self.low[:axes], self.size[:axes] = low, size
+        else:
+            per_axis = 1
+        shape = (per_axis, per_axis if axes == 2 else 1)
+        self.min_size = float(self.size[:axes].min())
         self.built_for = n
         self.points, self.ids, self.starts = _sort_by_cell(points, self.low, self.size, shape[0], shape[1])
         self.empty_rings = _empty_rings((self.starts[1:] - self.starts[:-1]).reshape(shape))
@@ -108,18 +112,13 @@ class PointGrid:
         grown.empty_rings = _empty_rings((grown.starts[1:] - grown.starts[:-1]).reshape(nx, ny))
         return grown
 
-    def query(
-        self, q: np.ndarray, k: int, buffer: np.ndarray, n_tree: int
-    ) -> tuple[np.ndarray, np.ndarray] | None:
+    def query(self, q: np.ndarray, k: int, buffer: np.ndarray, n_tree: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest of the grid's points and of ``buffer`` (points ``n_tree``, ``n_tree +
-        1``, ...): (distances, indices) as :meth:`NearestNeighbourIndex.query` gives them, or
-        None when the k-th and the (k+1)-th are tied or ``q`` is not finite (the caller then asks
-        the tree)."""
-        if q.dtype != np.float64:
-            return None
+        1``, ...) to the finite float64 point ``q``: (distances, indices), by (distance, index);
+        ``k`` at most the number of points."""
         dist = np.empty(k)
         idx = np.empty(k, dtype=np.int64)
-        found = _grid_query(
+        _grid_query(
             q,
             k,
             self.points,
@@ -134,19 +133,62 @@ class PointGrid:
             dist,
             idx,
         )
-        if found < 0:
-            return None
-        return np.sqrt(dist[:found]), idx[:found]
+        return np.sqrt(dist), idx
+
+    def query_batch(
+        self, queries: np.ndarray, k: int, buffer: np.ndarray, n_tree: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`query` of every row of ``queries`` (``(m, dim)``, finite float64, C order) in
+        one compiled call: ``(m, k)`` distances and indices."""
+        m = queries.shape[0]
+        dist = np.empty((m, k))
+        idx = np.empty((m, k), dtype=np.int64)
+        _grid_query_batch(
+            queries,
+            k,
+            self.points,
+            self.ids,
+            self.starts,
+            self.empty_rings,
+            self.low,
+            self.size,
+            self.min_size,
+            buffer,
+            n_tree,
+            dist,
+            idx,
+        )
+        return np.sqrt(dist), idx
+
+
+def squared_distances(points: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Squared distances of every row of ``points`` to ``q``, each summed over dimensions in
+    their order (compiled; :func:`saht.memory_reference.squared_distances` in numpy)."""
+    out = np.empty(points.shape[0])
+    _squared_distances(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(q, dtype=float), out)
+    return out
 
 
 @_compiled
-def _extent(points):  # pragma: no cover - compiled
-    """Per-dimension minimum and maximum of the points, and their largest absolute coordinate."""
-    low = points[0].copy()
-    high = points[0].copy()
+def _squared_distances(points, q, out):  # pragma: no cover - compiled
+    """``out[p]`` = Σ_j (points[p, j] − q[j])², summed in the order of j."""
+    for p in range(points.shape[0]):
+        d2 = 0.0
+        for j in range(q.shape[0]):
+            diff = points[p, j] - q[j]
+            d2 += diff * diff
+        out[p] = d2
+
+
+@_compiled
+def _extent(points, axes):  # pragma: no cover - compiled
+    """Per grid axis the minimum and maximum of the points, and their largest absolute
+    coordinate on those axes."""
+    low = points[0, :axes].copy()
+    high = points[0, :axes].copy()
     magnitude = 0.0
     for p in range(points.shape[0]):
-        for j in range(points.shape[1]):
+        for j in range(axes):
             x = points[p, j]
             low[j] = min(low[j], x)
             high[j] = max(high[j], x)
@@ -198,7 +240,7 @@ def _merge_by_cell(points, ids, starts, new_points, low, size, nx, ny):  # pragm
         new_cells[p] = _cell_of(new_points[p], low, size, nx, ny)
         added[new_cells[p]] += 1
     merged_starts = np.empty(cells + 1, dtype=np.int64)
-    merged = np.empty((n + m, points.shape[1]))
+    merged = np.empty((n + m, new_points.shape[1]))
     merged_ids = np.empty(n + m, dtype=np.int64)
     fill = np.empty(cells, dtype=np.int64)
     shift = 0
@@ -221,8 +263,10 @@ def _merge_by_cell(points, ids, starts, new_points, low, size, nx, ny):  # pragm
 @_compiled
 def _empty_rings(counts):  # pragma: no cover - compiled
     """Per cell, the Chebyshev distance (in cells) to the nearest cell holding points: the exact
-    two-pass chessboard distance transform."""
+    two-pass chessboard distance transform (0 everywhere when no cell holds any)."""
     nx, ny = counts.shape
+    if counts.sum() == 0:
+        return np.zeros((nx, ny), dtype=np.int64)
     far = nx + ny
     rings = np.where(counts > 0, 0, far)
     for x in range(nx):
@@ -261,39 +305,32 @@ def _insert(best_v, best_i, count, capacity, v, i):  # pragma: no cover - compil
 
 
 @_compiled
-def _grid_query(
-    q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i
+def _search(
+    q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, best_v, best_i
 ):  # pragma: no cover - compiled
-    """Fill ``out_v``/``out_i`` with the squared distances and indices of the ``k`` nearest
-    points, ascending by (squared distance, index); return how many, or -1 on a tie at the k-th
-    or a query that is not finite.
+    """Fill ``best_v``/``best_i`` (length ``k``) with the squared distances and indices of the
+    ``k`` nearest points, ascending by (squared distance, index).
 
-    Grid points count the tree's squared distance, sqrt(d²)² (see the module docstring); buffer
-    points their own d². The k + 1 best are kept, to see a tie at the k-th. Rings of cells
-    around the query's cell are searched outwards, from the first that can hold points, until
-    the next ring lies beyond the (k+1)-th best.
+    The buffer is scanned, then rings of cells around the query's cell are searched outwards,
+    from the first that can hold points, until the next ring lies beyond the k-th best; a cell
+    of a ring that lies beyond it is passed over.
     """
     dim = q.shape[0]
-    for j in range(dim):
-        if not math.isfinite(q[j]):
-            return -1
-    capacity = k + 1
-    best_v = np.empty(capacity)
-    best_i = np.empty(capacity, dtype=np.int64)
     count = 0
     for b in range(buffer.shape[0]):
         d2 = 0.0
         for j in range(dim):
             diff = buffer[b, j] - q[j]
             d2 += diff * diff
-        count = _insert(best_v, best_i, count, capacity, d2, n_tree + b)
+        count = _insert(best_v, best_i, count, k, d2, n_tree + b)
     nx, ny = empty_rings.shape
     home = _cell_of(q, low, size, nx, ny)
     hx, hy = home // ny, home % ny
+    last = k - 1
     for ring in range(empty_rings[hx, hy], max(nx, ny)):
-        if count == capacity and ring > 0:
+        if count == k and ring > 0:
             bound = (ring - 1) * min_size * _BOUND_MARGIN
-            if bound * bound > best_v[k]:
+            if bound * bound > best_v[last]:
                 break
         for x in range(max(hx - ring, 0), min(hx + ring, nx - 1) + 1):
             edge = x == hx - ring or x == hx + ring
@@ -301,18 +338,38 @@ def _grid_query(
             gap_x = _gap(q[0], x, nx, low[0], size[0])
             for y in range(hy - ring, hy + ring + 1, step):
                 if 0 <= y < ny:
-                    if count == capacity:  # a cell wholly beyond the (k+1)-th best is skipped
-                        gap_y = _gap(q[1], y, ny, low[1], size[1]) if dim == 2 else 0.0
-                        if (gap_x * gap_x + gap_y * gap_y) * _BOUND_MARGIN > best_v[k]:
+                    if count == k:  # a cell wholly beyond the k-th best is passed over
+                        gap_y = _gap(q[1], y, ny, low[1], size[1]) if dim >= 2 else 0.0
+                        if (gap_x * gap_x + gap_y * gap_y) * _BOUND_MARGIN > best_v[last]:
                             continue
-                    count = _search_cell(q, x * ny + y, points, ids, starts, best_v, best_i, count, capacity)
-    if count == capacity and best_v[k - 1] == best_v[k]:
-        return -1
-    found = min(count, k)
-    for r in range(found):
-        out_v[r] = best_v[r]
-        out_i[r] = best_i[r]
-    return found
+                    cell = x * ny + y
+                    for p in range(starts[cell], starts[cell + 1]):
+                        d2 = 0.0
+                        for j in range(dim):
+                            diff = points[p, j] - q[j]
+                            d2 += diff * diff
+                        count = _insert(best_v, best_i, count, k, d2, ids[p])
+    return count
+
+
+@_compiled
+def _grid_query(
+    q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i
+):  # pragma: no cover - compiled
+    """:func:`_search` for one query."""
+    return _search(q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i)
+
+
+@_compiled
+def _grid_query_batch(
+    queries, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i
+):  # pragma: no cover - compiled
+    """:func:`_search` for every row of ``queries``, into the rows of ``out_v``/``out_i``."""
+    for r in range(queries.shape[0]):
+        row_v, row_i = out_v[r], out_i[r]
+        _search(
+            queries[r], k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, row_v, row_i
+        )
 
 
 @_compiled
@@ -322,17 +379,3 @@ def _gap(v, cell, cells, low, size):  # pragma: no cover - compiled
     start = low + cell * size if cell > 0 else -math.inf
     stop = low + (cell + 1) * size if cell < cells - 1 else math.inf
     return max(0.0, start - v, v - stop)
-
-
-@_compiled
-def _search_cell(q, cell, points, ids, starts, best_v, best_i, count, capacity):  # pragma: no cover
-    """Offer every point of ``cell`` to the best list; return the new count."""
-    dim = q.shape[0]
-    for p in range(starts[cell], starts[cell + 1]):
-        d2 = 0.0
-        for j in range(dim):
-            diff = points[p, j] - q[j]
-            d2 += diff * diff
-        t = math.sqrt(d2)
-        count = _insert(best_v, best_i, count, capacity, t * t, ids[p])
-    return count
