@@ -108,21 +108,26 @@ def test_clip_unit_equals_np_clip_bit_for_bit():
         assert clipped.tobytes() == np.clip(goal, 0.0, 1.0).tobytes() and clipped is not goal
 
 
-def test_interesting_pick_follows_cumulative_interest():
+def test_interesting_pick_follows_the_reference_draw():
+    """The map's draw in modes 1 and 3 is the reference's (saht.interest_reference): the first
+    top_regions pairs by (interest descending, region slot, strategy), cumulative sums in that
+    order, the first whose sum exceeds u·total."""
+    from saht import interest_reference
+
     spaces = {"a": Box("a", [0, 0], [1, 1])}
-    imap = InterestMap(spaces, ["s"], config=InterestConfig(top_regions=3))
+    imap = InterestMap(spaces, ["s", "t"], config=InterestConfig(top_regions=3))
     rng = np.random.default_rng(0)
     for _ in range(400):  # grow a few leaves with different progress
         sel = imap.select(rng)
-        imap.update(sel, float(sel.goal_normalized[0] > 0.5) * rng.random(), 1)
+        imap.update(sel, round(float(sel.goal_normalized[0] > 0.5) * rng.random(), 1), 1)
     flat = imap._interest[: len(imap._leaves)].ravel()
+    assert len(imap._leaves) > 3 and len(set(flat.tolist())) < flat.size  # several leaves, ties
+    top, cumulative = interest_reference.draw_order(flat, 3)
     for seed in range(50):
         mine, reference = np.random.default_rng(seed), np.random.default_rng(seed)
         picked = imap._pick_interesting(mine)
-        top = np.argpartition(flat, flat.size - 3)[flat.size - 3 :]
-        weights = flat[top]
-        pick = np.searchsorted(np.cumsum(weights), reference.random() * weights.sum(), side="right")
-        assert picked == divmod(int(top[min(int(pick), 2)]), imap._interest.shape[1])
+        choice = int(top[interest_reference.pick(cumulative, reference.random())])
+        assert picked == divmod(choice, imap._interest.shape[1])
 
 
 def test_a_region_knows_its_lowest_competence_as_argmin_does():

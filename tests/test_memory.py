@@ -162,7 +162,7 @@ def test_chunked_rows_keep_rows_across_blocks_and_round_trip():
 def test_compiled_kernels_work_where_no_cache_directory_is_writable(monkeypatch):
     import numba
 
-    from saht import memory_grid
+    from saht import _numeric
 
     njit = numba.njit
 
@@ -176,7 +176,7 @@ def test_compiled_kernels_work_where_no_cache_directory_is_writable(monkeypatch)
     def twice(x):
         return 2 * x
 
-    assert memory_grid._compiled(twice)(21) == 42
+    assert _numeric.compiled(twice)(21) == 42
 
 
 def test_the_compiled_functions_load_up_front():

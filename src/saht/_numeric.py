@@ -3,7 +3,8 @@
 ``clip`` is the ufunc that ``np.clip`` ends in for float arrays with both bounds given, and
 ``einsum`` the C function that ``np.einsum`` ends in without ``optimize``: the same arithmetic
 (down to which signed zero a zero bound returns, and the summation order), without the layers of
-Python wrappers that cost more than the work on a 50-point path.
+Python wrappers that cost more than the work on a 50-point path. ``compiled`` is how the
+foundations compile their kernels with numba.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import math
 
 import numpy as np
 
-__all__ = ["clip", "einsum", "norm", "row_norms"]
+__all__ = ["clip", "compiled", "einsum", "norm", "row_norms"]
 
 try:
     from numpy._core.umath import clip
@@ -34,3 +35,15 @@ def row_norms(v: np.ndarray, axis: int = -1) -> np.ndarray:
     """``np.linalg.norm(v, axis=axis)``, with its arithmetic (√ of the sum of squares along
     ``axis``) and less overhead."""
     return np.sqrt(np.add.reduce(v * v, axis=axis))
+
+
+def compiled(function):
+    """``numba.njit`` with its on-disk cache (compiled once per installation, loaded once per
+    process), or without it where numba finds no writable cache directory (then compiled once
+    per process). Never ``fastmath``: the arithmetic is IEEE's, in the order written."""
+    import numba
+
+    try:
+        return numba.njit(cache=True)(function)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return numba.njit(function)

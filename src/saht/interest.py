@@ -11,18 +11,18 @@ two sides. Each episode a (subspace, region, strategy) and a goal are chosen in 
 from __future__ import annotations
 
 import bisect
-import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from saht._numeric import compiled
 from saht.errors import ConfigError
 from saht.memory import GrowingArray
 from saht.spaces import Box
 
-__all__ = ["InterestConfig", "Region", "InterestMap", "Selection", "interest_maps", "progress"]
+__all__ = ["InterestConfig", "Region", "InterestMap", "Selection", "draw_order", "interest_maps", "progress"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,50 @@ def _clip_unit(goal: np.ndarray) -> np.ndarray:
         if min(values) >= 0.0 and max(values) <= 1.0:
             return goal.copy()
     return np.clip(goal, 0.0, 1.0)
+
+
+def draw_order(interest: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``min(k, interest.size)`` candidates of a draw in modes 1 and 3 (flat (region,
+    strategy) indices, by interest descending, then region slot and strategy; NaN last) and the
+    cumulative sums of their interests, one after another: the rule of docs/design.md, compiled
+    (:func:`saht.interest_reference.draw_order` is the plain version)."""
+    flat = np.ascontiguousarray(interest, dtype=float).ravel()
+    k = min(k, flat.size)
+    top, cumulative = np.zeros(k, dtype=np.int64), np.zeros(k)
+    count = _draw_order(flat, k, top, cumulative)
+    return top[:count].astype(np.intp), cumulative[:count]
+
+
+@compiled
+def _draw_order(flat, k, top, cumulative):  # pragma: no cover - compiled
+    """Fill ``top`` with the first ``k`` flat indices of the draw order and ``cumulative`` with
+    their running sums; return how many (``min(k, flat.size)``). One pass: each value goes in
+    only before a later one of the list (a larger value, or a number before a NaN), so equal
+    values keep their index order."""
+    count = 0
+    for i in range(flat.size):
+        v = flat[i]
+        if count == k:
+            last = flat[top[k - 1]]
+            if not (v > last or (v == v and last != last)):
+                continue
+            pos = k - 1
+        else:
+            pos = count
+            count += 1
+        while pos > 0:
+            before = flat[top[pos - 1]]
+            if v > before or (v == v and before != before):
+                top[pos] = top[pos - 1]
+                pos -= 1
+            else:
+                break
+        top[pos] = i
+    total = 0.0
+    for j in range(count):
+        total += flat[top[j]]
+        cumulative[j] = total
+    return count
 
 
 def progress(values: Sequence[float], window: int) -> float:
@@ -194,6 +238,8 @@ class InterestMap:
         self.roots: dict[str, Region] = {}
         self._leaves: list[tuple[int, Region]] = []
         self._interest = np.zeros((16, len(self.strategy_names)))
+        self._top = np.zeros(self.config.top_regions, dtype=np.int64)
+        self._cumulative = np.zeros(self.config.top_regions)
         for i, name in enumerate(self._subspace_names):
             dim = self.spaces[name].dim
             root = Region(np.zeros(dim), np.ones(dim), len(self.strategy_names))
@@ -437,18 +483,17 @@ class InterestMap:
         return self._selection(int(subspace_index), int(strategy), rng.random(dim), 2)
 
     def _pick_interesting(self, rng: np.random.Generator) -> tuple[int, int] | None:
-        """A (leaf, strategy) among the ``top_regions`` most interesting, drawn by interest."""
+        """A (leaf, strategy) among the ``top_regions`` most interesting, drawn by interest in
+        the draw order of docs/design.md (:func:`draw_order`); None when their total interest
+        is not positive."""
         flat = self._interest[: len(self._leaves)].ravel()
-        size = flat.size
-        k = min(self.config.top_regions, size)
-        top = flat.argpartition(size - k)[size - k :]  # the methods: np.argpartition's, np.sum's
-        weights = flat[top]
-        total = float(np.add.reduce(weights))
+        count = _draw_order(flat, self.config.top_regions, self._top, self._cumulative)
+        cumulative = self._cumulative[:count].tolist()
+        total = cumulative[-1]
         if not total > 0:
             return None
-        cumulative = list(itertools.accumulate(weights.tolist()))  # np.cumsum's sequential sums
         pick = bisect.bisect_right(cumulative, rng.random() * total)
-        choice = int(top[min(pick, k - 1)])
+        choice = int(self._top[min(pick, count - 1)])
         return divmod(choice, self._interest.shape[1])
 
     def _lowest_competence_goal(self, region: Region, rng: np.random.Generator) -> np.ndarray:

@@ -19,8 +19,9 @@ from __future__ import annotations
 import copy
 import math
 
-import numba
 import numpy as np
+
+from saht._numeric import compiled
 
 __all__ = ["GRID_AXES", "PointGrid", "load_compiled", "squared_distances"]
 
@@ -49,15 +50,6 @@ def load_compiled() -> None:
         grid.query(q, 3, points[:2, :dim], len(grid))
         grid.query_batch(np.vstack([q, q]), 3, points[:2, :dim], len(grid))
     squared_distances(points, points[0])
-
-
-def _compiled(function):
-    """``numba.njit`` with its on-disk cache (compiled once per installation), or without it
-    where numba finds no writable cache directory (then compiled once per process)."""
-    try:
-        return numba.njit(cache=True)(function)
-    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return numba.njit(function)
 
 
 class PointGrid:
@@ -169,7 +161,7 @@ def squared_distances(points: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
-@_compiled
+@compiled
 def _squared_distances(points, q, out):  # pragma: no cover - compiled
     """``out[p]`` = Σ_j (points[p, j] − q[j])², summed in the order of j."""
     for p in range(points.shape[0]):
@@ -180,7 +172,7 @@ def _squared_distances(points, q, out):  # pragma: no cover - compiled
         out[p] = d2
 
 
-@_compiled
+@compiled
 def _extent(points, axes):  # pragma: no cover - compiled
     """Per grid axis the minimum and maximum of the points, and their largest absolute
     coordinate on those axes."""
@@ -196,7 +188,7 @@ def _extent(points, axes):  # pragma: no cover - compiled
     return low, high, magnitude
 
 
-@_compiled
+@compiled
 def _cell_of(point, low, size, nx, ny):  # pragma: no cover - compiled
     """The flat index (x·ny + y) of the grid cell holding ``point`` (clamped to the grid)."""
     hx = min(max(math.floor((point[0] - low[0]) / size[0]), 0), nx - 1)
@@ -206,7 +198,7 @@ def _cell_of(point, low, size, nx, ny):  # pragma: no cover - compiled
     return hx * ny + hy
 
 
-@_compiled
+@compiled
 def _sort_by_cell(points, low, size, nx, ny):  # pragma: no cover - compiled
     """The points sorted by cell (a stable counting sort), their indices, and every cell's
     first row (``starts``, one more than the cells)."""
@@ -229,7 +221,7 @@ def _sort_by_cell(points, low, size, nx, ny):  # pragma: no cover - compiled
     return ordered, ids, starts
 
 
-@_compiled
+@compiled
 def _merge_by_cell(points, ids, starts, new_points, low, size, nx, ny):  # pragma: no cover - compiled
     """:func:`_sort_by_cell` of the points then ``new_points`` (ids ``len(points)`` on), from the
     first already sorted: each cell's old rows, then its new ones."""
@@ -260,7 +252,7 @@ def _merge_by_cell(points, ids, starts, new_points, low, size, nx, ny):  # pragm
     return merged, merged_ids, merged_starts
 
 
-@_compiled
+@compiled
 def _empty_rings(counts):  # pragma: no cover - compiled
     """Per cell, the Chebyshev distance (in cells) to the nearest cell holding points: the exact
     two-pass chessboard distance transform (0 everywhere when no cell holds any)."""
@@ -284,7 +276,7 @@ def _empty_rings(counts):  # pragma: no cover - compiled
     return rings
 
 
-@_compiled
+@compiled
 def _insert(best_v, best_i, count, capacity, v, i):  # pragma: no cover - compiled
     """Insert (v, i) into the ascending (v, index) list of the ``capacity`` best; new count."""
     if count == capacity:
@@ -304,7 +296,7 @@ def _insert(best_v, best_i, count, capacity, v, i):  # pragma: no cover - compil
     return count
 
 
-@_compiled
+@compiled
 def _search(
     q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, best_v, best_i
 ):  # pragma: no cover - compiled
@@ -352,7 +344,7 @@ def _search(
     return count
 
 
-@_compiled
+@compiled
 def _grid_query(
     q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i
 ):  # pragma: no cover - compiled
@@ -360,7 +352,7 @@ def _grid_query(
     return _search(q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i)
 
 
-@_compiled
+@compiled
 def _grid_query_batch(
     queries, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i
 ):  # pragma: no cover - compiled
@@ -372,7 +364,7 @@ def _grid_query_batch(
         )
 
 
-@_compiled
+@compiled
 def _gap(v, cell, cells, low, size):  # pragma: no cover - compiled
     """How far coordinate ``v`` lies from cell ``cell`` of an axis (0 inside). The first and the
     last cell reach to infinity: points outside the grid's box are kept in them."""
