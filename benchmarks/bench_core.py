@@ -8,8 +8,8 @@ With ``--baseline REV`` every learner is measured in a subprocess of that commit
 and of this checkout's, interleaved (see ``benchmarks/baseline.py``), and the table gives both
 rates and their ratio, and per checkout the rate at the largest size over the rate at the first.
 
-    python benchmarks/bench_core.py [--sizes 1000,10000,100000,1000000] [--block 2000]
-                                    [--blocks 2000,2000,4000,16000]
+    python benchmarks/bench_core.py [--sizes 1000,100000,1000000] [--block 2000]
+                                    [--blocks 2000,4000,16000 (the 10^6 protocol)]
                                     [--learners random-goal,sagg-riac] [--baseline REV]
 """
 
@@ -118,7 +118,7 @@ def main() -> None:
     from baseline import add_baseline_arguments
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", default="1000,10000,40000,100000,1000000")
+    parser.add_argument("--sizes", default="1000,100000,1000000")
     parser.add_argument("--block", type=int, default=2000, help="episodes timed at each size")
     parser.add_argument("--blocks", help="episodes timed at each size, one per size (overrides --block)")
     parser.add_argument("--learners", default="random-goal,sagg-riac")
