@@ -287,6 +287,7 @@ def run_config_from_args(args: argparse.Namespace):
     from saht.experiment import RunConfig
 
     values: dict[str, Any] = dict(DEFAULT_RUN)
+    loaded: dict[str, Any] = {}
     if args.config is not None:
         loaded = _config_file(args.config)
         if "env" in loaded and "env_config" not in loaded:
@@ -311,7 +312,23 @@ def run_config_from_args(args: argparse.Namespace):
     values["imports"] = [*values.get("imports", []), *args.imports]
     values["env_params"] = {**values.get("env_params", {}), **dict(args.env_param)}
     values["learner_params"] = {**values.get("learner_params", {}), **dict(args.learner_param)}
+    if args.env is None and "env" not in loaded:
+        _refuse_unnamed_environment(values["imports"])
     return RunConfig.from_dict(values)
+
+
+def _refuse_unnamed_environment(imports: list[str]) -> None:
+    """``saht run --import my_env.py`` without ``--env``: refuse, listing what the imports
+    registered, rather than run the default environment."""
+    from saht.plugins import import_user_modules, imported_environments
+
+    import_user_modules(imports)
+    found = imported_environments(imports)
+    if found:
+        raise ConfigError(
+            f"--import registered the environments {', '.join(found)}; name one with --env "
+            f"(without --env, saht runs {DEFAULT_RUN['env']})"
+        )
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

@@ -38,7 +38,7 @@ from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.files import write_atomic, write_compact_json, write_json
 from saht.learners.base import Callback, Learner
 from saht.learners.registry import make_learner
-from saht.run_config import RunConfig, full_config, run_identity, run_name
+from saht.run_config import RunConfig, full_config, replacements, run_identity, run_name
 from saht.run_outputs import (
     CheckpointCallback,
     LiveOutputs,
@@ -100,8 +100,10 @@ def run_experiment(
         config: the run.
         progress: show a progress bar.
         extra_callbacks: more callbacks of the episode loop.
-        overwrite: replace a run that the directory already holds (removed whole first);
-            without it, such a directory is refused and left unchanged.
+        overwrite: replace a run that the directory already holds (what it wrote is removed
+            first, see :func:`saht.rundir.remove_run`); without it, such a directory is refused
+            and left unchanged, and a directory holding files named as a run's but no saht run
+            is refused either way.
 
     Raises:
         ConfigError: the configuration is invalid (checked before anything is written).
@@ -119,6 +121,7 @@ def run_experiment(
             rundir.remove_run(out)
         else:
             rundir.refuse_unless_overwrite(out, False, locked_here=True)  # written meanwhile?
+        rundir.record_outputs(out, rundir.LIVE_OUTPUTS)
         write_json(out / "config.json", run.written)
         return _learn(run, None, progress, extra_callbacks)
 
@@ -151,6 +154,7 @@ def resume_experiment(
         if (restored.path if restored else None) != newest:
             raise RunDirectoryError(f"{run_dir} changed while it was being resumed; run saht resume again")
         _check_test_goals(run)
+        rundir.record_outputs(run_dir, rundir.LIVE_OUTPUTS)
         return _learn(run, restored, progress, extra_callbacks)
 
 
@@ -251,7 +255,8 @@ def _restore(run: _Run, path: Path | None) -> _Restored | None:
             f"checkpoint {path}: its learner's episode counts do not match episode {episode}"
         )
     names = list(call_environment(run.env, "test_goals()", run.env.test_goals))
-    results = _restored_results(path, state["evaluation"], episode, run.config.eval_every, names)
+    final = episode == run.config.episodes
+    results = _restored_results(path, state["evaluation"], episode, run.config.eval_every, names, final)
     clock = _pair(path, state["clock"], float, "clock")
     interest = _snapshots(path, state.get("interest", []), episode)
     return _Restored(results, clock, _clipped(path, state["clipped"]), path, interest)
@@ -272,10 +277,16 @@ def _snapshots(path: Path, data: Any, episode: int) -> list[dict[str, Any]]:
 
 
 def _restored_results(
-    path: Path, data: Any, episode: int, every: int, names: list[str]
+    path: Path, data: Any, episode: int, every: int, names: list[str], final: bool = False
 ) -> list[EvaluationResult]:
-    """The evaluations a checkpoint holds: one per test set at episode 0 and every ``every``."""
-    expected = [(e, name) for e in range(0, episode + 1, every) for name in names]
+    """The evaluations a checkpoint holds: one per test set at episode 0 and every ``every``,
+    and, in the state at the end of the run (``final``), at its last episode when that is not a
+    multiple of ``every`` (the run's final evaluation)."""
+    episodes = list(range(0, episode + 1, every))
+    extra = isinstance(data, list) and len(data) > len(episodes) * len(names)
+    if final and episodes[-1] != episode and extra:
+        episodes.append(episode)
+    expected = [(e, name) for e in episodes for name in names]
     if not isinstance(data, list) or len(data) != len(expected):
         raise CheckpointError(f"checkpoint {path} does not hold the evaluations up to episode {episode}")
     fields = {f.name for f in dataclasses.fields(EvaluationResult)}
@@ -417,6 +428,7 @@ def _finish(
         "clipped_outcomes": run.bounds[0].clipped,
         "clipped_evaluation_outcomes": run.bounds[1].clipped,
         "config_sha256": rundir.run_fingerprint(run.written),
+        **({"replaced": replaced} if (replaced := replacements(run.written)) else {}),
     }
     summary = summarise(config, learner, evaluation.results, wall, cpu, extra)
     write_run_figures(stage, learner, evaluation.results, config.env, lengths)

@@ -3,8 +3,10 @@
 ``saht run/resume/sweep --import NAME`` imports ``NAME`` before anything else. ``NAME`` is a
 module name (found on ``sys.path``, or in the current directory) or the path of a Python file
 (``my_env.py``, no ``PYTHONPATH`` needed). A file is recorded by its absolute path, so a run's
-``config.json`` names what ``saht resume`` must import again, from any directory. See
-``docs/environments/your-own.md``.
+``config.json`` names what ``saht resume`` must import again, from any directory. What an
+import registers is recorded as registered by it (:attr:`saht.envs.registry.EnvSpec.origin`):
+a name that saht or another import already holds is refused unless registered with
+``replace=True``. See ``docs/environments/your-own.md``.
 """
 
 from __future__ import annotations
@@ -16,9 +18,10 @@ import sys
 import zlib
 from pathlib import Path
 
+from saht.envs.registry import registered, registering_from
 from saht.errors import ConfigError
 
-__all__ = ["import_user_modules", "resolve_import"]
+__all__ = ["import_user_modules", "imported_environments", "resolve_import"]
 
 
 def _is_file(name: str) -> bool:
@@ -51,15 +54,23 @@ def import_user_modules(names: list[str]) -> None:
     for name in names:
         resolved = resolve_import(name)
         try:
-            if _is_file(resolved):
-                _import_file(Path(resolved))
-            else:
-                _import_module(resolved)
+            with registering_from(resolved):
+                if _is_file(resolved):
+                    _import_file(Path(resolved))
+                else:
+                    _import_module(resolved)
         except ConfigError:
             raise
         except Exception as err:
             detail = str(err).splitlines()[0] if str(err) else ""
             raise ConfigError(f"cannot import {name!r}: {type(err).__name__}: {detail}") from err
+
+
+def imported_environments(names: list[str]) -> list[str]:
+    """The environments that the imports ``names`` registered (imported by
+    :func:`import_user_modules`), by name."""
+    origins = {resolve_import(name) for name in names}
+    return sorted(name for name, spec in registered().items() if spec.origin in origins)
 
 
 def _import_module(name: str) -> None:

@@ -24,6 +24,7 @@ __all__ = [
     "full_config",
     "non_default_params",
     "params_hash",
+    "replacements",
     "run_fingerprint",
     "run_identity",
     "run_name",
@@ -191,11 +192,36 @@ def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
         "saht_version": __version__,
         "run": config.to_dict(),
         "resolved": {
-            "env": {"name": config.env, "params": call_environment(env, "get_config()", env.get_config)},
-            "learner": {"name": config.learner, "params": dataclasses.asdict(learner.params)},
+            "env": {
+                "name": config.env,
+                "params": call_environment(env, "get_config()", env.get_config),
+                **_registration(env_spec(config.env)),
+            },
+            "learner": {
+                "name": config.learner,
+                "params": dataclasses.asdict(learner.params),
+                **_registration(learner_spec(config.learner)),
+            },
         },
         "python_seed_note": "all randomness derives from numpy SeedSequence(run.seed)",
     }
+
+
+def _registration(spec: Any) -> dict[str, Any]:
+    """What ``config.json`` records of a name an import registered in place of another's:
+    ``registered_by`` (the import) and ``replaces`` (whose it was); nothing otherwise."""
+    return {"registered_by": spec.origin, "replaces": spec.replaced} if spec.replaced else {}
+
+
+def replacements(config: dict[str, Any]) -> dict[str, str]:
+    """Of a run's ``config.json``, the environment and learner names that an import registered
+    in place of saht's or another import's: ``{"env" | "learner": "NAME replaced by ORIGIN"}``."""
+    resolved = config.get("resolved") if isinstance(config, dict) else None
+    found = {}
+    for kind, section in (resolved if isinstance(resolved, dict) else {}).items():
+        if isinstance(section, dict) and section.get("replaces") is not None:
+            found[kind] = f"{section.get('name')} replaced by {section.get('registered_by')}"
+    return found
 
 
 def run_identity(config: dict[str, Any]) -> dict[str, Any]:

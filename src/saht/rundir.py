@@ -20,6 +20,7 @@ A run directory belongs to one run (one environment × learner × seed and its c
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import errno
 import fcntl
@@ -37,20 +38,23 @@ from typing import Any
 
 
 from saht.errors import RunDirectoryError
-from saht.files import canonical_json, json_default, safe_name
+from saht.files import canonical_json, json_default, safe_name, write_atomic
 from saht.learners.base import EPISODE_COLUMNS
-from saht.run_config import RunConfig, run_fingerprint, run_name
+from saht.run_config import RunConfig, replacements, run_fingerprint, run_name
 
 __all__ = [
     "CHOSEN_LENGTH_COLUMNS",
     "EPISODE_COLUMNS",
     "EVALUATION_COLUMNS",
+    "LIVE_OUTPUTS",
+    "MANIFEST_NAME",
     "RUN_ENTRIES",
     "FinishedRun",
     "canonical_json",
     "check_output_path",
     "comparable_runs",
     "holds_run",
+    "holds_saht_run",
     "locked",
     "publish",
     "describe",
@@ -58,6 +62,8 @@ __all__ = [
     "read_evaluation_rows",
     "read_finished_run",
     "read_json",
+    "read_manifest",
+    "record_outputs",
     "read_text",
     "refuse_if_locked",
     "refuse_unless_overwrite",
@@ -88,6 +94,17 @@ RUN_ENTRIES = (
 )
 LOCK_NAME = ".lock"
 STAGING_NAME = ".staging"
+#: The run's list of what it wrote (:func:`record_outputs`); ``--overwrite`` removes only that.
+MANIFEST_NAME = ".saht-manifest.json"
+#: What a run writes as it goes (its final outputs are recorded when they are published).
+LIVE_OUTPUTS = (
+    "config.json",
+    "test_goals.npz",
+    "evaluation.csv",
+    "episodes.csv",
+    "error.json",
+    "checkpoints/ckpt-*",
+)
 #: The largest JSON or CSV file saht reads as an input (a larger one is refused, not read).
 MAX_INPUT_BYTES = 256 * 2**20
 
@@ -203,9 +220,51 @@ def refuse_if_locked(path: Path) -> None:
         os.close(fd)
 
 
+def read_manifest(path: Path) -> list[str] | None:
+    """What the run in ``path`` wrote (:data:`MANIFEST_NAME`): paths relative to the directory,
+    ``*`` standing for any name (``checkpoints/ckpt-*``); None when there is no manifest (no run,
+    or a run written before manifests were kept).
+
+    Raises:
+        RunDirectoryError: the manifest is not a list of relative paths inside the directory.
+    """
+    file = Path(path) / MANIFEST_NAME
+    if not os.path.lexists(file):
+        return None
+    entries = read_json(file, "run manifest")
+    if not isinstance(entries, list) or not all(_inside_entry(e) for e in entries):
+        raise RunDirectoryError(f"{file} is not a saht run manifest (a list of paths inside the run)")
+    return entries
+
+
+def _inside_entry(entry: Any) -> bool:
+    parts = Path(entry).parts if isinstance(entry, str) and entry else ()
+    return bool(parts) and not Path(entry).is_absolute() and ".." not in parts and "\x00" not in entry
+
+
+def record_outputs(path: Path, entries: list[str] | tuple[str, ...]) -> None:
+    """Add ``entries`` (paths relative to the run directory ``path``) to what its manifest says
+    the run wrote, before they are written: ``--overwrite`` removes only those."""
+    known = read_manifest(path) or []
+    write_atomic(Path(path) / MANIFEST_NAME, lambda fh: json.dump(sorted({*known, *entries}), fh, indent=0))
+
+
+def holds_saht_run(path: Path) -> bool:
+    """Whether ``path`` holds a run saht wrote: a manifest, or (a run from before manifests) a
+    ``config.json`` with a ``run`` section."""
+    path = Path(path)
+    if os.path.lexists(path / MANIFEST_NAME):
+        return True
+    try:
+        return isinstance(read_json(path / "config.json", "run configuration").get("run"), dict)
+    except (RunDirectoryError, AttributeError):
+        return False
+
+
 def refuse_unless_overwrite(path: Path, overwrite: bool, locked_here: bool = False) -> None:
     """Refuse (without touching it) a directory that holds a run, unless ``overwrite``, or that
-    another process is writing.
+    another process is writing, or that holds files named as a run's but no run saht wrote
+    (``--overwrite`` removes only what a saht run wrote).
 
     Args:
         path: the directory.
@@ -219,6 +278,11 @@ def refuse_unless_overwrite(path: Path, overwrite: bool, locked_here: bool = Fal
     check_output_path(path)
     if not locked_here:
         refuse_if_locked(path)
+    if holds_run(path) and not holds_saht_run(path):
+        raise RunDirectoryError(
+            f"{path} holds {', '.join(run_entries(path))} but no run saht wrote (no {MANIFEST_NAME}, "
+            "no run configuration); saht will not write or remove anything there: choose another --out"
+        )
     if holds_run(path) and not overwrite:
         raise RunDirectoryError(
             f"{path} already holds a run ({describe(path)}); use --overwrite to replace it, "
@@ -227,18 +291,41 @@ def refuse_unless_overwrite(path: Path, overwrite: bool, locked_here: bool = Fal
 
 
 def remove_run(path: Path) -> None:
-    """Remove the run in ``path`` whole (every entry of :data:`RUN_ENTRIES` and staged outputs);
-    other files are left alone."""
+    """Remove the run in ``path``: what its manifest says it wrote (and their temporary files),
+    the directories that leaves empty, its staged outputs and the manifest; other files are left
+    alone. A run from before manifests has every entry of :data:`RUN_ENTRIES` removed whole."""
     path = Path(path)
-    for name in (*RUN_ENTRIES, STAGING_NAME):
+    entries = read_manifest(path)
+    try:
+        if entries is None:
+            _remove_entries(path, RUN_ENTRIES)
+        else:
+            _remove_written(path, entries)
+        _remove_entries(path, (STAGING_NAME, MANIFEST_NAME))
+    except OSError as err:
+        raise system_error(err, "remove the old run's") from None
+
+
+def _remove_entries(path: Path, names: tuple[str, ...]) -> None:
+    for name in names:
         entry = path / name
-        try:
-            if entry.is_dir() and not entry.is_symlink():
-                shutil.rmtree(entry)
-            elif os.path.lexists(entry):
-                entry.unlink()
-        except OSError as err:
-            raise system_error(err, "remove the old run's") from None
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        elif os.path.lexists(entry):
+            entry.unlink()
+
+
+def _remove_written(path: Path, entries: list[str]) -> None:
+    """Remove the files matching the manifest's ``entries``, then their directories if empty."""
+    parents = set()
+    for entry in entries:
+        for found in [*path.glob(entry), *path.glob(entry + ".tmp")]:
+            if found.is_file() or found.is_symlink():
+                found.unlink()
+                parents.update(p for p in found.relative_to(path).parents if p != Path("."))
+    for parent in sorted(parents, key=lambda p: len(p.parts), reverse=True):
+        with contextlib.suppress(OSError):  # not empty: it holds files the run did not write
+            (path / parent).rmdir()
 
 
 @contextmanager
@@ -284,13 +371,24 @@ def publish(path: Path, stage: Path) -> None:
     """Move every staged output into the run directory, replacing the old ones, ``summary.json``
     last; then remove the staging directory."""
     path = Path(path)
+    record_outputs(path, [str(p.relative_to(stage)) for p in stage.rglob("*") if not p.is_dir()])
     for name in sorted((p.name for p in stage.iterdir()), key=lambda n: (n == "summary.json", n)):
-        target = path / name
-        if (stage / name).is_dir():
-            shutil.rmtree(target, ignore_errors=True)
-        os.replace(stage / name, target)
+        _move(stage / name, path / name)
     stage.rmdir()
     _fsync_directory(path)
+
+
+def _move(source: Path, target: Path) -> None:
+    """Move a staged output into place; a staged directory is merged file by file into one
+    already there, so files the run did not write (a user's figure) stay."""
+    if not source.is_dir() or not target.is_dir() or target.is_symlink():
+        if source.is_dir() and os.path.lexists(target):
+            target.unlink()
+        os.replace(source, target)
+        return
+    for child in source.iterdir():
+        _move(child, target / child.name)
+    source.rmdir()
 
 
 def _fsync_directory(path: Path) -> None:
@@ -354,7 +452,10 @@ class FinishedRun:
     def setup(self) -> tuple[str, str, str, str]:
         """What runs that may be averaged together share (all but the seed): ``(env, its
         resolved configuration, learner, its resolved parameters)``, the configurations as
-        canonical JSON (those of ``config.json``'s ``resolved`` section, else of its ``run``)."""
+        canonical JSON (those of ``config.json``'s ``resolved`` section, else of its ``run``); a
+        name an import registered in place of another's is ``NAME replaced by ORIGIN``
+        (:func:`saht.run_config.replacements`), so such runs are never averaged with genuine
+        ones and reports name them so."""
         run, resolved = self.config["run"], self.config.get("resolved")
         resolved = resolved if isinstance(resolved, dict) else {}
 
@@ -365,7 +466,9 @@ class FinishedRun:
                 value = {"preset": run.get("env_config"), "params": run.get(fallback)}
             return canonical_json(json.loads(json.dumps(value, default=json_default)))
 
-        return (self.env, params("env", "env_params"), self.learner, params("learner", "learner_params"))
+        replaced = replacements(self.config)
+        env, learner = replaced.get("env", self.env), replaced.get("learner", self.learner)
+        return (env, params("env", "env_params"), learner, params("learner", "learner_params"))
 
 
 def _is_int(value: Any) -> bool:

@@ -20,6 +20,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from saht.errors import EnvironmentFailure
 from saht.spaces import Box
 
 __all__ = [
@@ -103,12 +104,25 @@ class Environment(ABC):
         raise NotImplementedError(f"{type(self).__name__} does not expose its state")
 
     def get_config(self) -> dict[str, Any]:
-        """The constructor's hyper-parameters, JSON-ready."""
+        """The constructor's hyper-parameters, JSON-ready: each argument of ``__init__`` read
+        from the attribute of the same name, so that ``type(env)(**env.get_config())`` rebuilds
+        this world (CHIME's replay copy, ``saht render``, the run's evaluation environment).
+
+        Raises:
+            EnvironmentFailure: a constructor argument is stored under no attribute of its name
+                (override ``get_config`` or store it as ``self.NAME``): a copy would silently
+                get its default.
+        """
         params = inspect.signature(type(self).__init__).parameters
         config: dict[str, Any] = {}
-        for name in params:
-            if name == "self" or not hasattr(self, name):
+        for name, param in params.items():
+            if name == "self" or param.kind in (param.VAR_POSITIONAL, param.VAR_KEYWORD):
                 continue
+            if not hasattr(self, name):
+                raise EnvironmentFailure(
+                    f"{type(self).__name__}.get_config() cannot find constructor parameter {name!r}: "
+                    f"store it as self.{name} or override get_config() (the contract: {CONTRACT_DOC})"
+                )
             value = getattr(self, name)
             config[name] = value.tolist() if isinstance(value, np.ndarray) else value
         return config

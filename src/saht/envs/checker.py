@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+from typing import Any
+
 import numpy as np
 
 from saht.envs.base import Environment, Outcomes
 from saht.errors import EnvironmentFailure
+from saht.files import json_default
 from saht.spaces import Box
 
 __all__ = [
@@ -268,6 +272,57 @@ def _compare(first: list[Outcomes], second: list[Outcomes], seed: int) -> None:
             )
 
 
+def _plain_config(env: Environment) -> dict[str, Any]:
+    """``env.get_config()`` as the JSON values ``config.json`` records of it."""
+    config = _call(env, "get_config()", env.get_config)
+    if not isinstance(config, dict):
+        raise EnvironmentFailure(
+            f"get_config() must return a dict of parameters, got {type(config).__name__}"
+        )
+    try:
+        return json.loads(json.dumps(config, default=json_default))
+    except (TypeError, ValueError) as err:
+        raise EnvironmentFailure(f"get_config() must return JSON values: {err}") from None
+
+
+def _check_config_round_trip(env: Environment, seed: int, primitives: np.ndarray) -> None:
+    """``type(env)(**env.get_config())`` is the same world: it has the same configuration and,
+    after the same reset, gives the same outcomes for the same primitives (every copy saht
+    builds of a world, CHIME's replay copy and ``saht render``'s, is built so)."""
+    config = _plain_config(env)
+    try:
+        copy = type(env)(**config)
+    except Exception as err:
+        detail = str(err).splitlines()[0] if str(err) else ""
+        raise EnvironmentFailure(
+            f"{type(env).__name__}(**get_config()) raised {type(err).__name__}: {detail}"
+        ) from err
+    bound_outcomes(copy, getattr(outcome_bounds(env), "mode", "fail"))
+    again = _plain_config(copy)
+    for name in sorted(set(config) | set(again)):
+        if config.get(name) != again.get(name):
+            raise EnvironmentFailure(
+                f"parameter {name!r} does not survive get_config(): {type(env).__name__}(**get_config()) "
+                f"has {name}={again.get(name)!r}, the original {config.get(name)!r}"
+            )
+    if _same_outcomes(env, copy, seed, primitives):
+        return
+    raise EnvironmentFailure(
+        f"{type(env).__name__}(**get_config()) gives other outcomes than the original after "
+        f"reset(seed={seed}): get_config() lacks a parameter of the world "
+        f"(it gives {', '.join(config) or 'none'})"
+    )
+
+
+def _same_outcomes(env: Environment, copy: Environment, seed: int, primitives: np.ndarray) -> bool:
+    """Whether the original and its copy give the same outcomes, as far as both rollouts went
+    (a call that raises only now and then stops a rollout; it is not a difference)."""
+    first, _ = _rollout(env, seed, primitives)
+    second, _ = _rollout(copy, seed, primitives)
+    pairs = zip(first, second, strict=False)
+    return all(a.keys() == b.keys() and all(np.array_equal(a[n], b[n]) for n in a) for a, b in pairs)
+
+
 def _check_observe(env: Environment) -> None:
     """``observe()`` (CHIME's observables), if the environment has it, covers every outcome subspace."""
     if type(env).observe is Environment.observe:
@@ -368,7 +423,9 @@ def check_environment(
 
     Checks the spaces, the test set (shapes, finiteness, stability, inside their boxes), that
     ``execute`` returns valid outcomes inside their boxes for random primitives run in sequence,
-    that the same seed gives the same outcomes, and the optional parts when present: that
+    that the same seed gives the same outcomes, that the configuration round-trips
+    (``type(env)(**env.get_config())`` has the same configuration and gives the same outcomes
+    for the same primitives after the same reset), and the optional parts when present: that
     ``observe()`` covers every outcome subspace, and that ``n_demonstrations`` of each teacher's
     demonstrations are well formed and, for policy teachers, reach (within
     ``demonstration_tolerance``, normalised) what they claim. Every exception the environment
@@ -398,6 +455,8 @@ def _check_all(env: Environment, n_primitives: int, seed: int, n_demos: int, tol
     _check_spaces(env)
     _check_test_goals(env)
     rng = np.random.default_rng(seed)
-    _check_rollouts(env, seed, env.policy_space.sample(rng, n_primitives))
+    primitives = env.policy_space.sample(rng, n_primitives)
+    _check_rollouts(env, seed, primitives)
+    _check_config_round_trip(env, seed, primitives)
     _check_observe(env)
     _check_teachers(env, n_demos, seed, tolerance)

@@ -8,25 +8,51 @@ from __future__ import annotations
 import difflib
 import inspect
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
 from saht.envs.base import Environment
 from saht.errors import ConfigError
 
-__all__ = ["EnvSpec", "register", "make", "registered", "env_spec", "register_family", "registered_families"]
+__all__ = [
+    "BUILT_IN",
+    "EnvSpec",
+    "claim_name",
+    "env_spec",
+    "make",
+    "register",
+    "register_family",
+    "registered",
+    "registered_families",
+    "registering_from",
+    "registration_origin",
+]
+
+
+#: The origin of what saht itself registers (see :func:`registration_origin`).
+BUILT_IN = "saht"
 
 
 @dataclass(frozen=True)
 class EnvSpec:
-    """A registered environment: its factory, named configurations and one-line description."""
+    """A registered environment: its factory, named configurations and one-line description.
+
+    Attributes:
+        origin: who registered it: ``"saht"`` (built in), or the ``--import`` (file or module)
+            or Python module that did (:func:`registration_origin`).
+        replaced: the origin of the registration this one replaced (``register(...,
+            replace=True)``), or None; recorded in ``config.json`` and shown in reports.
+    """
 
     name: str
     factory: Callable[..., Environment]
     description: str
     presets: dict[str, dict[str, Any]] = field(default_factory=dict)
     default_preset: str | None = None
+    origin: str = BUILT_IN
+    replaced: str | None = None
 
     def parameter_names(self) -> list[str]:
         """Keyword arguments the factory accepts."""
@@ -42,9 +68,79 @@ def register(
     description: str,
     presets: dict[str, dict[str, Any]] | None = None,
     default_preset: str | None = None,
+    replace: bool = False,
 ) -> None:
-    """Register an environment factory under ``name`` with optional named configurations."""
-    _REGISTRY[name] = EnvSpec(name, factory, description, dict(presets or {}), default_preset)
+    """Register an environment factory under ``name`` with optional named configurations.
+
+    Args:
+        replace: replace an environment of that name registered by saht or by another import
+            (recorded in the run's ``config.json`` and shown in reports); without it such a name
+            is refused.
+
+    Raises:
+        ConfigError: ``name`` is taken (built in or by another import) and ``replace`` is False.
+    """
+    origin, replaced = claim_name("environment", name, _REGISTRY.get(name), factory, replace)
+    spec = EnvSpec(name, factory, description, dict(presets or {}), default_preset, origin, replaced)
+    _REGISTRY[name] = spec
+
+
+_IMPORTING: list[str] = []
+
+
+@contextmanager
+def registering_from(origin: str) -> Iterator[None]:
+    """Within the block, registrations are recorded as made by ``origin`` (an ``--import``)."""
+    _IMPORTING.append(origin)
+    try:
+        yield
+    finally:
+        _IMPORTING.pop()
+
+
+def registration_origin(factory: Any) -> str:
+    """Who is registering ``factory`` now: the ``--import`` being imported, else ``"saht"`` for
+    saht's own modules, else the factory's module."""
+    if _IMPORTING:
+        return _IMPORTING[-1]
+    module = str(getattr(factory, "__module__", "") or "")
+    return BUILT_IN if module == "saht" or module.startswith("saht.") or not module else module
+
+
+def _same_definition(old: Any, new: Any) -> bool:
+    """Whether two factories are one definition: the same object, or the same name in modules
+    of the same source text (a copy of the same file imported from another place)."""
+    if old is new:
+        return True
+    if getattr(old, "__qualname__", None) != getattr(new, "__qualname__", object()):
+        return False
+    try:
+        return inspect.getsource(inspect.getmodule(old)) == inspect.getsource(inspect.getmodule(new))
+    except (OSError, TypeError):
+        return False
+
+
+def claim_name(kind: str, name: str, old: Any, factory: Any, replace: bool) -> tuple[str, str | None]:
+    """The ``(origin, replaced)`` of a new registration of ``name`` (``old``: the spec now
+    registered under it, or None): a name taken by another definition is refused unless
+    ``replace``; registering the same definition again changes nothing.
+
+    Raises:
+        ConfigError: one line naming the name, who holds it and how to replace it.
+    """
+    origin = registration_origin(factory)
+    if old is None:
+        return origin, None
+    held = getattr(old, "factory", getattr(old, "build", None))
+    if _same_definition(held, factory):
+        return origin, old.replaced
+    if not replace:
+        holder = "saht (built in)" if old.origin == BUILT_IN else old.origin
+        raise ConfigError(
+            f"{kind} {name!r} is already registered by {holder}; choose another name, or register it "
+            "with replace=True to replace it"
+        )
+    return origin, old.origin
 
 
 def registered() -> dict[str, EnvSpec]:

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from saht.envs.base import CONTRACT_DOC, Environment, TeachingEnvironment, missing_members
+from saht.envs.registry import BUILT_IN, claim_name
 from saht.errors import ConfigError
 from saht.learners.base import Learner, LearnerParams
 
@@ -36,6 +37,8 @@ class LearnerSpec:
         defaults: parameter values that differ from :class:`LearnerParams`' defaults.
         parameters: names of the parameters this learner uses (others are rejected).
         requires: environment capabilities needed (e.g. ``"teachers"``, ``"observe"``).
+        origin: who registered it (see :attr:`saht.envs.registry.EnvSpec.origin`).
+        replaced: the origin of the registration it replaced, or None.
     """
 
     name: str
@@ -44,17 +47,30 @@ class LearnerSpec:
     defaults: dict[str, Any] = field(default_factory=dict)
     parameters: tuple[str, ...] = PARAM_NAMES
     requires: tuple[str, ...] = ()
+    origin: str = BUILT_IN
+    replaced: str | None = None
 
 
 _LEARNERS: dict[str, LearnerSpec] = {}
 
 
-def register_learner(spec: LearnerSpec) -> None:
-    """Register a learner configuration under ``spec.name``."""
+def register_learner(spec: LearnerSpec, replace: bool = False) -> None:
+    """Register a learner configuration under ``spec.name``.
+
+    Args:
+        replace: replace a learner of that name registered by saht or by another import
+            (recorded in the run's ``config.json`` and shown in reports); without it such a name
+            is refused.
+
+    Raises:
+        ConfigError: unknown default parameters, or ``spec.name`` is taken (built in or by
+            another import) and ``replace`` is False.
+    """
     unknown = set(spec.defaults) - set(PARAM_NAMES)
     if unknown:
         raise ConfigError(f"learner {spec.name!r}: unknown default parameters {sorted(unknown)}")
-    _LEARNERS[spec.name] = spec
+    origin, replaced = claim_name("learner", spec.name, _LEARNERS.get(spec.name), spec.build, replace)
+    _LEARNERS[spec.name] = dataclasses.replace(spec, origin=origin, replaced=replaced)
 
 
 def registered_learners() -> dict[str, LearnerSpec]:
