@@ -59,7 +59,7 @@ def test_render_writes_a_gif_with_a_frame_per_primitive(env, runs, tmp_path):
 
 def test_render_refuses_bad_input_in_one_line(runs, tmp_path):
     run = runs["simple-arm"]
-    with pytest.raises(ConfigError, match="fps must be a positive number"):
+    with pytest.raises(ConfigError, match="fps must be a number from"):
         render(run, "hand", [0.1, 0.2], tmp_path / "a.gif", fps=0)
     with pytest.raises(ConfigError, match="unknown outcome subspace 'lamp'"):
         render(run, "lamp", [0.1], tmp_path / "a.gif")

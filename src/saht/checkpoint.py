@@ -5,7 +5,8 @@ A checkpoint is two files in ``RUN_DIR/checkpoints/``: ``ckpt-EPISODE.npz`` (eve
 the SHA-256 of the ``.npz`` and, over all of that, the SHA-256 of the JSON content itself).
 Each is written to a temporary file, fsynced and renamed; the JSON is written last, so a
 checkpoint exists only once both files are complete, and older checkpoints are deleted only
-after that. No object is pickled: learner state is a tree of JSON values and numpy arrays.
+after that, with the arrays and temporary files a killed write left behind
+(:func:`remove_orphans`). No object is pickled: learner state is a tree of JSON values and numpy arrays.
 
 A checkpoint is bound to its run: ``run`` records the run's environment, learner, seed and the
 fingerprint of its whole configuration (:func:`saht.rundir.run_fingerprint`);
@@ -34,6 +35,7 @@ __all__ = [
     "save_checkpoint",
     "load_checkpoint",
     "latest_checkpoint",
+    "remove_orphans",
     "content_sha256",
     "flatten",
     "unflatten",
@@ -125,7 +127,24 @@ def save_checkpoint(
     for old in sorted(_checkpoints(directory))[:-keep]:
         old.unlink(missing_ok=True)
         old.with_suffix(".npz").unlink(missing_ok=True)
+    remove_orphans(directory)
     return path
+
+
+def remove_orphans(directory: Path) -> list[Path]:
+    """Remove what a checkpoint write killed half-way left in ``directory``: arrays
+    (``ckpt-E.npz``) without their JSON, and temporary files (``ckpt-E.*.tmp``). Called at every
+    save; returns the paths removed."""
+    directory = Path(directory)
+    removed = []
+    for path in directory.glob("ckpt-*") if directory.is_dir() else ():
+        orphan = path.suffix == ".npz" and _NAME.match(path.stem + ".json") is not None
+        orphan = orphan and not path.with_suffix(".json").exists()
+        temporary = path.suffix == ".tmp" and _NAME.match(path.name.split(".")[0] + ".json") is not None
+        if orphan or temporary:
+            path.unlink(missing_ok=True)
+            removed.append(path)
+    return removed
 
 
 def _fault_injection(episode: int) -> None:

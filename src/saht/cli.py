@@ -491,14 +491,13 @@ def _add_render_parser(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     import saht
-    from saht.render import render
+    from saht.render import check_render_options, render
 
     try:
         goal = [float(x) for x in args.goal.split(",")]
     except ValueError:
         raise ConfigError(f"--goal must be numbers separated by commas, got {args.goal!r}") from None
-    if args.dpi < 10:
-        raise ConfigError(f"--dpi must be at least 10, got {args.dpi}")
+    check_render_options(args.out, args.fps, args.seed, args.dpi)
     path = render(saht.load(args.run_dir), args.subspace, goal, args.out, args.fps, args.seed, args.dpi)
     print(path)
     return 0

@@ -27,7 +27,16 @@ import numpy as np
 
 from saht.errors import ConfigError
 
-__all__ = ["Frame", "record", "render", "RENDERED", "PLAN_COLOURS"]
+__all__ = [
+    "DPI_RANGE",
+    "FPS_RANGE",
+    "Frame",
+    "PLAN_COLOURS",
+    "RENDERED",
+    "check_render_options",
+    "record",
+    "render",
+]
 
 #: The registered environments :func:`render` draws.
 RENDERED = ("simple-arm", "yumi-table", "playground")
@@ -162,13 +171,13 @@ def render(
         The path written. The GIF has one frame for the reset state and one per primitive.
 
     Raises:
-        ConfigError: an environment :func:`render` does not draw, a bad goal or ``fps``.
+        ConfigError: an environment :func:`render` does not draw, a bad goal, or options
+            :func:`check_render_options` refuses.
     """
     from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.figure import Figure
 
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
-        raise ConfigError(f"fps must be a positive number, got {fps!r}")
+    check_render_options(out, fps, seed, dpi)
     env = type(run.env)(**run.env.get_config())  # a fresh instance: the run's learner is untouched
     kind = _kind(env)
     goal = run.learner._goal(subspace, goal)
@@ -195,6 +204,32 @@ def render(
     animation = FuncAnimation(fig, update, frames=len(frames), blit=False)
     animation.save(str(out), writer=PillowWriter(fps=fps), dpi=dpi)
     return out
+
+
+#: What a GIF can hold: frames of 1/100 s to 655.35 s (its delays are 16-bit centiseconds).
+FPS_RANGE = (0.01, 100.0)
+#: The resolutions :func:`render` draws at (8 × 4 inches at 600 dpi is 4800 × 2400 pixels).
+DPI_RANGE = (10, 600)
+
+
+def check_render_options(out: str | Path, fps: float, seed: int, dpi: int) -> None:
+    """Refuse, before anything is loaded or drawn, options :func:`render` cannot honour: an
+    ``out`` that is not a ``.gif`` file name (or names a directory), ``fps`` outside
+    :data:`FPS_RANGE`, a negative ``seed``, ``dpi`` outside :data:`DPI_RANGE`.
+
+    Raises:
+        ConfigError: one line naming the option and what it may be.
+    """
+    out = Path(out)
+    if out.suffix.lower() != ".gif" or out.is_dir():
+        raise ConfigError(f"--out {out} must name a .gif file, e.g. reach.gif")
+    low, high = FPS_RANGE
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and low <= fps <= high):
+        raise ConfigError(f"fps must be a number from {low} to {high:g} (a GIF's frame delays), got {fps!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or not DPI_RANGE[0] <= dpi <= DPI_RANGE[1]:
+        raise ConfigError(f"dpi must be an integer from {DPI_RANGE[0]} to {DPI_RANGE[1]}, got {dpi!r}")
 
 
 def _goal_marker(ax, goal) -> None:

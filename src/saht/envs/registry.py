@@ -202,7 +202,8 @@ def resolve_config(name: str, preset: str | None = None, **overrides: Any) -> di
 
 def _check_shapes(name: str, overrides: dict[str, Any]) -> None:
     """A parameter whose default is a sequence (e.g. ``object1_start=(0.35, -0.25)``) given a
-    single number, or the reverse, is refused in one line naming the expected form."""
+    single number (or a mapping), or a number or string given a list or a mapping, is refused in
+    one line naming the parameter and the expected form."""
     defaults = {
         key: p.default
         for key, p in inspect.signature(env_spec(name).factory).parameters.items()
@@ -219,10 +220,14 @@ def _check_shapes(name: str, overrides: dict[str, Any]) -> None:
         if (
             isinstance(default, (int, float))
             and not isinstance(default, bool)
-            and isinstance(value, (list, tuple))
+            and isinstance(value, (list, tuple, dict))
         ):
             raise ConfigError(
                 f"parameter {key!r} of {name!r} is a number, e.g. {key}={default!r}; got {value!r}"
+            )
+        if isinstance(default, str) and isinstance(value, (list, tuple, dict)):
+            raise ConfigError(
+                f"parameter {key!r} of {name!r} is a string, e.g. {key}={default}; got {value!r}"
             )
 
 

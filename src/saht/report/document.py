@@ -4,7 +4,9 @@ Parquet), the figures, and the Markdown page that shows them."""
 from __future__ import annotations
 
 import math
+import os
 import re
+import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -230,7 +232,9 @@ def write_report(
         figures: draw the figures (without, only the tables and ``report.md``: faster).
 
     Every run is checked first (:func:`checked_runs`); those left out are listed with their
-    reason in ``report.md``. Nothing is written outside ``out``, whatever a run's files say.
+    reason in ``report.md``. Nothing is written outside ``out``, whatever a run's files say. The
+    report is written into ``out/.staging/`` and moved into place, ``report.md`` last, so a
+    kill or a full disk leaves no half-written file and no ``report.md`` of a mixed report.
 
     Raises:
         ConfigError: ``sweep_dir`` is not a sweep directory or has no run that can be reported.
@@ -243,9 +247,24 @@ def write_report(
         _runs(sweep_dir)  # raises, naming what was left out
     rundir.check_output_path(out)
     try:
-        return _write(sweep_dir, out, runs, missing, at, figures)
+        out.mkdir(parents=True, exist_ok=True)
+        stage = rundir.staging(out)
+        try:
+            _write(sweep_dir, stage, runs, missing, at, figures)
+            _publish(out, stage)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
     except OSError as err:
         raise rundir.system_error(err, "write the report") from err
+    return out / "report.md"
+
+
+def _publish(out: Path, stage: Path) -> None:
+    """Move the staged report into ``out``, ``report.md`` (removed first) last: a report is
+    complete exactly when its ``report.md`` exists; other files in ``out`` stay."""
+    (out / "report.md").unlink(missing_ok=True)
+    for path in sorted(stage.iterdir(), key=lambda p: (p.name == "report.md", p.name)):
+        os.replace(path, out / path.name)
 
 
 def _lengths_figure(env: str, group: str) -> str:

@@ -25,6 +25,7 @@ __all__ = [
     "import_modules",
     "is_finished",
     "load_spec",
+    "MAX_RUNS",
     "parse_seeds",
     "spec_from_options",
 ]
@@ -74,7 +75,18 @@ def _seed_range(part: str, whole: str) -> list[int]:
         raise ConfigError(f"bad seed range {part!r} in {whole!r}; write e.g. '0-9' or '0,3,5-7'") from None
     if last < first:
         raise ConfigError(f"bad seed range {part!r}: the end is smaller than the start")
+    _check_run_count(last - first + 1, f"seeds {part}")
     return list(range(first, last + 1))
+
+
+#: The most runs one sweep may hold (environments × learners × seeds).
+MAX_RUNS = 100_000
+
+
+def _check_run_count(n: int, what: str) -> None:
+    """Refuse, before anything is built, a sweep of more than :data:`MAX_RUNS` runs."""
+    if n > MAX_RUNS:
+        raise ConfigError(f"{what} make {n} runs; a sweep holds at most {MAX_RUNS}")
 
 
 def _check_seeds(seeds: list[int], value: Any) -> list[int]:
@@ -111,6 +123,14 @@ def _per_name(value: Any, names: list[str], key: str, flat: bool) -> dict[str, A
     if unknown:
         raise ConfigError(f"{key} names {unknown[0]!r}, which is not in the sweep ({', '.join(names)})")
     return dict(value)
+
+
+def _mappings(per_name: dict[str, Any], key: str) -> dict[str, Any]:
+    """``per_name`` if each name's parameters are a mapping of parameter names to values."""
+    for name, params in per_name.items():
+        if not isinstance(params, dict):
+            raise ConfigError(f"{key} of {name!r} must map parameter names to values, got {params!r:.80}")
+    return per_name
 
 
 @dataclass
@@ -170,13 +190,19 @@ class SweepSpec:
         envs, learners = _names(data["env"], "env"), _names(data["learners"], "learners")
         config = data.get("env_config")
         imports = data.get("imports")
+        seeds = parse_seeds(data["seeds"])
+        _check_run_count(len(envs) * len(learners) * len(seeds), "its environments, learners and seeds")
         return cls(
             envs=envs,
             learners=learners,
-            seeds=parse_seeds(data["seeds"]),
+            seeds=seeds,
             env_config=_per_name(config, envs, "env_config", not isinstance(config, dict)),
-            env_params=_per_name(data.get("env_params"), envs, "env_params", one_env),
-            learner_params=_per_name(data.get("learner_params"), learners, "learner_params", False),
+            env_params=_mappings(
+                _per_name(data.get("env_params"), envs, "env_params", one_env), "env_params"
+            ),
+            learner_params=_mappings(
+                _per_name(data.get("learner_params"), learners, "learner_params", False), "learner_params"
+            ),
             episodes=data.get("episodes", RunConfig.episodes),
             eval_every=data.get("eval_every", RunConfig.eval_every),
             checkpoint_every=data.get("checkpoint_every", 0),
