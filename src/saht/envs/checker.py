@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
 
 from saht.envs.base import Environment, Outcomes
 from saht.errors import EnvironmentFailure
-from saht.files import json_default
 from saht.spaces import Box
 
 __all__ = [
@@ -273,16 +271,24 @@ def _compare(first: list[Outcomes], second: list[Outcomes], seed: int) -> None:
 
 
 def _plain_config(env: Environment) -> dict[str, Any]:
-    """``env.get_config()`` as the JSON values ``config.json`` records of it."""
+    """``env.get_config()`` with tuples and numpy values as the lists and numbers that
+    ``config.json`` records of them (other values, e.g. an outcome function, as they are)."""
     config = _call(env, "get_config()", env.get_config)
     if not isinstance(config, dict):
         raise EnvironmentFailure(
             f"get_config() must return a dict of parameters, got {type(config).__name__}"
         )
-    try:
-        return json.loads(json.dumps(config, default=json_default))
-    except (TypeError, ValueError) as err:
-        raise EnvironmentFailure(f"get_config() must return JSON values: {err}") from None
+    return _plain(config)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    if isinstance(value, (np.ndarray, np.generic)):
+        return _plain(value.tolist())
+    return value
 
 
 def _check_config_round_trip(env: Environment, seed: int, primitives: np.ndarray) -> None:
