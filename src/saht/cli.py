@@ -361,6 +361,7 @@ def run_config_from_args(args: argparse.Namespace):
     from saht.experiment import RunConfig
 
     values: dict[str, Any] = dict(DEFAULT_RUN)
+    loaded: dict[str, Any] = {}
     if args.config is not None:
         loaded = _config_file(args.config)
         if "env" in loaded and "env_config" not in loaded:
@@ -391,7 +392,23 @@ def run_config_from_args(args: argparse.Namespace):
     values["imports"] = [*values.get("imports", []), *args.imports]
     values["env_params"] = {**values.get("env_params", {}), **dict(args.env_param)}
     values["learner_params"] = {**values.get("learner_params", {}), **dict(args.learner_param)}
+    if args.env is None and "env" not in loaded:
+        _refuse_unnamed_environment(values["imports"])
     return RunConfig.from_dict(values)
+
+
+def _refuse_unnamed_environment(imports: list[str]) -> None:
+    """``saht run --import my_env.py`` without ``--env``: refuse, listing what the imports
+    registered, rather than run the default environment."""
+    from saht.plugins import import_user_modules, imported_environments
+
+    import_user_modules(imports)
+    found = imported_environments(imports)
+    if found:
+        raise ConfigError(
+            f"--import registered the environments {', '.join(found)}; name one with --env "
+            f"(without --env, saht runs {DEFAULT_RUN['env']})"
+        )
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -572,14 +589,13 @@ def _add_render_parser(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     import saht
-    from saht.render import render
+    from saht.render import check_render_options, render
 
     try:
         goal = [float(x) for x in args.goal.split(",")]
     except ValueError:
         raise ConfigError(f"--goal must be numbers separated by commas, got {args.goal!r}") from None
-    if args.dpi < 10:
-        raise ConfigError(f"--dpi must be at least 10, got {args.dpi}")
+    check_render_options(args.out, args.fps, args.seed, args.dpi)
     path = render(saht.load(args.run_dir), args.subspace, goal, args.out, args.fps, args.seed, args.dpi)
     print(path)
     return 0

@@ -38,7 +38,14 @@ from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.files import write_atomic, write_compact_json, write_json
 from saht.learners.base import Callback, Learner
 from saht.learners.registry import make_learner
-from saht.run_config import STOCHASTIC_EVAL_REPEATS, RunConfig, full_config, run_identity, run_name
+from saht.run_config import (
+    STOCHASTIC_EVAL_REPEATS,
+    RunConfig,
+    full_config,
+    replacements,
+    run_identity,
+    run_name,
+)
 from saht.seeding import derive_seed
 from saht.run_outputs import (
     CheckpointCallback,
@@ -101,8 +108,10 @@ def run_experiment(
         config: the run.
         progress: show a progress bar.
         extra_callbacks: more callbacks of the episode loop.
-        overwrite: replace a run that the directory already holds (removed whole first);
-            without it, such a directory is refused and left unchanged.
+        overwrite: replace a run that the directory already holds (what it wrote is removed
+            first, see :func:`saht.rundir.remove_run`); without it, such a directory is refused
+            and left unchanged, and a directory holding files named as a run's but no saht run
+            is refused either way.
 
     Raises:
         ConfigError: the configuration is invalid (checked before anything is written).
@@ -120,6 +129,7 @@ def run_experiment(
             rundir.remove_run(out)
         else:
             rundir.refuse_unless_overwrite(out, False, locked_here=True)  # written meanwhile?
+        rundir.record_outputs(out, rundir.LIVE_OUTPUTS)
         write_json(out / "config.json", run.written)
         return _learn(run, None, progress, extra_callbacks)
 
@@ -152,6 +162,7 @@ def resume_experiment(
         if (restored.path if restored else None) != newest:
             raise RunDirectoryError(f"{run_dir} changed while it was being resumed; run saht resume again")
         _check_test_goals(run)
+        rundir.record_outputs(run_dir, rundir.LIVE_OUTPUTS)
         return _learn(run, restored, progress, extra_callbacks)
 
 
@@ -289,13 +300,17 @@ def _restored_results(
     path: Path, data: Any, learner: Learner, config: RunConfig, names: list[str]
 ) -> list[EvaluationResult]:
     """The evaluations a checkpoint of episode E holds: one per test set at each episode of
-    :func:`evaluation_episodes` up to E, and at E itself when the run ended there (its final
+    :func:`evaluation_episodes` up to E, and, in the state at the end of the run (its budget
+    spent), at E itself when the schedule does not evaluate there (the run's final
     evaluation); the primitives of each as the log counts them."""
     episode = learner.episode
-    scheduled = evaluation_episodes(learner, config, episode)
-    final = sorted({*scheduled, episode})
-    count = len(data) // max(1, len(names)) if isinstance(data, list) else -1
-    episodes = scheduled if count == len(scheduled) else final
+    episodes = evaluation_episodes(learner, config, episode)
+    ended = episode == config.episodes or (
+        config.primitives is not None and learner.primitives >= config.primitives
+    )
+    extra = isinstance(data, list) and len(data) > len(episodes) * len(names)
+    if ended and episodes[-1] != episode and extra:
+        episodes.append(episode)
     if not isinstance(data, list) or len(data) != len(episodes) * len(names):
         raise CheckpointError(f"checkpoint {path} does not hold the evaluations up to episode {episode}")
     expected = [(e, name) for e in episodes for name in names]
@@ -473,6 +488,7 @@ def _finish(
         "clipped_outcomes": run.bounds[0].clipped,
         "clipped_evaluation_outcomes": run.bounds[1].clipped,
         "config_sha256": rundir.run_fingerprint(run.written),
+        **({"replaced": replaced} if (replaced := replacements(run.written)) else {}),
     }
     summary = summarise(config, learner, evaluation.results, wall, cpu, extra)
     write_run_figures(stage, learner, evaluation.results, config.env, lengths)

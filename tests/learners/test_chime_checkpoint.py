@@ -22,17 +22,25 @@ from saht.evaluation import Evaluator
 from saht.experiment import RunConfig, resume_experiment, run_experiment
 from saht.learners import make_learner
 
-SAVED, CONTINUED = 500, 650  # seed 0: by episode 500 a model of H was disabled, obstacles known
+SAVED, CONTINUED = 500, 650  # seed 0: by episode 500 H holds two models, obstacles are known
 
 
 def _chime(episodes: int = 0):
     return make_learner("chime", saht.make("playground"), seed=0).learn(episodes)
 
 
+def _at_saved():
+    """CHIME after ``SAVED`` episodes; seed 0 disables no model by then, so the newest is
+    disabled as H's rules do, for the state to hold a disabled record too."""
+    learner = _chime(SAVED)
+    learner.hierarchy.records[-1].disabled_episode = SAVED
+    return learner
+
+
 @pytest.fixture(scope="module")
 def saved(tmp_path_factory):
     """A CHIME learner after ``SAVED`` episodes and its state read back from a checkpoint."""
-    learner = _chime(SAVED)
+    learner = _at_saved()
     directory = tmp_path_factory.mktemp("chime-checkpoint")
     save_checkpoint(directory, SAVED, {"learner": learner.state()})
     return learner, load_checkpoint(latest_checkpoint(directory))[1]["learner"]
@@ -65,7 +73,7 @@ def _same_tree(a, b, path="state"):
 def test_the_state_covers_the_hierarchy_and_restores_exactly(saved):
     learner, state = saved
     records = state["chime"]["hierarchy"]["records"]
-    assert len(records) == len(learner.hierarchy.records) >= 3
+    assert len(records) == len(learner.hierarchy.records) >= 2
     assert any(r["disabled_episode"] is not None for r in records)
     assert len(state["chime"]["obstacles"]["robot"]["points"]) > 0
     assert len(state["goals"]["maps"]) == len(records)
@@ -76,7 +84,7 @@ def test_the_state_covers_the_hierarchy_and_restores_exactly(saved):
 
 def test_round_trip_continues_identically(saved):
     learner, state = saved
-    straight = _chime(SAVED).learn(CONTINUED)  # the same run, never saved
+    straight = _at_saved().learn(CONTINUED)  # the same run, never saved
     resumed = _restored(state).learn(CONTINUED)
     assert learner.episode == SAVED  # saving did not move the original on
     log_a, log_b = straight.log.state(), resumed.log.state()

@@ -4,7 +4,9 @@ Parquet), the figures, and the Markdown page that shows them."""
 from __future__ import annotations
 
 import math
+import os
 import re
+import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -291,7 +293,9 @@ def write_report(
             evaluation budget K (:func:`saht.plots.budget_note`; ``report.md`` says so).
 
     Every run is checked first (:func:`checked_runs`); those left out are listed with their
-    reason in ``report.md``. Nothing is written outside ``out``, whatever a run's files say.
+    reason in ``report.md``. Nothing is written outside ``out``, whatever a run's files say. The
+    report is written into ``out/.staging/`` and moved into place, ``report.md`` last, so a
+    kill or a full disk leaves no half-written file and no ``report.md`` of a mixed report.
 
     Raises:
         ConfigError: ``sweep_dir`` is not a sweep directory or has no run that can be reported,
@@ -309,9 +313,24 @@ def write_report(
     notes = _budget_notes(runs, allow_unequal_budgets)
     rundir.check_output_path(out)
     try:
-        return _write(sweep_dir, out, runs, missing, (at, figures, margin, notes))
+        out.mkdir(parents=True, exist_ok=True)
+        stage = rundir.staging(out)
+        try:
+            _write(sweep_dir, stage, runs, missing, (at, figures, margin, notes))
+            _publish(out, stage)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
     except OSError as err:
         raise rundir.system_error(err, "write the report") from err
+    return out / "report.md"
+
+
+def _publish(out: Path, stage: Path) -> None:
+    """Move the staged report into ``out``, ``report.md`` (removed first) last: a report is
+    complete exactly when its ``report.md`` exists; other files in ``out`` stay."""
+    (out / "report.md").unlink(missing_ok=True)
+    for path in sorted(stage.iterdir(), key=lambda p: (p.name == "report.md", p.name)):
+        os.replace(path, out / path.name)
 
 
 def _budget_notes(runs, allow: bool) -> list[str]:
