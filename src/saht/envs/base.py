@@ -54,6 +54,11 @@ class Environment(ABC):
             the same outcomes (every built-in environment). The evaluation then reuses a test
             goal's outcome while the learner's best policy for it stays the same, instead of
             running it again. Default False: every test goal is run at every evaluation.
+        dependencies: the world's true dependency graph, optional (None: not declared): for
+            each outcome subspace, the spaces it directly depends on, outcome subspaces or the
+            policy space by its name (playground: ``{"robot": ("wheels",), "object1":
+            ("robot",), ...}``); a subspace nothing can influence maps to ``()``. CHIME's and
+            ``saht``'s hierarchy H is scored against it (``hierarchy.csv``).
     """
 
     policy_space: Box
@@ -61,6 +66,7 @@ class Environment(ABC):
     reset_every: int = 1
     max_policy_length: int = 1
     deterministic: bool = False
+    dependencies: dict[str, tuple[str, ...]] | None = None
 
     @abstractmethod
     def reset(self, seed: int | None = None) -> None:

@@ -197,6 +197,7 @@ class SimpleArm(Environment):
         limits = np.full(self.n_joints, self.joint_limit)
         self.policy_space = Box("joints", -limits, limits)
         self.outcome_spaces = {"hand": Box("hand", self.hand_low, self.hand_high, ("x", "y"))}
+        self.dependencies = {"hand": ("joints",)}  # the true graph: the joint angles set the hand
         self._rng = np.random.Generator(np.random.PCG64())
         self._rest_hand = self.forward(np.zeros(self.n_joints))
         self._hand = self._rest_hand

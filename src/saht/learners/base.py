@@ -22,6 +22,7 @@ from saht.envs.checker import validate_outcomes
 from saht.errors import ConfigError, EnvironmentFailure
 from saht.interest import InterestConfig, Selection
 from saht.memory import EpisodicMemory, GrowingArray
+from saht.models.priors import parse_priors
 from saht.procedures import procedure_label
 from saht.strategies.base import FeatureSequence, Strategy
 
@@ -107,6 +108,12 @@ class LearnerParams:
             CHIME) or ``"recall"`` (the best known policy, as SGIM-PB).
         procedure_space: ``"hierarchy"`` (the procedures that the models of H suggest for a
             goal's subspace) or ``"all"`` (every ordered pair of subspaces, as SGIM-PB).
+        priors: CHIME's priors kept by ``chime`` and ``saht`` (:mod:`saht.models.priors`):
+            ``"all"`` (today's CHIME), ``"none"`` or a comma-separated subset of
+            ``bottom-up``, ``one-route``, ``kind-coding``, ``heading``, ``keep-away``.
+        competence: the competence of ``saht``'s episodes in the model maps: ``"sgim"``
+            (SGIM-PB's distance to the goal, as in the subspace map) or ``"chime"`` (CHIME's
+            quality of the chosen model around the goal).
     """
 
     max_policy_length: int | None = None
@@ -134,6 +141,8 @@ class LearnerParams:
     plan_effort: float = 1.0
     eval_choice: str = "competence"
     procedure_space: str = "hierarchy"
+    priors: str = "all"
+    competence: str = "sgim"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -162,11 +171,16 @@ class LearnerParams:
             "plan_effort": 0 <= self.plan_effort <= 1000,
             "eval_choice": self.eval_choice in ("competence", "plan", "recall"),
             "procedure_space": self.procedure_space in ("hierarchy", "all"),
+            "competence": self.competence in ("sgim", "chime"),
         }
         for key, ok in checks.items():
             if not ok:
                 raise ConfigError(f"learner parameter {key}={getattr(self, key)!r} is out of range")
         self.interest_config()  # validates the interest map's numbers
+        try:
+            parse_priors(self.priors)
+        except ValueError as err:
+            raise ConfigError(f"learner parameter priors={self.priors!r}: {err}") from None
 
     def interest_config(self) -> InterestConfig:
         """The interest map's configuration taken from these parameters."""

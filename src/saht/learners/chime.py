@@ -38,6 +38,7 @@ from saht.memory import GrowingArray
 from saht.models.hierarchy import HierarchyParams, ModelHierarchy, ModelRecord
 from saht.models.model import ModelParams
 from saht.models.observation import Observer, TransitionLog
+from saht.models.priors import parse_priors
 from saht.models.restore import check_int, check_keys, load_rows
 from saht.planning import (
     ExecutionParams,
@@ -192,7 +193,12 @@ class ChimeLearner(Learner):
         name: str = "chime",
     ) -> None:
         self.chime = chime or ChimeParams()
-        self.observer = Observer(env)
+        self.priors = parse_priors(params.priors if params is not None else "all")
+        if "keep-away" not in self.priors:
+            self.chime = dataclasses.replace(
+                self.chime, execution=dataclasses.replace(self.chime.execution, clearance=0.0)
+            )
+        self.observer = Observer(env, heading="heading" in self.priors)
         self.transitions = TransitionLog(self.observer.spaces, env.policy_space, self.chime.change_threshold)
         self.hierarchy = ModelHierarchy(
             self.transitions,
@@ -200,6 +206,7 @@ class ChimeLearner(Learner):
             self.observer.context_only,
             self.chime.hierarchy,
             self.chime.model,
+            self.priors,
         )
         self.planner = Planner(self.chime.planner)
         self.obstacles: dict[str, ObstacleMap] = {}
@@ -484,6 +491,7 @@ CHIME_PARAMETERS = (
     "top_regions",
     "mode_probabilities",
     "mode3_noise",
+    "priors",
 )
 
 register_learner(

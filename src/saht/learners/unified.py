@@ -182,7 +182,11 @@ class UnifiedLearner(ChimeLearner):
         self.plan_effort_of_last_episode = round(self.params.plan_effort * len(plans))
 
     def competence(self, selection: Selection, outcomes: Outcomes, length: int) -> float:
-        """SGIM-PB's competence for every strategy: 1 − d·γ^(n−1), clipped at 0."""
+        """SGIM-PB's competence for every strategy: 1 − d·γ^(n−1), clipped at 0; with
+        ``competence="chime"``, episodes of a model's map get CHIME's instead (the quality of
+        that model around ω_g), those of the subspace map keep SGIM-PB's."""
+        if self.params.competence == "chime" and getattr(selection, "model", SUBSPACE_MAP) >= 0:
+            return ChimeLearner.competence(self, selection, outcomes, length)
         return Learner.competence(self, selection, outcomes, length)
 
     # -- evaluation ----------------------------------------------------------------------------
@@ -239,7 +243,15 @@ def build_saht(env: Environment, params: LearnerParams, seed: int) -> Learner:
     return UnifiedLearner(env, params, seed)
 
 
-UNIFIED = ("plan_budget", "planning_cost", "plan_effort", "eval_choice", "procedure_space")
+UNIFIED = (
+    "plan_budget",
+    "planning_cost",
+    "plan_effort",
+    "eval_choice",
+    "procedure_space",
+    "priors",
+    "competence",
+)
 
 register_learner(
     LearnerSpec(

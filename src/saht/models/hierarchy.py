@@ -18,6 +18,8 @@ the changes of Ω_i, :meth:`~saht.models.model.Model.event_competence`); feature
 controllable; a candidate is only created if it is more competent than its *rivals* (models of
 Ω_i on one route with it: shortcuts and detours, :meth:`ModelHierarchy.rivals`), which it then
 disables; a disabled pair is created again only if its competence reaches ``disable_threshold``.
+The rules that are priors (``bottom-up`` features, ``one-route``, ``kind-coding``) can be
+switched off (:mod:`saht.models.priors`).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 
 from saht.models.model import Model
 from saht.models.observation import TransitionLog
+from saht.models.priors import PRIORS
 from saht.models.restore import check_array, check_int, check_keys
 from saht.models.spec import ModelParams, ModelSpec, same_kind
 from saht.spaces import Box
@@ -156,6 +159,8 @@ class ModelHierarchy:
         context_only: names of the observables that are only ever contexts.
         params: H's numbers.
         model_params: every model's numbers.
+        priors: the priors of :data:`saht.models.priors.PRIORS` kept (default: all); H uses
+            ``bottom-up``, ``one-route`` and ``kind-coding``.
     """
 
     def __init__(
@@ -165,8 +170,10 @@ class ModelHierarchy:
         context_only: tuple[str, ...],
         params: HierarchyParams | None = None,
         model_params: ModelParams | None = None,
+        priors: frozenset[str] = frozenset(PRIORS),
     ) -> None:
         self.log = log
+        self.priors = frozenset(priors)
         self.params = params or HierarchyParams()
         self.model_params = model_params or ModelParams()
         self.observables = dict(spaces)
@@ -302,11 +309,15 @@ class ModelHierarchy:
     def _candidates(self, start: int, rng: np.random.Generator) -> list[tuple[str, str]]:
         """Pairs (Ω_i, O_j) to test: Ω_i changed since the last test, has enough data and has
         grown by ``retest_growth`` since the pair was last tested; O_j the primitive space or
-        an observable H can already control (a model is only useful if its feature can be
-        produced: H grows from the primitives up). In a random order."""
+        an observable H can already control (prior ``bottom-up``: a model is only useful if its
+        feature can be produced, so H grows from the primitives up; without it any outcome
+        space). In a random order."""
         changed = self.log.since(start)
+        bottom_up = "bottom-up" in self.priors
         features = [self.policy_name] + [
-            n for n in self.observables if n not in self.context_only and self.controllable(n)
+            n
+            for n in self.observables
+            if n not in self.context_only and (not bottom_up or self.controllable(n))
         ]
         pairs = []
         for outcome in self.observables:
@@ -339,7 +350,10 @@ class ModelHierarchy:
         wheels) or they would be one of it (object2 → wheels beside a new object2 → robot), or
         it would be a *detour* (object1 → object2 beside object1 → robot, object2 → robot). H
         keeps the most competent of rivals, so each space has one route down to the primitives
-        (two objects may both explain the reward)."""
+        (two objects may both explain the reward). Prior ``one-route``: without it no model
+        has rivals."""
+        if "one-route" not in self.priors:
+            return []
         return [
             r
             for r in self.active
@@ -411,13 +425,17 @@ class ModelHierarchy:
         )
 
     def _best_candidate(self, outcome: str, feature: str) -> Model:
-        """Fit M(outcome → feature) on recent data, adding contexts greedily (+add_gain each)."""
-        spec = ModelSpec(
-            outcome,
-            feature,
-            (),
-            default_coding(self.spaces[outcome], self.spaces[feature], feature == self.policy_name),
-        )
+        """Fit M(outcome → feature) on recent data, adding contexts greedily (+add_gain each),
+        in the coding of :func:`default_coding` (prior ``kind-coding``) or, without that prior,
+        in both codings, keeping the better scoring (relative on a tie)."""
+        if "kind-coding" in self.priors:
+            relative = default_coding(self.spaces[outcome], self.spaces[feature], feature == self.policy_name)
+            return self._with_contexts(ModelSpec(outcome, feature, (), relative))
+        fits = [self._with_contexts(ModelSpec(outcome, feature, (), r)) for r in (True, False)]
+        return fits[0] if self.score(fits[0]) >= self.score(fits[1]) else fits[1]
+
+    def _with_contexts(self, spec: ModelSpec) -> Model:
+        """Fit ``spec`` on recent data, then add contexts greedily (+add_gain each)."""
         window = self.params.candidate_window
         model = self._fit(spec, window)
         comp = self.score(model)

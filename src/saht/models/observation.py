@@ -37,16 +37,18 @@ class Observer:
     Args:
         env: the environment the learner acts in (evaluation environments of the same type
             are observed the same way).
+        heading: add ``heading`` when the environment has ``robot_heading`` (CHIME's prior
+            ``heading``, :mod:`saht.models.priors`); False: only the outcome subspaces.
 
     Attributes:
         spaces: every observable space by name: the outcome subspaces, then context-only ones.
         context_only: names of the observables that are only ever contexts (``heading``).
     """
 
-    def __init__(self, env: Environment) -> None:
+    def __init__(self, env: Environment, heading: bool = True) -> None:
         self.spaces: dict[str, Box] = dict(env.outcome_spaces)
         self.context_only: tuple[str, ...] = ()
-        if hasattr(env, "robot_heading"):
+        if heading and hasattr(env, "robot_heading"):
             self.spaces[HEADING.name] = HEADING
             self.context_only = (HEADING.name,)
 

@@ -43,7 +43,8 @@ class ExecutionParams:
             path.
         context_tolerance: a needed context farther than this from the current one is set first.
         clearance: while setting a context relative to Ω_i, keep this fraction of the needed
-            distance away from Ω_i's current value (approach an object without pushing it).
+            distance away from Ω_i's current value (approach an object without pushing it);
+            0: no disc (CHIME without its prior ``keep-away``, :mod:`saht.models.priors`).
     """
 
     goal_tolerance: float = 0.02
@@ -304,7 +305,7 @@ class Executor:
             origin = self.state[spec.outcome]
             target = _unit(origin + part if relative else part)
             discs = self._discs.get(name, ())
-            if relative:
+            if relative and self.params.clearance > 0:
                 keep_away = self.params.clearance * _norm(part)
                 self._discs[name] = (*discs, (origin.copy(), keep_away))
             try:

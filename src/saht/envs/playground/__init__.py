@@ -51,6 +51,10 @@ register(
     "playground",
     Playground,
     "CHIME's 2-D mobile robot pushing objects onto spots around an inner wall (pymunk)",
-    presets={"default": {}},
+    presets={
+        "default": {},
+        "distractors": {"distractors": True},
+        "noisy": {"noise": 0.05, "sensing_noise": 0.01},
+    },
     default_preset="default",
 )

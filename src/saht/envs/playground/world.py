@@ -15,7 +15,15 @@ Outcome subspaces Ω_i (in this order), measured after each policy prefix since
 * ``object1``, ``object2`` (x, y): the object's position, present only if it is more than
   ``move_threshold`` away from where it was when the episode began;
 * ``reward`` (v,): the fraction of spots covered by an object (an object's centre within a spot's
-  radius), present only if it differs from its value at the episode's start or is nonzero.
+  radius), present only if it differs from its value at the episode's start or is nonzero;
+* with ``distractors=True`` (``--env-config distractors``), two more (x, y) subspaces the robot
+  cannot influence (markers, not bodies: the robot drives through them): ``moving_distractor``
+  takes a Gaussian random step every primitive (from the environment's generator, reseeded by
+  ``reset(seed)``), ``still_distractor`` never moves; each is present once more than
+  ``move_threshold`` from where it was at the episode's start (``still_distractor`` never is).
+
+True dependencies (:attr:`Playground.dependencies`): robot → wheels, object1 → robot, object2 →
+robot, reward → object1 and object2; the distractors depend on nothing.
 
 Geometry (*ours*; module constants below, start positions are constructor parameters): the robot
 starts at (−0.5, 0) facing +x (towards the inner wall); object 1 starts near it on the same side at
@@ -65,6 +73,8 @@ _WALL_FRICTION = 0.0  # robot and objects slide along walls
 _SETTLE_STEPS = 2  # extra physics steps at rest resolving the last overlaps of a primitive
 _OVERLAP_CORRECTION = 0.8  # fraction of an overlap pymunk corrects per step
 _TOLERANCE = 1e-3  # start positions may overlap walls or bodies this much (resting contact)
+_DISTRACTOR_STARTS = {"moving_distractor": (0.5, -0.75), "still_distractor": (-0.75, 0.75)}
+_DISTRACTOR_LIMIT = 0.95  # the moving distractor stays inside the arena
 
 
 class Playground(Environment):
@@ -94,6 +104,14 @@ class Playground(Environment):
             demonstration, so that every demonstration can be repeated by a learner with this n_max.
         teacher_tolerance: a teacher's solution is kept only if, run from the reset state, it
             reaches within this normalised distance of its goal (0.005: 0.014 in the arena's units).
+        sensing_noise: standard deviation of Gaussian noise on every sensed position (the
+            (x, y) outcomes and observables, clipped to the arena), drawn from the environment's
+            generator; presence is decided on the true positions; the reward is exact.
+        distractors: add ``moving_distractor`` and ``still_distractor`` (see the module).
+        distractor_step: standard deviation of the moving distractor's step per primitive.
+
+    With ``noise`` or ``sensing_noise`` above 0 the world is not :attr:`deterministic` (the
+    evaluation runs every attempt rather than reusing an outcome).
 
     The world's state is the bodies' positions and ``robot_heading`` (every primitive ends with
     all bodies at rest), plus pymunk's solver caches: ``reset`` rebuilds the space, so a reset and
@@ -133,6 +151,9 @@ class Playground(Environment):
         move_threshold: float = 0.01,
         max_policy_length: int = 1,
         teacher_tolerance: float = 0.005,
+        sensing_noise: float = 0.0,
+        distractors: bool = False,
+        distractor_step: float = 0.1,
     ) -> None:
         self.reset_every = _integer("reset_every", reset_every)
         self.n_test_goals = _integer("n_test_goals", n_test_goals)
@@ -148,6 +169,13 @@ class Playground(Environment):
         if self.max_policy_length > 100:
             raise ValueError(f"max_policy_length must be at most 100, got {max_policy_length!r}")
         self.teacher_tolerance = _positive("teacher_tolerance", teacher_tolerance)
+        self.sensing_noise = _nonnegative("sensing_noise", sensing_noise)
+        if not isinstance(distractors, bool):
+            raise ValueError(f"distractors must be true or false, got {distractors!r}")
+        self.distractors = distractors
+        self.distractor_step = _nonnegative("distractor_step", distractor_step)
+        if self.noise or self.sensing_noise:
+            self.deterministic = False
         self.robot_start_heading = _number(
             "robot_start_heading", robot_start_heading, -math.inf, strict=False
         )
@@ -161,6 +189,15 @@ class Playground(Environment):
             name: Box(name, [-1.0, -1.0], [1.0, 1.0], ("x", "y")) for name in ("robot", "object1", "object2")
         }
         self.outcome_spaces["reward"] = Box("reward", [0.0], [1.0], ("v",))
+        self.dependencies = {
+            "robot": ("wheels",),
+            "object1": ("robot",),
+            "object2": ("robot",),
+            "reward": ("object1", "object2"),
+        }
+        for name in _DISTRACTOR_STARTS if distractors else ():
+            self.outcome_spaces[name] = Box(name, [-1.0, -1.0], [1.0, 1.0], ("x", "y"))
+            self.dependencies[name] = ()
         self._rng = np.random.default_rng()
         self._solver: PlaygroundSolver | None = None
         self.reset()
@@ -232,6 +269,9 @@ class Playground(Environment):
         self._space = space
         self._command = (0.0, 0.0)
         self.robot_heading = wrap_angle(self.robot_start_heading)
+        self._distractors = (
+            {n: np.array(p) for n, p in _DISTRACTOR_STARTS.items()} if self.distractors else {}
+        )
 
     @staticmethod
     def _add_walls(space: pymunk.Space) -> None:
@@ -295,6 +335,7 @@ class Playground(Environment):
         """Mark the episode's start: object and reward outcomes are measured from here."""
         self._episode_objects = [self._position(body) for body in self._objects]
         self._episode_reward = self._reward()
+        self._episode_distractors = {n: p.copy() for n, p in self._distractors.items()}
 
     def execute(self, primitive: np.ndarray) -> Outcomes:
         """Run one primitive (w_r, w_t) from the current state; outcomes since the episode began."""
@@ -302,6 +343,12 @@ class Playground(Environment):
         if self.noise:
             wheels = wheels + self.noise * self._rng.standard_normal(2)
         self._simulate(np.clip(wheels, -1.0, 1.0))
+        if self.distractors:
+            step = self.distractor_step * self._rng.standard_normal(2)
+            moving = self._distractors["moving_distractor"]
+            self._distractors["moving_distractor"] = np.clip(
+                moving + step, -_DISTRACTOR_LIMIT, _DISTRACTOR_LIMIT
+            )
         return self._outcomes()
 
     def _outcomes(self) -> Outcomes:
@@ -313,7 +360,10 @@ class Playground(Environment):
         reward = self._reward()
         if reward != self._episode_reward or reward > 0.0:
             outcomes["reward"] = np.array([reward])
-        return outcomes
+        for name, position in self._distractors.items():
+            if math.dist(position, self._episode_distractors[name]) > self.move_threshold:
+                outcomes[name] = position.copy()
+        return self._sensed(outcomes)
 
     def observe(self) -> Outcomes:
         """Current value of every observable (CHIME's planning root), all subspaces present."""
@@ -321,7 +371,18 @@ class Playground(Environment):
         for k, body in enumerate(self._objects):
             state[f"object{k + 1}"] = self._position(body)
         state["reward"] = np.array([self._reward()])
-        return state
+        state.update((name, position.copy()) for name, position in self._distractors.items())
+        return self._sensed(state)
+
+    def _sensed(self, values: Outcomes) -> Outcomes:
+        """``values`` as sensed: each (x, y) position with Gaussian ``sensing_noise``, clipped
+        to the arena (no change without sensing noise)."""
+        if self.sensing_noise:
+            for name, value in values.items():
+                if name != "reward":
+                    noisy = value + self.sensing_noise * self._rng.standard_normal(2)
+                    values[name] = np.clip(noisy, -1.0, 1.0)
+        return values
 
     @staticmethod
     def _position(body: pymunk.Body) -> np.ndarray:
@@ -385,7 +446,7 @@ class Playground(Environment):
     def solver(self) -> PlaygroundSolver:
         """The world's own solver (the teachers' knowledge), simulating in a private noise-free copy."""
         if self._solver is None:
-            sandbox = Playground(**{**self.get_config(), "noise": 0.0})
+            sandbox = Playground(**{**self.get_config(), "noise": 0.0, "sensing_noise": 0.0})
             self._solver = PlaygroundSolver(sandbox, self.max_policy_length, self.teacher_tolerance)
         return self._solver
 

@@ -95,6 +95,12 @@ class YumiTable(Environment):
         test_set_seed: seed of the test set (independent of the run's seed).
         solver_tolerance: normalised distance within which the solver's solutions must reach
             their goal to be kept (demonstrations and test goals).
+        tag_pitch: 0 (default): positions are sensed exactly; > 0: the table senses positions
+            on its RFID tag grid of this pitch (m), see :meth:`_on_tags`
+            (``--env-config noisy``: 0.02).
+
+    With ``noise`` > 0 the table is not :attr:`deterministic` (the evaluation runs every
+    attempt rather than reusing an outcome).
     """
 
     reset_every = 1
@@ -129,6 +135,7 @@ class YumiTable(Environment):
         n_test_goals: int = 50,
         test_set_seed: int = 0,
         solver_tolerance: float = 0.02,
+        tag_pitch: float = 0.0,
     ) -> None:
         for name, value in [
             ("contact_margin", contact_margin),
@@ -143,6 +150,8 @@ class YumiTable(Environment):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if not (np.isfinite(noise) and noise >= 0):
             raise ValueError(f"noise must be >= 0, got {noise!r}")
+        if not (np.isfinite(tag_pitch) and tag_pitch >= 0):
+            raise ValueError(f"tag_pitch must be >= 0, got {tag_pitch!r}")
         if not np.isfinite(table_height):
             raise ValueError(f"table_height must be finite, got {table_height!r}")
         for name, value, low in [("n_steps", n_steps, 2), ("n_test_goals", n_test_goals, 1)]:
@@ -178,6 +187,9 @@ class YumiTable(Environment):
         self.n_test_goals = int(n_test_goals)
         self.test_set_seed = int(test_set_seed)
         self.solver_tolerance = float(solver_tolerance)
+        self.tag_pitch = float(tag_pitch)
+        if self.noise > 0:
+            self.deterministic = False
         self._check_geometry()
         self.arm: ArmChain = load_right_arm()
         self.dmp = TipDMP(n_steps=self.n_steps, shape_scale=self.shape_scale)
@@ -190,6 +202,13 @@ class YumiTable(Environment):
         )
         self.policy_space = self._make_policy_space()
         self.outcome_spaces = self._make_outcome_spaces()
+        self.dependencies = {  # the true graph: touch → object1 → sound1; touch → object2; both → sound2
+            "touch": ("dmp",),
+            "object1": ("touch",),
+            "object2": ("touch",),
+            "sound1": ("object1",),
+            "sound2": ("object1", "object2"),
+        }
         self._play_lo, self._play_hi = np.array(self.play_low), np.array(self.play_high)
         self._contact_z = self.table_height + self.contact_margin
         self._workspace = (
@@ -263,9 +282,11 @@ class YumiTable(Environment):
 
     @property
     def solver(self) -> YumiSolver:
-        """The environment's own solver (the teachers' knowledge of the world)."""
+        """The environment's own solver (the teachers' knowledge of the world; with
+        ``tag_pitch`` > 0 it works on the exact positions, in a copy without the tag grid)."""
         if self._solver is None:
-            self._solver = YumiSolver(self)
+            exact = YumiTable(**{**self.get_config(), "tag_pitch": 0.0}) if self.tag_pitch else self
+            self._solver = YumiSolver(exact)
         return self._solver
 
     # ----------------------------------------------------------------- kinematics
@@ -394,7 +415,23 @@ class YumiTable(Environment):
             out["sound1"] = self.sounds.sound1(state.objects[0])
         if moved[0] and moved[1]:
             out["sound2"] = self.sounds.sound2(state.objects[0], state.objects[1])
-        return out
+        return self._on_tags(out, clip_to_table=True) if self.tag_pitch else out
+
+    def _on_tags(self, values: Outcomes, clip_to_table: bool) -> Outcomes:
+        """``values`` as the table senses them with ``tag_pitch`` > 0: every position (touch,
+        object1, object2) at the centre of the RFID tag under it (square tags of side
+        ``tag_pitch`` tiling the plane from the play area's low corner; inside the play area
+        when ``clip_to_table``), and the sounds made from the sensed object positions."""
+        low, pitch = self._play_lo, self.tag_pitch
+        for name in ("touch", "object1", "object2"):
+            if name in values:
+                sensed = low + (np.floor((values[name] - low) / pitch) + 0.5) * pitch
+                values[name] = clip(sensed, low, self._play_hi) if clip_to_table else sensed
+        if "sound1" in values:
+            values["sound1"] = self.sounds.sound1(values["object1"])
+        if "sound2" in values:
+            values["sound2"] = self.sounds.sound2(values["object1"], values["object2"])
+        return values
 
     def run(self, policy: np.ndarray, state: WorldState | None = None) -> tuple[WorldState, list[Outcomes]]:
         """Run a complex policy ``(n, 12)`` noise-free from ``state`` (default: a fresh reset).
@@ -453,13 +490,14 @@ class YumiTable(Environment):
         this episode. So CHIME can discover touch → object → sound from the changes it sees.
         """
         s = self._state
-        return {
+        values = {
             "touch": s.tip[:2].copy(),
             "object1": s.objects[0].copy(),
             "object2": s.objects[1].copy(),
             "sound1": self.sounds.sound1(s.objects[0]),
             "sound2": self.sounds.sound2(s.objects[0], s.objects[1]),
         }
+        return self._on_tags(values, clip_to_table=False) if self.tag_pitch else values
 
     def test_goals(self) -> dict[str, np.ndarray]:
         """Fixed test goals per subspace: outcomes reached by the solver's policies (cached)."""
@@ -517,6 +555,6 @@ register(
     "yumi-table",
     YumiTable,
     "YuMi right arm (URDF kinematics) with DMP primitives over a sound table with two objects",
-    presets={"default": {}},
+    presets={"default": {}, "noisy": {"noise": 0.01, "tag_pitch": 0.02}},
     default_preset="default",
 )
