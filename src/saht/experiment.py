@@ -46,6 +46,7 @@ from saht.run_outputs import (
     run_state,
     summarise,
     write_chosen_lengths,
+    write_hierarchy,
 )
 
 __all__ = [
@@ -413,6 +414,7 @@ def _finish(
     extra_outputs = getattr(learner, "write_outputs", None)
     if extra_outputs is not None:  # e.g. CHIME's models.json
         extra_outputs(stage)
+    write_hierarchy(stage / "hierarchy.csv", learner, env, evaluation.results)
     extra = {
         "clipped_outcomes": run.bounds[0].clipped,
         "clipped_evaluation_outcomes": run.bounds[1].clipped,

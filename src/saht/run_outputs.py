@@ -20,6 +20,7 @@ from saht.envs.checker import OutcomeBounds
 from saht.evaluation import EvaluationResult
 from saht.files import write_atomic
 from saht.learners.base import EPISODE_COLUMNS, Callback, Learner
+from saht.models.truth import hierarchy_columns, hierarchy_rows, true_edges
 from saht.run_config import RunConfig
 from saht.rundir import CHOSEN_LENGTH_COLUMNS, EVALUATION_COLUMNS
 
@@ -62,6 +63,23 @@ def write_chosen_lengths(path: Path, episode: int, lengths: dict[str, np.ndarray
         for name, values in lengths.items():
             subspace = env.test_set_subspace(name)
             writer.writerows([episode, name, subspace, i, int(n)] for i, n in enumerate(values))
+
+
+def write_hierarchy(path: Path, learner: Learner, env, results: list[EvaluationResult]) -> bool:
+    """hierarchy.csv (:mod:`saht.models.truth`): at every evaluation, the learner's H scored
+    against the environment's true dependency graph. Written only by learners with a hierarchy
+    H (``chime``, ``saht``) on environments that declare ``dependencies``; returns whether it was."""
+    hierarchy, dependencies = getattr(learner, "hierarchy", None), getattr(env, "dependencies", None)
+    if hierarchy is None or dependencies is None:
+        return False
+    truth = true_edges(dependencies, list(env.outcome_spaces), env.policy_space.name)
+    episodes = list(dict.fromkeys(r.episode for r in results))
+    rows = hierarchy_rows(hierarchy, learner.transitions.episode.data, truth, episodes)
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(hierarchy_columns(truth))
+        writer.writerows([_fmt(v) if isinstance(v, float) else v for v in row] for row in rows)
+    return True
 
 
 def episode_columns(learner: Learner) -> tuple[str, ...]:

@@ -8,7 +8,7 @@ A run directory belongs to one run (one environment × learner × seed and its c
 - a process writing a run holds an exclusive ``fcntl.flock`` lock on ``RUN_DIR/.lock``
   (:func:`locked`): a second writer is refused. The kernel releases the lock when the process
   ends, however it ends, so a killed run never blocks its ``saht resume``;
-- the outputs written at the end of a run (``chosen_lengths.csv``, ``models.json``,
+- the outputs written at the end of a run (``chosen_lengths.csv``, ``models.json``, ``hierarchy.csv``,
   ``figures/``, ``final/``, ``summary.json``) are written into ``RUN_DIR/.staging/`` and moved into place only
   when all are complete, ``summary.json`` last (:func:`publish`): a run is finished exactly when
   its ``summary.json`` exists;
@@ -79,6 +79,7 @@ RUN_ENTRIES = (
     "episodes.csv",
     "chosen_lengths.csv",
     "models.json",
+    "hierarchy.csv",
     "interest.json",
     "summary.json",
     "error.json",

@@ -13,6 +13,7 @@ from saht import rundir
 from saht.errors import ConfigError
 from saht.plots import BOOTSTRAP_RESAMPLES
 from saht.report.figures import plot_environment
+from saht.report.hierarchy import hierarchy_summary, hierarchy_table
 from saht.report.statistics import error_summary, welch_tests
 from saht.report.tables import (
     RUN_KEYS,
@@ -170,6 +171,8 @@ def _env_section(env: str, tables: dict[str, pd.DataFrame], figures: bool = True
             *_behaviour_table(behaviour[behaviour["env"] == env]),
             "",
         ]
+    if "hierarchy" in tables:
+        lines += hierarchy_table(tables["hierarchy"], env)
     return lines
 
 
@@ -273,6 +276,7 @@ def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, 
         "at": errors_at(table, list(at)),
         "lengths": chosen_length_summary(lengths),
         "behaviour": _behaviour_of(runs),
+        "hierarchy": hierarchy_summary(runs),
     }
     tables["final"].to_csv(out / "final_errors.csv", index=False)
     welch_tests(tables["final"]).to_csv(out / "welch.csv", index=False)
@@ -286,6 +290,8 @@ def _write(sweep_dir: Path, out: Path, runs, missing: list[str], at: tuple[int, 
         welch_tests(tables["at"], by="episode").to_csv(out / "welch_at.csv", index=False)
     tables["lengths"].to_csv(out / "chosen_lengths.csv", index=False)
     tables["behaviour"].to_csv(out / "behaviour.csv", index=False)
+    if len(tables["hierarchy"]):
+        tables["hierarchy"].to_csv(out / "hierarchy.csv", index=False)
     for env in dict.fromkeys(table["env"]) if figures else ():
         plot_environment(table, env, _inside(out, f"{env}.png"))
     for env, group in lengths[["env", "group"]].drop_duplicates().itertuples(index=False) if figures else ():

@@ -115,6 +115,9 @@ class GymnasiumEnvironment(Environment):
         given_test_goals: dict name → ``(n, dim)`` test goals replacing the drawn ones.
         test_set_seed: seed of the random policies behind the test goals and the bounds (each
             from its own stream, ``saht.seeding.stream(test_set_seed, "test-goals" | "bounds")``).
+        dependencies: the task's true dependency graph, optional: dict outcome subspace → list
+            of the spaces it directly depends on (outcome subspaces or the policy space
+            ``"primitive"``), scored against CHIME's H (:attr:`Environment.dependencies`).
 
     Raises:
         ConfigError: in one line: Gymnasium or the id missing, an action space that is not a
@@ -142,6 +145,7 @@ class GymnasiumEnvironment(Environment):
         test_goal_pool: int = 10,
         given_test_goals: dict[str, Any] | None = None,
         test_set_seed: int = 0,
+        dependencies: dict[str, Any] | None = None,
     ) -> None:
         if primitive not in PRIMITIVE_FORMS:
             raise ConfigError(f"unknown primitive form {primitive!r}; valid: {', '.join(PRIMITIVE_FORMS)}")
@@ -168,10 +172,30 @@ class GymnasiumEnvironment(Environment):
         self.outcome_spaces = self._outcome_boxes(dims, _mapping("bounds", bounds))
         self.bounds = {n: [s.low.tolist(), s.high.tolist()] for n, s in self.outcome_spaces.items()}
         self.given_test_goals = self._given_goals(_mapping("given_test_goals", given_test_goals))
+        self.dependencies = self._dependencies(dependencies)
         self._test_goals: dict[str, np.ndarray] | None = None
         self.reset()
 
     # -- construction ---------------------------------------------------------------------------
+    def _dependencies(self, value: Any) -> dict[str, list[str]] | None:
+        """The ``dependencies`` parameter checked: outcome subspaces to lists of other spaces."""
+        if value is None:
+            return None
+        names = [*self.outcome_spaces, self.policy_space.name]
+        graph = {}
+        for outcome, needs in _mapping("dependencies", value).items():
+            if outcome not in self.outcome_spaces or not isinstance(needs, (list, tuple)):
+                raise ConfigError(
+                    f"dependencies: expected outcome subspace → list of spaces, got {outcome!r}: {needs!r}"
+                )
+            unknown = [n for n in needs if n not in names or n == outcome]
+            if unknown:
+                raise ConfigError(
+                    f"dependencies[{outcome!r}]: {unknown[0]!r} is not one of {', '.join(names)}"
+                )
+            graph[outcome] = list(needs)
+        return graph
+
     def _make(self):
         gym = _gymnasium()
         kwargs = {"disable_env_checker": True, **self.make_kwargs}
