@@ -175,7 +175,9 @@ def test_a_chime_run_writes_hierarchy_csv_matching_its_models(tmp_path):
     from saht.experiment import RunConfig, run_experiment
 
     out = tmp_path / "run"
-    run_experiment(RunConfig(env="playground", learner="chime", episodes=60, eval_every=30, seed=0, out=str(out)))
+    run_experiment(
+        RunConfig(env="playground", learner="chime", episodes=60, eval_every=30, seed=0, out=str(out))
+    )
     with open(out / "hierarchy.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [int(r["episode"]) for r in rows] == [0, 30, 60]
