@@ -66,12 +66,19 @@ def _edges_over_time(priors: str, episodes: int = 140) -> tuple[set, list[set]]:
     return created, seen
 
 
+def _two_routes(edges: set) -> bool:
+    """Whether some space has two active models at once (a shortcut or a detour beside a route)."""
+    outcomes = [outcome for outcome, _ in edges]
+    return len(outcomes) != len(set(outcomes))
+
+
 def test_without_the_one_route_prior_a_shortcut_model_is_created_beside_its_route():
-    shortcut, route = ("ball", "push"), ("ball", "hand")
-    _, seen = _edges_over_time("bottom-up,kind-coding,heading,keep-away")
-    assert any({shortcut, route, ("hand", "push")} <= edges for edges in seen)
-    _, seen = _edges_over_time("all")
-    assert not any({shortcut, route} <= edges for edges in seen)
+    # hand and ball move together, so either may be the other's feature: with the rule off, a
+    # space gets a second model (e.g. hand → ball beside hand → push) that the rule never allows
+    _, seen = _edges_over_time("bottom-up,kind-coding,heading,keep-away", 300)
+    assert any(_two_routes(edges) for edges in seen)
+    _, seen = _edges_over_time("all", 300)
+    assert seen[-1] and not any(_two_routes(edges) for edges in seen)
 
 
 def test_priors_parse_all_none_and_subsets_and_reject_unknown_names():
