@@ -137,6 +137,12 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         help="replace the run that --out already holds (removed whole first); without it such a "
         "directory is refused",
     )
+    parser.add_argument(
+        "--log",
+        choices=("tensorboard",),
+        help="live logging as the run goes: TensorBoard event files in RUN_DIR/tensorboard/ "
+        '(needs pip install "saht[log]")',
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -304,6 +310,7 @@ def run_config_from_args(args: argparse.Namespace):
         "checkpoint_every",
         "max_failed_fraction",
         "outside_box",
+        "log",
     ):
         value = getattr(args, key)
         if value is not None:

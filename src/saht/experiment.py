@@ -38,6 +38,7 @@ from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.files import write_atomic, write_compact_json, write_json
 from saht.learners.base import Callback, Learner
 from saht.learners.registry import make_learner
+from saht.live_log import make_logger
 from saht.run_config import RunConfig, full_config, run_identity, run_name
 from saht.run_outputs import (
     CheckpointCallback,
@@ -362,6 +363,9 @@ def _learn(
         FailureLimit(config.max_failed_fraction, config.eval_every, minimum, repr(config.env)),
         *(extra_callbacks or []),
     ]
+    logger = make_logger(config.log, out, evaluation, config.eval_every)
+    if logger is not None:
+        callbacks.insert(1, logger)  # after the evaluation: it logs the evaluation's results
     if config.checkpoint_every:
         identity = run_identity(run.written)
         callbacks.append(

@@ -17,6 +17,7 @@ from saht.errors import ConfigError
 from saht.files import canonical_json, json_default, safe_name
 from saht.learners.base import Learner
 from saht.learners.registry import learner_spec, resolve_params
+from saht.live_log import check_logger
 from saht.plugins import import_user_modules, resolve_import
 
 __all__ = [
@@ -55,6 +56,8 @@ class RunConfig:
         outside_box: what an outcome outside its subspace's box is: ``"fail"`` (a failed
             episode; in evaluation, a goal not reached) or ``"clip"`` (moved onto the box and
             counted in ``summary.json``'s ``clipped_outcomes``).
+        log: live logging as the run goes (:mod:`saht.live_log`): ``"tensorboard"`` (event files
+            in ``RUN_DIR/tensorboard/``) or None; not part of the run's fingerprint.
     """
 
     env: str = "simple-arm"
@@ -70,6 +73,7 @@ class RunConfig:
     imports: list[str] = field(default_factory=list)
     max_failed_fraction: float = 0.5
     outside_box: str = "fail"
+    log: str | None = None
 
     def validate(self) -> RunConfig:
         """Check every value up front; raise ConfigError naming the bad key."""
@@ -86,6 +90,7 @@ class RunConfig:
         if self.checkpoint_every < 0:
             raise ConfigError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
         self._validate_failures()
+        check_logger(self.log)
         if self.out is not None and (not isinstance(self.out, str) or not self.out or "\x00" in self.out):
             raise ConfigError(f"out must be a path string, got {self.out!r}")
         for key in ("env_params", "learner_params"):
@@ -212,9 +217,9 @@ def run_identity(config: dict[str, Any]) -> dict[str, Any]:
 
 def run_fingerprint(config: dict[str, Any]) -> str:
     """SHA-256 of a run's whole configuration as written in ``config.json`` (the run's options,
-    except its directory, and the resolved environment and learner parameters), the identity
+    except its directory and live logging, and the resolved environment and learner parameters), the identity
     that checkpoints and ``summary.json`` carry."""
-    run = {k: v for k, v in config.get("run", {}).items() if k != "out"}
+    run = {k: v for k, v in config.get("run", {}).items() if k not in ("out", "log")}
     body = {"run": run, "resolved": config.get("resolved")}
     plain = json.loads(json.dumps(body, default=json_default))
     return hashlib.sha256(canonical_json(plain).encode()).hexdigest()

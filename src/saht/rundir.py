@@ -85,6 +85,7 @@ RUN_ENTRIES = (
     "figures",
     "checkpoints",
     "final",
+    "tensorboard",
 )
 LOCK_NAME = ".lock"
 STAGING_NAME = ".staging"
