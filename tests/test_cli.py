@@ -121,8 +121,9 @@ def test_version(capsys):
 
 def test_params_lists_defaults_of_learners_and_environments(capsys):
     assert main(["params", "sagg-riac"]) == 0
-    lines = dict(line.split(None, 1) for line in capsys.readouterr().out.splitlines())
-    assert lines["gamma"] == "1.0" and lines["max_policy_length"] == "null"
+    lines = {line.split()[0]: line.split()[1:] for line in capsys.readouterr().out.splitlines()}
+    assert lines["gamma"][0] == "1.0" and lines["max_policy_length"][0] == "null"
+    assert "cost of policy length" in " ".join(lines["gamma"])  # with its description
     assert main(["params", "yumi-table"]) == 0
     lines = dict(line.split(None, 1) for line in capsys.readouterr().out.splitlines())
     assert lines["object1_start"] == "[0.35, -0.25]"

@@ -9,7 +9,6 @@ episodes failed than ``--max-failed-fraction`` allows; 130 interrupted.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import inspect
 import json
 import sys
@@ -398,15 +397,14 @@ def _cmd_params(args: argparse.Namespace) -> int:
     """Each parameter of a learner or an environment with its default value."""
     from saht.envs.registry import env_spec, registered, resolve_config
     from saht.learners import registered_learners
-    from saht.learners.registry import resolve_params
+    from saht.learners.registry import parameter_table
     from saht.plugins import import_user_modules
 
     import_user_modules(args.imports)
     name = args.name
     if name in registered_learners():
-        defaults = dataclasses.asdict(resolve_params(name))
-        for key in registered_learners()[name].parameters:
-            print(f"{key:22s} {json.dumps(defaults[key], default=list)}")
+        for key, default, description in parameter_table(name):
+            print(f"{key:30s} {json.dumps(default, default=list):12s} {description}".rstrip())
         return 0
     if name in registered() or ":" in name:
         env_spec(name)

@@ -16,7 +16,7 @@ from saht.envs.registry import env_spec, resolve_config
 from saht.errors import ConfigError
 from saht.files import canonical_json, json_default, safe_name
 from saht.learners.base import Learner
-from saht.learners.registry import learner_spec, resolve_params
+from saht.learners.registry import learner_spec, learner_values, resolve_options, resolve_params
 from saht.live_log import check_logger
 from saht.plugins import import_user_modules, resolve_import
 
@@ -108,6 +108,7 @@ class RunConfig:
         resolve_config(self.env, self.env_config, **self.env_params)
         learner_spec(self.learner)
         resolve_params(self.learner, self.learner_params)
+        resolve_options(self.learner, self.learner_params)
         return self
 
     def _validate_failures(self) -> None:
@@ -177,8 +178,8 @@ def non_default_params(
         given = env_params if isinstance(env_params, dict) else {"env_params": env_params}
         env_changed = {**({"env_config": env_config} if env_config is not None else {}), **given}
     try:
-        default = plain(dataclasses.asdict(resolve_params(learner, None)))
-        now = plain(dataclasses.asdict(resolve_params(learner, learner_params)))
+        default = plain(learner_values(learner, None))
+        now = plain(learner_values(learner, learner_params))
         learner_changed = {k: v for k, v in now.items() if default.get(k) != v}
     except Exception:
         given = learner_params if isinstance(learner_params, dict) else {"learner_params": learner_params}
@@ -197,7 +198,13 @@ def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
         "run": config.to_dict(),
         "resolved": {
             "env": {"name": config.env, "params": call_environment(env, "get_config()", env.get_config)},
-            "learner": {"name": config.learner, "params": dataclasses.asdict(learner.params)},
+            "learner": {
+                "name": config.learner,
+                "params": {
+                    **dataclasses.asdict(learner.params),
+                    **learner_values(config.learner, config.learner_params),
+                },
+            },
         },
         "python_seed_note": "all randomness derives from numpy SeedSequence(run.seed)",
     }

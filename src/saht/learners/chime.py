@@ -469,9 +469,11 @@ class ChimeLearner(Learner):
         return "\n".join(lines)
 
 
-def build_chime(env: Environment, params: LearnerParams, seed: int) -> Learner:
+def build_chime(
+    env: Environment, params: LearnerParams, seed: int, chime: ChimeParams | None = None
+) -> Learner:
     """``chime``: random primitives + autonomous exploration with planning, dynamic models."""
-    return ChimeLearner(env, params, seed)
+    return ChimeLearner(env, params, seed, chime)
 
 
 CHIME_PARAMETERS = (
@@ -495,5 +497,6 @@ register_learner(
         defaults={"max_policy_length": 12},
         parameters=CHIME_PARAMETERS,
         requires=("observe",),
+        options=ChimeParams,
     )
 )

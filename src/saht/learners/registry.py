@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import inspect
+import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from saht.envs.base import CONTRACT_DOC, Environment, TeachingEnvironment, missing_members
 from saht.errors import ConfigError
+from saht.interest import InterestConfig
 from saht.learners.base import Learner, LearnerParams
 
 __all__ = [
@@ -20,6 +24,9 @@ __all__ = [
     "registered_learners",
     "resolve_params",
     "capability_problem",
+    "learner_values",
+    "parameter_table",
+    "resolve_options",
 ]
 
 PARAM_NAMES = tuple(f.name for f in dataclasses.fields(LearnerParams))
@@ -36,6 +43,10 @@ class LearnerSpec:
         defaults: parameter values that differ from :class:`LearnerParams`' defaults.
         parameters: names of the parameters this learner uses (others are rejected).
         requires: environment capabilities needed (e.g. ``"teachers"``, ``"observe"``).
+        options: a frozen dataclass of the learner's own numbers (CHIME's
+            :class:`~saht.learners.chime.ChimeParams`), its fields set like the others, nested
+            groups with dotted names (``planner.max_iterations``); ``build`` then receives the
+            resolved instance as a fourth argument.
     """
 
     name: str
@@ -44,6 +55,7 @@ class LearnerSpec:
     defaults: dict[str, Any] = field(default_factory=dict)
     parameters: tuple[str, ...] = PARAM_NAMES
     requires: tuple[str, ...] = ()
+    options: type | None = None
 
 
 _LEARNERS: dict[str, LearnerSpec] = {}
@@ -111,13 +123,132 @@ def resolve_params(name: str, overrides: dict[str, Any] | None = None) -> Learne
     values = dict(spec.defaults)
     if not isinstance(overrides or {}, dict):
         raise ConfigError(f"learner parameters must be a mapping, got {overrides!r}")
+    options = _option_fields(spec.options) if spec.options is not None else {}
     for key, value in (overrides or {}).items():
+        if isinstance(key, str) and key in options:
+            continue  # resolve_options
         if not isinstance(key, str) or key not in spec.parameters:
+            hint = difflib.get_close_matches(str(key), [*spec.parameters, *options], n=1)
+            extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+            shown = dict.fromkeys(
+                [*spec.parameters, *(k.split(".")[0] + ".*" if "." in k else k for k in options)]
+            )
             raise ConfigError(
-                f"unknown parameter {key!r} for learner {name!r}; valid: {', '.join(spec.parameters)}"
+                f"unknown parameter {key!r} for learner {name!r}{extra}; valid: {', '.join(shown)} "
+                f"(saht params {name} lists and describes each)"
             )
         values[key] = _coerce(key, value, getattr(base, key))
     return LearnerParams(**values)
+
+
+def _option_fields(cls: type, prefix: str = "") -> dict[str, tuple[type, str]]:
+    """The fields of an options dataclass by dotted name, nested dataclasses flattened:
+    ``{"planner.max_iterations": (PlannerParams, "max_iterations"), ...}``."""
+    fields: dict[str, tuple[type, str]] = {}
+    for f in dataclasses.fields(cls):
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default  # type: ignore[misc]
+        if dataclasses.is_dataclass(default):
+            fields.update(_option_fields(type(default), f"{prefix}{f.name}."))
+        else:
+            fields[prefix + f.name] = (cls, f.name)
+    return fields
+
+
+def _flatten(options: Any, prefix: str = "") -> dict[str, Any]:
+    values: dict[str, Any] = {}
+    for f in dataclasses.fields(options):
+        value = getattr(options, f.name)
+        if dataclasses.is_dataclass(value):
+            values.update(_flatten(value, f"{prefix}{f.name}."))
+        else:
+            values[prefix + f.name] = value
+    return values
+
+
+def _replace(options: Any, changes: dict[str, Any]) -> Any:
+    """``options`` with the dotted ``changes`` applied, nested groups rebuilt."""
+    direct = {k: v for k, v in changes.items() if "." not in k}
+    groups: dict[str, dict[str, Any]] = {}
+    for key, value in changes.items():
+        if "." in key:
+            group, rest = key.split(".", 1)
+            groups.setdefault(group, {})[rest] = value
+    for group, inner in groups.items():
+        direct[group] = _replace(getattr(options, group), inner)
+    return dataclasses.replace(options, **direct)
+
+
+def resolve_options(name: str, overrides: dict[str, Any] | None = None) -> Any:
+    """The learner's own numbers (its spec's ``options`` dataclass, defaults then the dotted
+    ``overrides`` that name them), or None for a learner without options.
+
+    Raises:
+        ConfigError: a value of the wrong type or rejected by the options' own checks.
+    """
+    spec = learner_spec(name)
+    if spec.options is None:
+        return None
+    fields = _option_fields(spec.options)
+    defaults = _flatten(spec.options())
+    changes = {}
+    for key, value in (overrides or {}).items():
+        if isinstance(key, str) and key in fields:
+            changes[key] = value = _coerce(key, value, defaults[key])
+            if isinstance(value, (int, float)) and not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"learner parameter {key}={value!r} must be a finite number >= 0")
+    try:
+        return _replace(spec.options(), changes)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"learner {name!r}: {err}") from None
+
+
+def learner_values(name: str, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Every resolved parameter of the learner, flat: the loop's (:class:`LearnerParams`), then
+    its own options by dotted name (what ``config.json`` records)."""
+    values = dataclasses.asdict(resolve_params(name, overrides))
+    options = resolve_options(name, overrides)
+    return {**values, **(_flatten(options) if options is not None else {})}
+
+
+def _attribute_docs(cls: type) -> dict[str, str]:
+    """Each attribute's description from the ``Attributes:`` section of a class's docstring
+    (an entry naming several attributes, ``a, b: ...``, describes each)."""
+    doc = inspect.getdoc(cls) or ""
+    if "Attributes:" not in doc:
+        return {}
+    entries: dict[str, str] = {}
+    names: list[str] = []
+    pending = ""  # names of an entry whose list of names goes on on the next line
+    for line in doc.split("Attributes:", 1)[1].splitlines():
+        if re.match(r"^    [\w, ]+,\s*$", line):
+            pending, names = line.strip() + " ", []
+            continue
+        entry = (pending + line.strip()) if pending else line
+        match = re.match(r"^(?:    )?([\w][\w, ]*?):\s+(.*)$", entry) if pending or line[4:5] != " " else None
+        pending = ""
+        if match:
+            names = [n.strip() for n in match.group(1).split(",")]
+            for n in names:
+                entries[n] = match.group(2).strip()
+        elif line.startswith("        ") and names:
+            for n in names:
+                entries[n] += " " + line.strip()
+        elif line.strip() and not line.startswith(" "):
+            break
+    return entries
+
+
+def parameter_table(name: str) -> list[tuple[str, Any, str]]:
+    """``(name, default, description)`` of every parameter the learner takes, as ``saht params``
+    lists them: the loop's, then its own options by dotted name (descriptions from the
+    parameter classes' docstrings)."""
+    spec = learner_spec(name)
+    values = learner_values(name)
+    docs = {**_attribute_docs(LearnerParams), **_attribute_docs(InterestConfig)}  # the maps' own words
+    rows = [(key, values[key], docs.get(key, "")) for key in spec.parameters]
+    for key, (owner, field_name) in (_option_fields(spec.options) if spec.options else {}).items():
+        rows.append((key, values[key], _attribute_docs(owner).get(field_name, "")))
+    return rows
 
 
 def make_learner(name: str, env: Environment, seed: int = 0, params: dict[str, Any] | None = None) -> Learner:
@@ -129,10 +260,13 @@ def make_learner(name: str, env: Environment, seed: int = 0, params: dict[str, A
     """
     spec = learner_spec(name)
     resolved = resolve_params(name, params)
+    options = resolve_options(name, params)
     for capability in spec.requires:
         problem = capability_problem(env, capability)
         if problem is not None:
             raise ConfigError(f"learner {name!r} needs an environment with {capability}: {problem}")
+    if spec.options is not None:
+        return spec.build(env, resolved, int(seed), options)  # type: ignore[call-arg]
     return spec.build(env, resolved, int(seed))
 
 

@@ -35,7 +35,7 @@ import numpy as np
 from saht.envs.base import Environment, Outcomes
 from saht.interest import InterestMap, Selection
 from saht.learners.base import Learner, LearnerParams
-from saht.learners.chime import ChimeLearner, ModelGoals, ModelSelection
+from saht.learners.chime import ChimeLearner, ChimeParams, ModelGoals, ModelSelection
 from saht.learners.configurations import INTEREST, POLICY_EXPLORATION
 from saht.learners.registry import LearnerSpec, register_learner
 from saht.learners.sgim import PROCEDURES, TEACHING
@@ -136,7 +136,13 @@ class UnifiedLearner(ChimeLearner):
         seed: the run's seed.
     """
 
-    def __init__(self, env: Environment, params: LearnerParams | None = None, seed: int = 0) -> None:
+    def __init__(
+        self,
+        env: Environment,
+        params: LearnerParams | None = None,
+        seed: int = 0,
+        chime: ChimeParams | None = None,
+    ) -> None:
         self.procedures = ProcedureMemory(env.outcome_spaces)
         self.plan_effort_of_last_episode = 0
         self._competence_cache: dict[tuple[str, str], float] = {}
@@ -152,7 +158,7 @@ class UnifiedLearner(ChimeLearner):
             strategies.append(PolicyTeacher())
         if teachers.get("procedure"):
             strategies.append(ProceduralTeacher())
-        super().__init__(env, params, seed, strategies=strategies, goals=UnifiedGoals, name="saht")
+        super().__init__(env, params, seed, chime, strategies=strategies, goals=UnifiedGoals, name="saht")
 
     def goal_strategies(self) -> list[Strategy]:
         """Every strategy, in the order of the interest maps."""
@@ -234,9 +240,11 @@ class UnifiedLearner(ChimeLearner):
         self.plan_effort_of_last_episode = 0
 
 
-def build_saht(env: Environment, params: LearnerParams, seed: int) -> Learner:
-    """``saht``: the unified SGIM-SAHT learner."""
-    return UnifiedLearner(env, params, seed)
+def build_saht(
+    env: Environment, params: LearnerParams, seed: int, chime: ChimeParams | None = None
+) -> Learner:
+    """``saht``: the unified SGIM-SAHT learner (``chime``: its models' and planner's numbers)."""
+    return UnifiedLearner(env, params, seed, chime)
 
 
 UNIFIED = ("plan_budget", "planning_cost", "plan_effort", "eval_choice", "procedure_space")
@@ -250,5 +258,6 @@ register_learner(
         defaults={"gamma": 1.2, "divide_by_length": True},
         parameters=tuple(dict.fromkeys(POLICY_EXPLORATION + INTEREST + PROCEDURES + TEACHING + UNIFIED)),
         requires=("observe",),
+        options=ChimeParams,
     )
 )
