@@ -134,14 +134,11 @@ class UnifiedLearner(ChimeLearner):
         params: the episode loop's parameters (``plan_budget``, ``planning_cost``,
             ``plan_effort``, ``eval_choice``, ``procedure_space`` are its own).
         seed: the run's seed.
+        chime: CHIME's numbers (:class:`~saht.learners.chime.ChimeParams`; default: its defaults).
     """
 
     def __init__(
-        self,
-        env: Environment,
-        params: LearnerParams | None = None,
-        seed: int = 0,
-        chime: ChimeParams | None = None,
+        self, env: Environment, params: LearnerParams | None = None, seed: int = 0, chime=None
     ) -> None:
         self.procedures = ProcedureMemory(env.outcome_spaces)
         self.plan_effort_of_last_episode = 0
