@@ -5,8 +5,8 @@ their baselines (SAGG-RIAC, SGIM-ACTS, IM-PB, random exploration) and the unifie
 """
 
 from saht._version import __version__
-from saht.api import LoadedRun, load
+from saht.api import LoadedRun, load, run
 from saht.envs import Environment, check_environment, make
 from saht.spaces import Box
 
-__all__ = ["Box", "Environment", "LoadedRun", "check_environment", "load", "make", "__version__"]
+__all__ = ["Box", "Environment", "LoadedRun", "check_environment", "load", "make", "run", "__version__"]

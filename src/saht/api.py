@@ -22,11 +22,66 @@ import numpy as np
 
 from saht.checkpoint import latest_checkpoint
 from saht.envs.base import Environment
-from saht.errors import CheckpointError, ConfigError, SahtError
+from saht.errors import CheckpointError, ConfigError, RunDirectoryError, SahtError
 from saht.evaluation import EvaluationResult, Evaluator, load_test_goals
 from saht.learners.base import Learner
 
-__all__ = ["LoadedRun", "load"]
+__all__ = ["RUN_DEFAULTS", "LoadedRun", "load", "run"]
+
+#: What ``saht run`` with no options does, and :func:`run`'s defaults: a short run of the
+#: flagship setup.
+RUN_DEFAULTS: dict[str, Any] = dict(
+    env="yumi-table",
+    env_config=None,
+    learner="sgim-pb",
+    episodes=2000,
+    eval_every=500,
+    seed=0,
+)
+
+
+def run(
+    env: str = RUN_DEFAULTS["env"],
+    learner: str = RUN_DEFAULTS["learner"],
+    *,
+    overwrite: bool = False,
+    progress: bool = True,
+    callbacks: list[Any] | None = None,
+    **options: Any,
+) -> dict[str, Any]:
+    """Run one learning experiment from Python, with ``saht run``'s defaults; return its summary
+    (``summary.json``'s content, plus ``run_dir``, the run directory).
+
+    Args:
+        env: registered environment name (``saht run``'s default: the YuMi table).
+        learner: registered learner name (default ``sgim-pb``).
+        overwrite: replace the run the directory already holds (removed whole first).
+        progress: show a progress bar.
+        callbacks: more callbacks of the episode loop (:class:`saht.learners.base.Callback`).
+        **options: any other field of :class:`saht.run_config.RunConfig` (``episodes``,
+            ``seed``, ``eval_every``, ``env_params``, ``learner_params``, ``out``, ``log``...);
+            unset ones take ``saht run``'s defaults (:data:`RUN_DEFAULTS`), then RunConfig's.
+
+    Raises:
+        ConfigError: an unknown option or a bad value, named by its Python argument.
+        RunDirectoryError: the run directory holds a run and ``overwrite`` is False.
+    """
+    from saht import rundir
+    from saht.experiment import run_experiment
+    from saht.run_config import RunConfig
+
+    values = {**RUN_DEFAULTS, **options, "env": env, "learner": learner}
+    if env != RUN_DEFAULTS["env"] and "env_config" not in options:
+        values["env_config"] = None
+    config = RunConfig.from_dict(values).validate()
+    out = config.run_dir
+    if rundir.holds_run(out) and not overwrite:
+        raise RunDirectoryError(
+            f"{out} already holds a run ({rundir.describe(out)}); pass overwrite=True to replace it, "
+            "saht.experiment.resume_experiment to continue it, or another out"
+        )
+    summary = run_experiment(config, progress=progress, extra_callbacks=callbacks, overwrite=overwrite)
+    return {**summary, "run_dir": str(out)}
 
 
 @dataclass

@@ -16,19 +16,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from saht.api import RUN_DEFAULTS
 from saht.errors import ConfigError, SahtError, TooManyFailures
 
 __all__ = ["main", "DEFAULT_RUN"]
 
-#: What ``saht run`` with no options does: a short run of the flagship setup.
-DEFAULT_RUN: dict[str, Any] = dict(
-    env="yumi-table",
-    env_config=None,
-    learner="sgim-pb",
-    episodes=2000,
-    eval_every=500,
-    seed=0,
-)
+#: What ``saht run`` with no options does: a short run of the flagship setup (``saht.run``'s too).
+DEFAULT_RUN: dict[str, Any] = RUN_DEFAULTS
 
 
 class _UsageError(Exception):
