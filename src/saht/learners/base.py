@@ -91,8 +91,9 @@ class LearnerParams:
             exploration.
         random_error, random_scale: centre and scale of that distance in the sigmoid rule.
         candidates: nearest outcomes among which the cost-weighted inverse look-up chooses.
-        window, max_points, n_cuts, min_width, top_regions, mode_probabilities, mode3_noise,
-            divide_by_length: the interest map's numbers (see :class:`InterestConfig`).
+        window: the interest map's numbers (see :class:`InterestConfig`), as are ``max_points``,
+            ``n_cuts``, ``min_width``, ``top_regions``, ``mode_probabilities``, ``mode3_noise``
+            and ``divide_by_length``.
         teacher_cost: cost of asking a teacher (interest is divided by it).
         n_demonstrations: demonstrations each teacher holds.
         teacher_noise: noise (fraction of range) added when repeating a demonstration.

@@ -218,14 +218,8 @@ def _attribute_docs(cls: type) -> dict[str, str]:
         return {}
     entries: dict[str, str] = {}
     names: list[str] = []
-    pending = ""  # names of an entry whose list of names goes on on the next line
     for line in doc.split("Attributes:", 1)[1].splitlines():
-        if re.match(r"^    [\w, ]+,\s*$", line):
-            pending, names = line.strip() + " ", []
-            continue
-        entry = (pending + line.strip()) if pending else line
-        match = re.match(r"^(?:    )?([\w][\w, ]*?):\s+(.*)$", entry) if pending or line[4:5] != " " else None
-        pending = ""
+        match = re.match(r"^    (\w[\w, ]*?):\s+(.*)$", line)
         if match:
             names = [n.strip() for n in match.group(1).split(",")]
             for n in names:
