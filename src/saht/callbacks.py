@@ -73,7 +73,9 @@ class InterestSnapshots(Callback):
 class ProgressCallback(Callback):
     """A tqdm progress bar over episodes, updated every ``every`` episodes, its rate smoothed
     over recent updates (a first slow episode does not set the ETA), with the latest mean error
-    over the test sets of ``evaluation`` (an :class:`EvaluationCallback`) when given."""
+    over the test sets of ``evaluation`` (an :class:`EvaluationCallback`) when given, and the
+    episode it was measured at (``error 0.0244 at episode 500``; nothing before the first
+    evaluation after episode 0)."""
 
     def __init__(
         self, total: int, every: int = 100, description: str = "episodes", evaluation: Any = None
@@ -85,13 +87,15 @@ class ProgressCallback(Callback):
         self._bar = None
         self._shown = 0
 
-    def error(self) -> float | None:
-        """The mean error over the test sets at the latest evaluation (None before one)."""
+    def error(self) -> tuple[float, int] | None:
+        """The mean error over the test sets at the latest evaluation after learning began, and
+        that evaluation's episode (None before one: the evaluation of episode 0 is of a learner
+        that knows nothing)."""
         results = getattr(self.evaluation, "results", None)
-        if not results:
+        if not results or results[-1].episode == 0:
             return None
         last = results[-1].episode
-        return float(np.mean([r.mean_error for r in results if r.episode == last]))
+        return float(np.mean([r.mean_error for r in results if r.episode == last])), last
 
     def on_start(self, learner: Learner) -> None:
         """Open the bar."""
@@ -109,9 +113,9 @@ class ProgressCallback(Callback):
         self._show_error()
 
     def _show_error(self) -> None:
-        error = self.error()
-        if self._bar is not None and error is not None:
-            self._bar.set_postfix_str(f"error {error:.4f}", refresh=False)
+        latest = self.error()
+        if self._bar is not None and latest is not None:
+            self._bar.set_postfix_str(f"error {latest[0]:.4f} at episode {latest[1]}", refresh=False)
 
     def _on_episode(self, learner: Learner) -> None:
         if self._bar is not None:

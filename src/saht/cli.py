@@ -23,6 +23,8 @@ __all__ = ["main", "DEFAULT_RUN"]
 
 #: What ``saht run`` with no options does: a short run of the flagship setup (``saht.run``'s too).
 DEFAULT_RUN: dict[str, Any] = RUN_DEFAULTS
+#: What ``saht run`` runs when the learner was not chosen and the default one cannot run there.
+FALLBACK_LEARNER = "sagg-riac"
 
 
 class _UsageError(Exception):
@@ -318,13 +320,42 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from saht.experiment import run_experiment
 
     config = run_config_from_args(args)
+    _fall_back_from_the_default_learner(args, config)
     summary = run_experiment(config, progress=not args.no_progress, overwrite=args.overwrite)
     errors = ", ".join(f"{k} {v:.4f}" for k, v in summary["final_error"].items())
     print(
         f"{config.run_dir}: {summary['episodes']} episodes in {summary['wall_seconds']:.1f} s "
-        f"({summary['episodes_per_second']:.0f}/s); final error: {errors}"
+        f"({summary['episodes_per_second']:.0f}/s{_compiled(summary)}); final error: {errors}"
     )
     return 0
+
+
+def _compiled(summary: dict[str, Any]) -> str:
+    """``, after 11.8 s of numba compilation`` when the run compiled kernels (its first run)."""
+    seconds = summary.get("compile_seconds", 0.0)
+    return f" after {seconds:.1f} s of numba compilation" if seconds >= 0.05 else ""
+
+
+def _fall_back_from_the_default_learner(args: argparse.Namespace, config) -> None:
+    """Where the learner was not chosen (no ``--learner``, none in ``--config``) and the default
+    one cannot run on the environment (``sgim-pb`` needs teachers: a ``gym:`` world has none),
+    run ``sagg-riac`` instead, saying so on standard error."""
+    from saht.envs.registry import make
+    from saht.learners.registry import capability_problem, learner_spec
+
+    chosen = args.learner is not None or (args.config is not None and "learner" in _config_file(args.config))
+    if chosen or config.learner != DEFAULT_RUN["learner"]:
+        return
+    config.validate()  # imports the user's modules, checks the names
+    env = make(config.env, config.env_config, **config.env_params)
+    missing = [c for c in learner_spec(config.learner).requires if capability_problem(env, c) is not None]
+    if missing:
+        print(
+            f"saht: the default learner {config.learner} needs {', '.join(missing)}, which {config.env} "
+            f"lacks; running {FALLBACK_LEARNER} (choose one with --learner)",
+            file=sys.stderr,
+        )
+        config.learner = FALLBACK_LEARNER
 
 
 def _cmd_resume(args: argparse.Namespace) -> int:

@@ -42,6 +42,7 @@ from saht.live_log import make_logger
 from saht.run_config import RunConfig, full_config, run_identity, run_name
 from saht.run_outputs import (
     CheckpointCallback,
+    CompileTimer,
     LiveOutputs,
     RunClock,
     run_state,
@@ -377,14 +378,16 @@ def _learn(
         bar = ProgressCallback(config.episodes, description=run_name(config), evaluation=evaluation)
         callbacks.append(bar)
     live.open(learner)
+    compiling = CompileTimer()
     try:
-        learner.learn(config.episodes, callbacks)
+        with compiling.measure():
+            learner.learn(config.episodes, callbacks)
     except (SahtError, SystemExit) as err:
         write_json(out / "error.json", {"type": type(err).__name__, "message": str(err)})
         raise
     finally:
         live.close()
-    return _finish(run, evaluation, clock, interest)
+    return _finish(run, evaluation, clock, interest, compiling.seconds)
 
 
 def save_final_state(
@@ -403,7 +406,11 @@ def save_final_state(
 
 
 def _finish(
-    run: _Run, evaluation: EvaluationCallback, clock: RunClock, interest: InterestSnapshots
+    run: _Run,
+    evaluation: EvaluationCallback,
+    clock: RunClock,
+    interest: InterestSnapshots,
+    compile_seconds: float = 0.0,
 ) -> dict[str, Any]:
     """Write the final outputs beside the run, then move them into place (summary.json last)."""
     from saht.run_figures import write_run_figures  # matplotlib only when the figures are drawn
@@ -422,7 +429,7 @@ def _finish(
         "clipped_evaluation_outcomes": run.bounds[1].clipped,
         "config_sha256": rundir.run_fingerprint(run.written),
     }
-    summary = summarise(config, learner, evaluation.results, wall, cpu, extra)
+    summary = summarise(config, learner, evaluation.results, wall, cpu, extra, compile_seconds)
     write_run_figures(stage, learner, evaluation.results, config.env, lengths)
     if any(snapshot["maps"] for snapshot in interest.snapshots):
         write_compact_json(stage / "interest.json", interest.snapshots)

@@ -8,6 +8,8 @@ import csv
 import dataclasses
 import math
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +26,7 @@ from saht.run_config import RunConfig
 from saht.rundir import CHOSEN_LENGTH_COLUMNS, EVALUATION_COLUMNS
 
 __all__ = [
+    "CompileTimer",
     "CheckpointCallback",
     "LiveOutputs",
     "RunClock",
@@ -124,9 +127,13 @@ def summarise(
     wall: float,
     cpu: float,
     extra: dict[str, Any] | None = None,
+    compile_seconds: float = 0.0,
 ) -> dict[str, Any]:
     """summary.json: final error per test set, mean final error, speed, failures and the run's
-    identity (``config_sha256``, the fingerprint of its ``config.json``)."""
+    identity (``config_sha256``, the fingerprint of its ``config.json``).
+
+    ``compile_seconds`` (numba's compilation during the run, :class:`CompileTimer`) is reported
+    apart: ``episodes_per_second`` is over the wall time less it."""
     last = max(r.episode for r in results)
     final = {r.test_set: r.mean_error for r in results if r.episode == last}
     final_raw = {r.test_set: r.mean_raw_error for r in results if r.episode == last}
@@ -137,7 +144,10 @@ def summarise(
         "episodes": learner.episode,
         "wall_seconds": wall,
         "cpu_seconds": cpu,
-        "episodes_per_second": learner.episode / wall if wall > 0 else float("inf"),
+        "compile_seconds": compile_seconds,
+        "episodes_per_second": learner.episode / learning
+        if (learning := wall - compile_seconds) > 0
+        else float("inf"),
         "failed_episodes": learner.failed_episodes,
         "env": config.env,
         "learner": config.learner,
@@ -248,6 +258,26 @@ def run_state(
         "clipped": [b.clipped for b in bounds] if bounds else [0, 0],
         "interest": interest.snapshots if interest is not None else [],
     }
+
+
+class CompileTimer:
+    """The seconds numba spends compiling while :meth:`measure`'s block runs (a process's first
+    run compiles saht's kernels, which can take seconds; later ones load them from numba's
+    cache), so that a run's speed is reported without it."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+
+    def _add(self, duration: float) -> None:
+        self.seconds += duration
+
+    @contextmanager
+    def measure(self) -> Iterator[CompileTimer]:
+        """Count numba's compilations (outermost ones: nested compiles are inside them)."""
+        from numba.core.event import install_timer
+
+        with install_timer("numba:compile", self._add):
+            yield self
 
 
 class RunClock:

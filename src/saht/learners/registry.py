@@ -27,6 +27,7 @@ __all__ = [
     "learner_values",
     "parameter_table",
     "resolve_options",
+    "runnable_learners",
 ]
 
 PARAM_NAMES = tuple(f.name for f in dataclasses.fields(LearnerParams))
@@ -258,10 +259,23 @@ def make_learner(name: str, env: Environment, seed: int = 0, params: dict[str, A
     for capability in spec.requires:
         problem = capability_problem(env, capability)
         if problem is not None:
-            raise ConfigError(f"learner {name!r} needs an environment with {capability}: {problem}")
+            usable = ", ".join(runnable_learners(env)) or "none"
+            raise ConfigError(
+                f"learner {name!r} needs an environment with {capability}: {problem}; "
+                f"the learners that run on it: {usable}"
+            )
     if spec.options is not None:
         return spec.build(env, resolved, int(seed), options)  # type: ignore[call-arg]
     return spec.build(env, resolved, int(seed))
+
+
+def runnable_learners(env: Environment) -> list[str]:
+    """The registered learners whose required capabilities ``env`` has, by name."""
+    return [
+        name
+        for name, spec in sorted(_LEARNERS.items())
+        if all(capability_problem(env, c) is None for c in spec.requires)
+    ]
 
 
 def capability_problem(env: Environment, capability: str) -> str | None:
