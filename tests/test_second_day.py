@@ -82,3 +82,24 @@ def test_the_compile_timer_counts_numbas_compilations():
     with timer.measure():
         fresh(4)  # compiled already
     assert timer.seconds == first
+
+
+LAMP_ROOM = str(ROOT / "examples" / "lamp_room.py")
+
+
+def test_envs_and_learners_take_import(capsys):
+    assert main(["envs", "--import", LAMP_ROOM]) == 0
+    assert any(line.startswith("lamp-room ") for line in capsys.readouterr().out.splitlines())
+    assert main(["learners", "--import", LAMP_ROOM]) == 0
+    assert "sgim-pb" in capsys.readouterr().out
+
+
+def test_params_of_an_unknown_name_points_to_import(capsys):
+    assert main(["params", "my-world"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown learner or environment 'my-world'" in err and "--import" in err
+
+
+def test_the_contract_page_shows_box_with_its_name_first():
+    text = (ROOT / "docs" / "environments" / "your-own.md").read_text()
+    assert "`Box(name, low, high, labels=None)`" in text and "name first" in text

@@ -197,8 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="band around the mean over seeds: 95%% bootstrap interval of the mean (ci), min-max, "
         "mean ± sd, or none",
     )
-    sub.add_parser("envs", help="list registered environments")
-    sub.add_parser("learners", help="list registered learners")
+    _add_import_argument(sub.add_parser("envs", help="list registered environments"))
+    _add_import_argument(sub.add_parser("learners", help="list registered learners"))
     params = sub.add_parser(
         "params", help="list a learner's or an environment's parameters and their defaults"
     )
@@ -398,9 +398,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_envs(_: argparse.Namespace) -> int:
+def _cmd_envs(args: argparse.Namespace) -> int:
     from saht.envs import registered
     from saht.envs.registry import registered_families
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
 
     for name, spec in sorted(registered().items()):
         presets = f" [configs: {', '.join(spec.presets)}]" if len(spec.presets) > 1 else ""
@@ -410,8 +413,11 @@ def _cmd_envs(_: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_learners(_: argparse.Namespace) -> int:
+def _cmd_learners(args: argparse.Namespace) -> int:
     from saht.learners import registered_learners
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
 
     for name, spec in sorted(registered_learners().items()):
         print(f"{name:14s} {spec.description}")
@@ -442,6 +448,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
         return 0
     raise ConfigError(
         f"unknown learner or environment {name!r}; see saht learners and saht envs for the registered names"
+        + ("" if args.imports else " (for your own, add --import MODULE_OR_FILE)")
     )
 
 
