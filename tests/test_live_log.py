@@ -70,6 +70,9 @@ def test_chime_run_logs_its_number_of_active_models(tmp_path):
     assert active[-1][1] == sum(1 for m in models if m.get("disabled_episode") is None)
     assert scalars["models/created"][-1][1] == len(models)
     assert any(tag.startswith("interest/model_0/") for tag in scalars)
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    (row,) = [line for line in readme.splitlines() if line.startswith("| `figures/` |")]
+    assert all(f"`{figure.name}`" in row for figure in (out / "figures").iterdir())  # the README names each
 
 
 def test_logging_does_not_change_the_run_or_its_fingerprint(tmp_path):
