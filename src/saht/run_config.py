@@ -200,9 +200,9 @@ def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
             "env": {"name": config.env, "params": call_environment(env, "get_config()", env.get_config)},
             "learner": {
                 "name": config.learner,
-                "params": {
-                    **dataclasses.asdict(learner.params),
+                "params": {  # the options (CHIME's dotted numbers), the learner's own values first
                     **learner_values(config.learner, config.learner_params),
+                    **dataclasses.asdict(learner.params),
                 },
             },
         },
