@@ -9,7 +9,6 @@ episodes failed than ``--max-failed-fraction`` allows; 130 interrupted.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import inspect
 import json
 import sys
@@ -17,19 +16,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from saht.api import RUN_DEFAULTS
 from saht.errors import ConfigError, SahtError, TooManyFailures
 
 __all__ = ["main", "DEFAULT_RUN"]
 
-#: What ``saht run`` with no options does: a short run of the flagship setup.
-DEFAULT_RUN: dict[str, Any] = dict(
-    env="yumi-table",
-    env_config=None,
-    learner="sgim-pb",
-    episodes=2000,
-    eval_every=500,
-    seed=0,
-)
+#: What ``saht run`` with no options does: a short run of the flagship setup (``saht.run``'s too).
+DEFAULT_RUN: dict[str, Any] = RUN_DEFAULTS
+#: What ``saht run`` runs when the learner was not chosen and the default one cannot run there.
+FALLBACK_LEARNER = "sagg-riac"
 
 
 class _UsageError(Exception):
@@ -138,6 +133,12 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         help="replace the run that --out already holds (removed whole first); without it such a "
         "directory is refused",
     )
+    parser.add_argument(
+        "--log",
+        choices=("tensorboard",),
+        help="live logging as the run goes: TensorBoard event files in RUN_DIR/tensorboard/ "
+        '(needs pip install "saht[log]")',
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -205,8 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="band around the mean over seeds: 95%% bootstrap interval of the mean (ci), min-max, "
         "mean ± sd, or none",
     )
-    sub.add_parser("envs", help="list registered environments")
-    sub.add_parser("learners", help="list registered learners")
+    _add_import_argument(sub.add_parser("envs", help="list registered environments"))
+    _add_import_argument(sub.add_parser("learners", help="list registered learners"))
     params = sub.add_parser(
         "params", help="list a learner's or an environment's parameters and their defaults"
     )
@@ -379,6 +380,7 @@ def run_config_from_args(args: argparse.Namespace):
         "checkpoint_every",
         "max_failed_fraction",
         "outside_box",
+        "log",
     ):
         value = getattr(args, key)
         if value is not None:
@@ -415,13 +417,42 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from saht.experiment import run_experiment
 
     config = run_config_from_args(args)
+    _fall_back_from_the_default_learner(args, config)
     summary = run_experiment(config, progress=not args.no_progress, overwrite=args.overwrite)
     errors = ", ".join(f"{k} {v:.4f}" for k, v in summary["final_error"].items())
     print(
         f"{config.run_dir}: {summary['episodes']} episodes in {summary['wall_seconds']:.1f} s "
-        f"({summary['episodes_per_second']:.0f}/s); final error: {errors}"
+        f"({summary['episodes_per_second']:.0f}/s{_compiled(summary)}); final error: {errors}"
     )
     return 0
+
+
+def _compiled(summary: dict[str, Any]) -> str:
+    """``, after 11.8 s of numba compilation`` when the run compiled kernels (its first run)."""
+    seconds = summary.get("compile_seconds", 0.0)
+    return f" after {seconds:.1f} s of numba compilation" if seconds >= 0.05 else ""
+
+
+def _fall_back_from_the_default_learner(args: argparse.Namespace, config) -> None:
+    """Where the learner was not chosen (no ``--learner``, none in ``--config``) and the default
+    one cannot run on the environment (``sgim-pb`` needs teachers: a ``gym:`` world has none),
+    run ``sagg-riac`` instead, saying so on standard error."""
+    from saht.envs.registry import make
+    from saht.learners.registry import capability_problem, learner_spec
+
+    chosen = args.learner is not None or (args.config is not None and "learner" in _config_file(args.config))
+    if chosen or config.learner != DEFAULT_RUN["learner"]:
+        return
+    config.validate()  # imports the user's modules, checks the names
+    env = make(config.env, config.env_config, **config.env_params)
+    missing = [c for c in learner_spec(config.learner).requires if capability_problem(env, c) is not None]
+    if missing:
+        print(
+            f"saht: the default learner {config.learner} needs {', '.join(missing)}, which {config.env} "
+            f"lacks; running {FALLBACK_LEARNER} (choose one with --learner)",
+            file=sys.stderr,
+        )
+        config.learner = FALLBACK_LEARNER
 
 
 def _cmd_resume(args: argparse.Namespace) -> int:
@@ -473,9 +504,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_envs(_: argparse.Namespace) -> int:
+def _cmd_envs(args: argparse.Namespace) -> int:
     from saht.envs import registered
     from saht.envs.registry import registered_families
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
 
     for name, spec in sorted(registered().items()):
         presets = f" [configs: {', '.join(spec.presets)}]" if len(spec.presets) > 1 else ""
@@ -485,8 +519,11 @@ def _cmd_envs(_: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_learners(_: argparse.Namespace) -> int:
+def _cmd_learners(args: argparse.Namespace) -> int:
     from saht.learners import registered_learners
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
 
     for name, spec in sorted(registered_learners().items()):
         print(f"{name:14s} {spec.description}")
@@ -497,15 +534,14 @@ def _cmd_params(args: argparse.Namespace) -> int:
     """Each parameter of a learner or an environment with its default value."""
     from saht.envs.registry import env_spec, registered, resolve_config
     from saht.learners import registered_learners
-    from saht.learners.registry import resolve_params
+    from saht.learners.registry import parameter_table
     from saht.plugins import import_user_modules
 
     import_user_modules(args.imports)
     name = args.name
     if name in registered_learners():
-        defaults = dataclasses.asdict(resolve_params(name))
-        for key in registered_learners()[name].parameters:
-            print(f"{key:22s} {json.dumps(defaults[key], default=list)}")
+        for key, default, description in parameter_table(name):
+            print(f"{key:30s} {json.dumps(default, default=list):12s} {description}".rstrip())
         return 0
     if name in registered() or ":" in name:
         env_spec(name)
@@ -518,6 +554,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
         return 0
     raise ConfigError(
         f"unknown learner or environment {name!r}; see saht learners and saht envs for the registered names"
+        + ("" if args.imports else " (for your own, add --import MODULE_OR_FILE)")
     )
 
 

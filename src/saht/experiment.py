@@ -38,6 +38,7 @@ from saht.evaluation import EvaluationResult, Evaluator, save_test_goals
 from saht.files import write_atomic, write_compact_json, write_json
 from saht.learners.base import Callback, Learner
 from saht.learners.registry import make_learner
+from saht.live_log import make_logger
 from saht.run_config import (
     STOCHASTIC_EVAL_REPEATS,
     RunConfig,
@@ -49,6 +50,7 @@ from saht.run_config import (
 from saht.seeding import derive_seed
 from saht.run_outputs import (
     CheckpointCallback,
+    CompileTimer,
     LiveOutputs,
     RunClock,
     run_state,
@@ -433,6 +435,9 @@ def _learn(
         FailureLimit(config.max_failed_fraction, every[0], minimum, repr(config.env), every[1]),
         *(extra_callbacks or []),
     ]
+    logger = make_logger(config.log, out, evaluation, *every)
+    if logger is not None:
+        callbacks.insert(1, logger)  # after the evaluation: it logs the evaluation's results
     if config.checkpoint_every:
         identity = run_identity(run.written)
         callbacks.append(
@@ -445,14 +450,16 @@ def _learn(
         bar = ProgressCallback(total, description=run_name(config), evaluation=evaluation, unit=unit)
         callbacks.append(bar)
     live.open(learner)
+    compiling = CompileTimer()
     try:
-        learner.learn(config.episodes, callbacks, primitives=config.primitives)
+        with compiling.measure():
+            learner.learn(config.episodes, callbacks, primitives=config.primitives)
     except (SahtError, SystemExit) as err:
         write_json(out / "error.json", {"type": type(err).__name__, "message": str(err)})
         raise
     finally:
         live.close()
-    return _finish(run, evaluation, clock, interest)
+    return _finish(run, evaluation, clock, interest, compiling.seconds)
 
 
 def save_final_state(
@@ -471,7 +478,11 @@ def save_final_state(
 
 
 def _finish(
-    run: _Run, evaluation: EvaluationCallback, clock: RunClock, interest: InterestSnapshots
+    run: _Run,
+    evaluation: EvaluationCallback,
+    clock: RunClock,
+    interest: InterestSnapshots,
+    compile_seconds: float = 0.0,
 ) -> dict[str, Any]:
     """Write the final outputs beside the run, then move them into place (summary.json last)."""
     from saht.run_figures import write_run_figures  # matplotlib only when the figures are drawn
@@ -492,7 +503,7 @@ def _finish(
         "config_sha256": rundir.run_fingerprint(run.written),
         **({"replaced": replaced} if (replaced := replacements(run.written)) else {}),
     }
-    summary = summarise(config, learner, evaluation.results, wall, cpu, extra)
+    summary = summarise(config, learner, evaluation.results, wall, cpu, extra, compile_seconds)
     write_run_figures(stage, learner, evaluation.results, config.env, lengths)
     if any(snapshot["maps"] for snapshot in interest.snapshots):
         write_compact_json(stage / "interest.json", interest.snapshots)

@@ -16,7 +16,8 @@ from saht.envs.registry import env_spec, resolve_config
 from saht.errors import ConfigError
 from saht.files import canonical_json, json_default, safe_name
 from saht.learners.base import Learner
-from saht.learners.registry import learner_spec, resolve_params
+from saht.learners.registry import learner_spec, learner_values, resolve_options, resolve_params
+from saht.live_log import check_logger
 from saht.plugins import import_user_modules, resolve_import
 
 __all__ = [
@@ -81,6 +82,8 @@ class RunConfig:
             learner's own (its longest policy, or CHIME's ``eval_budget``).
         eval_repeats: R, attempts averaged per test goal, each from its own reset (None: 1 on a
             deterministic environment, :data:`STOCHASTIC_EVAL_REPEATS` on a stochastic one).
+        log: live logging as the run goes (:mod:`saht.live_log`): ``"tensorboard"`` (event files
+            in ``RUN_DIR/tensorboard/``) or None; not part of the run's fingerprint.
     """
 
     env: str = "simple-arm"
@@ -100,6 +103,7 @@ class RunConfig:
     eval_every_primitives: int | None = None
     eval_budget: int | None = None
     eval_repeats: int | None = None
+    log: str | None = None
 
     def __post_init__(self) -> None:
         if self.episodes is None and self.primitives is None:
@@ -124,6 +128,7 @@ class RunConfig:
         if self.checkpoint_every < 0:
             raise ConfigError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
         self._validate_failures()
+        check_logger(self.log)
         if self.out is not None and (not isinstance(self.out, str) or not self.out or "\x00" in self.out):
             raise ConfigError(f"out must be a path string, got {self.out!r}")
         for key in ("env_params", "learner_params"):
@@ -141,6 +146,7 @@ class RunConfig:
         resolve_config(self.env, self.env_config, **self.env_params)
         learner_spec(self.learner)
         resolve_params(self.learner, self.learner_params)
+        resolve_options(self.learner, self.learner_params)
         return self
 
     def _validate_budget(self) -> None:
@@ -223,8 +229,8 @@ def non_default_params(
         given = env_params if isinstance(env_params, dict) else {"env_params": env_params}
         env_changed = {**({"env_config": env_config} if env_config is not None else {}), **given}
     try:
-        default = plain(dataclasses.asdict(resolve_params(learner, None)))
-        now = plain(dataclasses.asdict(resolve_params(learner, learner_params)))
+        default = plain(learner_values(learner, None))
+        now = plain(learner_values(learner, learner_params))
         learner_changed = {k: v for k, v in now.items() if default.get(k) != v}
     except Exception:
         given = learner_params if isinstance(learner_params, dict) else {"learner_params": learner_params}
@@ -249,7 +255,10 @@ def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
             },
             "learner": {
                 "name": config.learner,
-                "params": dataclasses.asdict(learner.params),
+                "params": {  # the options (CHIME's dotted numbers), the learner's own values first
+                    **learner_values(config.learner, config.learner_params),
+                    **dataclasses.asdict(learner.params),
+                },
                 **_registration(learner_spec(config.learner)),
             },
         },
@@ -288,12 +297,12 @@ def run_identity(config: dict[str, Any]) -> dict[str, Any]:
 
 def run_fingerprint(config: dict[str, Any]) -> str:
     """SHA-256 of a run's whole configuration as written in ``config.json`` (the run's options,
-    except its directory, and the resolved environment and learner parameters), the identity
+    except its directory and live logging, and the resolved environment and learner parameters), the identity
     that checkpoints and ``summary.json`` carry."""
     run = {
         k: v
         for k, v in config.get("run", {}).items()
-        if k != "out" and not (k in _PROTOCOL_KEYS and v is None)
+        if k not in ("out", "log") and not (k in _PROTOCOL_KEYS and v is None)
     }
     body = {"run": run, "resolved": config.get("resolved")}
     plain = json.loads(json.dumps(body, default=json_default))

@@ -106,6 +106,7 @@ RUN_ENTRIES = (
     "figures",
     "checkpoints",
     "final",
+    "tensorboard",
 )
 LOCK_NAME = ".lock"
 STAGING_NAME = ".staging"
