@@ -47,6 +47,7 @@ nav:
       - CHIME: chime.md
       - The unified saht: saht.md
   - Sweeps and reports: sweeps.md
+  - The protocol of a fair comparison: protocol.md
   - Design choices: design.md
   - Measured results: results.md
   - API reference:

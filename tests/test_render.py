@@ -17,7 +17,7 @@ from saht.experiment import RunConfig, run_experiment
 from saht.learners import make_learner
 from saht.render import _draw_playground, record, render
 
-CASES = {  # environment: (learner, episodes, test set, figure size in inches)
+CASES = {  # environment: (learner, episodes, test set, figure size in inches); seed 0
     "simple-arm": ("sagg-riac", 40, "hand", (4, 4)),
     "playground": ("chime", 300, "robot", (4, 4)),  # H holds robot→wheels and object1→robot
     "yumi-table": ("sgim-pb", 16, "touch", (8, 4)),
@@ -29,7 +29,7 @@ def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     out = {}
     for env, (learner, episodes, _, _) in CASES.items():
-        config = RunConfig(env=env, learner=learner, episodes=episodes, eval_every=episodes, seed=1)
+        config = RunConfig(env=env, learner=learner, episodes=episodes, eval_every=episodes, seed=0)
         config.out = str(root / env)
         run_experiment(config, progress=False)
         out[env] = saht.load(root / env)
