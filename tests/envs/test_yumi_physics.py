@@ -149,3 +149,69 @@ def test_scene_follows_the_environment_geometry():
     assert scene_config(env).object_starts[0] == (0.30, -0.30)
     np.testing.assert_allclose(env.objects[0], (0.30, -0.30), atol=1e-6)
     assert isinstance(env._physics, TablePhysics)
+
+
+# ----------------------------------------------------------------------------- runs
+class _Stop(Exception):
+    """Ends a run half-way, as a kill would (but in this process)."""
+
+
+def test_a_stopped_physics_run_resumes_to_the_same_bytes(tmp_path):
+    from saht.callbacks import Callback
+    from saht.experiment import RunConfig, resume_experiment, run_experiment
+
+    class StopAt(Callback):
+        def __init__(self, episode: int) -> None:
+            super().__init__(1)
+            self.episode = episode
+
+        def _on_episode(self, learner) -> None:
+            if learner.episode == self.episode:
+                raise _Stop
+
+    def config(out) -> RunConfig:
+        return RunConfig(
+            env="yumi-table",
+            env_params={"physics": "mujoco", "n_test_goals": 3},
+            learner="sagg-riac",
+            episodes=20,
+            eval_every=10,
+            seed=3,
+            checkpoint_every=10,
+            out=str(out),
+        )
+
+    run_experiment(config(tmp_path / "reference"), progress=False)
+    with pytest.raises(_Stop):
+        run_experiment(config(tmp_path / "stopped"), progress=False, extra_callbacks=[StopAt(15)])
+    resume_experiment(tmp_path / "stopped", progress=False)
+    for name in ("evaluation.csv", "episodes.csv", "chosen_lengths.csv"):
+        assert (tmp_path / "stopped" / name).read_bytes() == (tmp_path / "reference" / name).read_bytes()
+    episodes = (tmp_path / "reference" / "episodes.csv").read_text()
+    assert "." in episodes.split("\n", 2)[1]  # outcomes were recorded
+
+
+TEACHING_LEARNERS = ("saht", "sgim-acts", "sgim-pb")  # the learners with n_demonstrations
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "learner", ["chime", "im-pb", "random", "random-goal", "sagg-riac", "saht", "sgim-acts", "sgim-pb"]
+)
+def test_every_learner_runs_50_episodes_in_physics(tmp_path, learner):
+    from saht.experiment import RunConfig, run_experiment
+
+    params = {"n_demonstrations": 10} if learner in TEACHING_LEARNERS else {}
+    config = RunConfig(
+        env="yumi-table",
+        env_params={"physics": "mujoco", "n_test_goals": 5},
+        learner=learner,
+        learner_params=params,
+        episodes=50,
+        eval_every=25,
+        seed=1,
+        out=str(tmp_path / learner),
+    )
+    run_experiment(config, progress=False)
+    rows = (tmp_path / learner / "episodes.csv").read_text().strip().split("\n")
+    assert len(rows) == 51

@@ -126,6 +126,8 @@ class TablePhysics:
         # the velocity lead of each servo's set-point: kv / kp (see control_targets)
         self._lead = -m.actuator_biasprm[:, 2] / m.actuator_gainprm[:, 0]
         self._start = self._settled_start()
+        #: what the sensors read during the latest primitive (``None`` before the first)
+        self.last_run: PrimitiveRun | None = None
 
     # ----------------------------------------------------------------- state
     def _get(self) -> np.ndarray:
