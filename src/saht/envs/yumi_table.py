@@ -30,6 +30,12 @@ from saht.envs.registry import register
 from saht._numeric import clip
 from saht.envs.yumi.dmp import TipDMP
 from saht.envs.yumi.kinematics import ArmChain, load_right_arm
+from saht.envs.yumi.physics import (
+    TablePhysics,
+    physics_policy_demonstrations,
+    physics_procedure_demonstrations,
+    scene_config,
+)
 from saht.envs.yumi.reach import ReachMap, build_reach_map
 from saht.envs.yumi.solver import YumiSolver
 from saht.envs.yumi.table import Holding, SoundMaps, drag_objects
@@ -57,6 +63,7 @@ class WorldState:
         episode_objects: object centres when the episode began.
         last_touch: where the tip last touched the interactive area (in the latest primitive, or in
             this episode: ``touch_scope``), or ``None``.
+        sim: with ``physics="mujoco"``, the whole MuJoCo state (``None`` on the kinematic table).
     """
 
     tip: np.ndarray
@@ -65,6 +72,7 @@ class WorldState:
     holding: Holding = field(default_factory=Holding)
     episode_objects: np.ndarray | None = None
     last_touch: np.ndarray | None = None
+    sim: np.ndarray | None = None
 
     def copy(self) -> WorldState:
         """An independent copy."""
@@ -77,6 +85,7 @@ class WorldState:
             episode_objects=self.objects.copy()
             if self.episode_objects is None
             else self.episode_objects.copy(),
+            sim=None if self.sim is None else self.sim.copy(),
         )
 
 
@@ -130,6 +139,11 @@ class YumiTable(Environment):
         test_set_seed: seed of the test set (independent of the run's seed).
         solver_tolerance: normalised distance within which the solver's solutions must reach
             their goal to be kept (demonstrations and test goals).
+        physics: ``"kinematic"`` (this module's rules move the tip and drag the objects) or
+            ``"mujoco"`` (MuJoCo executes each primitive's joint path and moves the objects by
+            contact, :mod:`saht.envs.yumi.physics`; needs ``saht[mujoco]``). The solver, the
+            test goals and the outcome rules are the kinematic table's; teachers' demonstrations
+            are replayed in physics and claim the outcome they reach there.
     """
 
     reset_every = 1
@@ -164,6 +178,7 @@ class YumiTable(Environment):
         n_test_goals: int = 50,
         test_set_seed: int = 0,
         solver_tolerance: float = 0.02,
+        physics: str = "kinematic",
     ) -> None:
         for name, value in [
             ("contact_margin", contact_margin),
@@ -187,6 +202,8 @@ class YumiTable(Environment):
             raise ValueError(f"tracking must be 'map' or 'dls', got {tracking!r}")
         if touch_scope not in ("primitive", "episode"):
             raise ValueError(f"touch_scope must be 'primitive' or 'episode', got {touch_scope!r}")
+        if physics not in ("kinematic", "mujoco"):
+            raise ValueError(f"physics must be 'kinematic' or 'mujoco', got {physics!r}")
         self.table_height = float(table_height)
         self.contact_margin = float(contact_margin)
         self.object_radius = float(object_radius)
@@ -213,6 +230,7 @@ class YumiTable(Environment):
         self.n_test_goals = int(n_test_goals)
         self.test_set_seed = int(test_set_seed)
         self.solver_tolerance = float(solver_tolerance)
+        self.physics = physics
         self._check_geometry()
         self.arm: ArmChain = load_right_arm()
         self.dmp = TipDMP(n_steps=self.n_steps, shape_scale=self.shape_scale)
@@ -239,6 +257,7 @@ class YumiTable(Environment):
             raise ValueError("start_joints put the tip under the table")
         self._rng: np.random.Generator | None = None  # the motor noise's, made on first use
         self._rng_seed: int | None = None
+        self._physics = TablePhysics(scene_config(self)) if physics == "mujoco" else None
         self._state = self.start_state()
         self._reach: ReachMap | None = None
         self._map_box: tuple[np.ndarray, np.ndarray] | None = None  # the workspace within the map
@@ -299,8 +318,9 @@ class YumiTable(Environment):
     @property
     def solver(self) -> YumiSolver:
         """The environment's own solver (the teachers' knowledge of the world)."""
-        if self._solver is None:
-            self._solver = YumiSolver(self)
+        if self._solver is None:  # in physics: the kinematic table's solver
+            kinematic = {**self.get_config(), "physics": "kinematic"}
+            self._solver = YumiSolver(self if self._physics is None else YumiTable(**kinematic))
         return self._solver
 
     # ----------------------------------------------------------------- kinematics
@@ -317,7 +337,10 @@ class YumiTable(Environment):
         """The reset state: arm in its start posture, objects at their start positions."""
         objects = np.array([self.object1_start, self.object2_start])
         joints = np.array(self.start_joints) if self.tracking == "dls" else None
-        return WorldState(self._start_tip.copy(), joints, objects, Holding(), objects.copy())
+        state = WorldState(self._start_tip.copy(), joints, objects, Holding(), objects.copy())
+        if self._physics is not None:
+            self._physics.prepare(state)
+        return state
 
     @property
     def state(self) -> WorldState:
@@ -378,6 +401,14 @@ class YumiTable(Environment):
         primitive = clip(primitive, space.low, space.high)  # a new array: the noise may go in place
         if rng is not None and self.noise > 0:
             primitive[:3] += self.noise * rng.standard_normal(3)
+        if self._physics is not None:  # MuJoCo moves the arm and the objects; the same touch rule
+            tips, touching = self._physics.step(self, state, primitive)
+            if self.touch_scope == "primitive":
+                state.last_touch = None
+            touched = touching.nonzero()[0]
+            if len(touched):
+                self._record_touch(state, tips[:, :2], touching, int(touched[-1]))
+            return tips
         tips, joints = self.tip_path(state, primitive)
         if self.touch_scope == "primitive":
             state.last_touch = None
@@ -524,6 +555,8 @@ class YumiTable(Environment):
             ValueError: unknown subspace.
         """
         self._check_subspace(subspace, "policy")
+        if self._physics is not None:
+            return physics_policy_demonstrations(self, subspace, n, seed)
         return self.solver.policy_solutions(subspace, n, np.random.default_rng(seed))
 
     def procedure_demonstrations(
@@ -540,6 +573,8 @@ class YumiTable(Environment):
             ValueError: unknown subspace, or one without a procedural teacher (``touch``).
         """
         self._check_subspace(subspace, "procedure")
+        if self._physics is not None:
+            return physics_procedure_demonstrations(self, subspace, n, seed)
         return self.solver.procedure_solutions(subspace, n, np.random.default_rng(seed))
 
     def _check_subspace(self, subspace: str, kind: str) -> None:
