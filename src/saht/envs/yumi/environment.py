@@ -29,6 +29,12 @@ from saht.envs.registry import register
 from saht._numeric import clip
 from saht.envs.yumi.dmp import TipDMP
 from saht.envs.yumi.kinematics import ArmChain, load_right_arm
+from saht.envs.yumi.physics import (
+    TablePhysics,
+    physics_policy_demonstrations,
+    physics_procedure_demonstrations,
+    scene_config,
+)
 from saht.envs.yumi.reach import ReachMap, build_reach_map
 from saht.envs.yumi.solver import YumiSolver
 from saht.envs.yumi.state import WorldState
@@ -101,6 +107,11 @@ class YumiTable(Environment):
 
     With ``noise`` > 0 the table is not :attr:`deterministic` (the evaluation runs every
     attempt rather than reusing an outcome).
+        physics: ``"kinematic"`` (this module's rules move the tip and drag the objects) or
+            ``"mujoco"`` (MuJoCo executes each primitive's joint path and moves the objects by
+            contact, :mod:`saht.envs.yumi.physics`; needs ``saht[mujoco]``). The solver, the
+            test goals and the outcome rules are the kinematic table's; teachers' demonstrations
+            are replayed in physics and claim the outcome they reach there.
     """
 
     reset_every = 1
@@ -136,6 +147,7 @@ class YumiTable(Environment):
         test_set_seed: int = 0,
         solver_tolerance: float = 0.02,
         tag_pitch: float = 0.0,
+        physics: str = "kinematic",
     ) -> None:
         for name, value in [
             ("contact_margin", contact_margin),
@@ -161,6 +173,8 @@ class YumiTable(Environment):
             raise ValueError(f"tracking must be 'map' or 'dls', got {tracking!r}")
         if touch_scope not in ("primitive", "episode"):
             raise ValueError(f"touch_scope must be 'primitive' or 'episode', got {touch_scope!r}")
+        if physics not in ("kinematic", "mujoco"):
+            raise ValueError(f"physics must be 'kinematic' or 'mujoco', got {physics!r}")
         self.table_height = float(table_height)
         self.contact_margin = float(contact_margin)
         self.object_radius = float(object_radius)
@@ -190,6 +204,7 @@ class YumiTable(Environment):
         self.tag_pitch = float(tag_pitch)
         if self.noise > 0:
             self.deterministic = False
+        self.physics = physics
         self._check_geometry()
         self.arm: ArmChain = load_right_arm()
         self.dmp = TipDMP(n_steps=self.n_steps, shape_scale=self.shape_scale)
@@ -223,6 +238,7 @@ class YumiTable(Environment):
             raise ValueError("start_joints put the tip under the table")
         self._rng: np.random.Generator | None = None  # the motor noise's, made on first use
         self._rng_seed: int | None = None
+        self._physics = TablePhysics(scene_config(self)) if physics == "mujoco" else None
         self._state = self.start_state()
         self._reach: ReachMap | None = None
         self._map_box: tuple[np.ndarray, np.ndarray] | None = None  # the workspace within the map
@@ -283,10 +299,12 @@ class YumiTable(Environment):
     @property
     def solver(self) -> YumiSolver:
         """The environment's own solver (the teachers' knowledge of the world; with
-        ``tag_pitch`` > 0 it works on the exact positions, in a copy without the tag grid)."""
+        ``tag_pitch`` > 0 it works on the exact positions, in a copy without the tag grid; in
+        physics, the kinematic table's solver)."""
         if self._solver is None:
-            exact = YumiTable(**{**self.get_config(), "tag_pitch": 0.0}) if self.tag_pitch else self
-            self._solver = YumiSolver(exact)
+            exact = self.tag_pitch == 0 and self._physics is None
+            copy = {**self.get_config(), "tag_pitch": 0.0, "physics": "kinematic"}
+            self._solver = YumiSolver(self if exact else YumiTable(**copy))
         return self._solver
 
     # ----------------------------------------------------------------- kinematics
@@ -303,7 +321,10 @@ class YumiTable(Environment):
         """The reset state: arm in its start posture, objects at their start positions."""
         objects = np.array([self.object1_start, self.object2_start])
         joints = np.array(self.start_joints) if self.tracking == "dls" else None
-        return WorldState(self._start_tip.copy(), joints, objects, Holding(), objects.copy())
+        state = WorldState(self._start_tip.copy(), joints, objects, Holding(), objects.copy())
+        if self._physics is not None:
+            self._physics.prepare(state)
+        return state
 
     @property
     def state(self) -> WorldState:
@@ -364,6 +385,14 @@ class YumiTable(Environment):
         primitive = clip(primitive, space.low, space.high)  # a new array: the noise may go in place
         if rng is not None and self.noise > 0:
             primitive[:3] += self.noise * rng.standard_normal(3)
+        if self._physics is not None:  # MuJoCo moves the arm and the objects; the same touch rule
+            tips, touching = self._physics.step(self, state, primitive)
+            if self.touch_scope == "primitive":
+                state.last_touch = None
+            touched = touching.nonzero()[0]
+            if len(touched):
+                self._record_touch(state, tips[:, :2], touching, int(touched[-1]))
+            return tips
         tips, joints = self.tip_path(state, primitive)
         if self.touch_scope == "primitive":
             state.last_touch = None
@@ -527,6 +556,8 @@ class YumiTable(Environment):
             ValueError: unknown subspace.
         """
         self._check_subspace(subspace, "policy")
+        if self._physics is not None:
+            return physics_policy_demonstrations(self, subspace, n, seed)
         return self.solver.policy_solutions(subspace, n, np.random.default_rng(seed))
 
     def procedure_demonstrations(
@@ -543,6 +574,8 @@ class YumiTable(Environment):
             ValueError: unknown subspace, or one without a procedural teacher (``touch``).
         """
         self._check_subspace(subspace, "procedure")
+        if self._physics is not None:
+            return physics_procedure_demonstrations(self, subspace, n, seed)
         return self.solver.procedure_solutions(subspace, n, np.random.default_rng(seed))
 
     def _check_subspace(self, subspace: str, kind: str) -> None:

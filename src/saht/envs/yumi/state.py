@@ -25,6 +25,7 @@ class WorldState:
         episode_objects: object centres when the episode began.
         last_touch: where the tip last touched the interactive area (in the latest primitive, or in
             this episode: ``touch_scope``), or ``None``.
+        sim: with ``physics="mujoco"``, the whole MuJoCo state (``None`` on the kinematic table).
     """
 
     tip: np.ndarray
@@ -33,6 +34,7 @@ class WorldState:
     holding: Holding = field(default_factory=Holding)
     episode_objects: np.ndarray | None = None
     last_touch: np.ndarray | None = None
+    sim: np.ndarray | None = None
 
     def copy(self) -> WorldState:
         """An independent copy."""
@@ -45,4 +47,5 @@ class WorldState:
             episode_objects=self.objects.copy()
             if self.episode_objects is None
             else self.episode_objects.copy(),
+            sim=None if self.sim is None else self.sim.copy(),
         )
