@@ -437,6 +437,7 @@ def test_saht_envs_lists_the_family(capsys):
 # -- MuJoCo ----------------------------------------------------------------------------------------
 def test_reacher_fingertip():
     pytest.importorskip("mujoco")
+    pytest.importorskip("imageio")  # Gymnasium's MuJoCo tasks need its mujoco extra (saht[gymnasium])
     env = saht.make("gym:Reacher-v5", outcomes={"fingertip": "obs[8:10]+obs[4:6]"}, **QUICK)
     check_environment(env)
     tips = env.test_goals()["fingertip"]

@@ -1,0 +1,317 @@
+"""The ``saht`` command's subcommands: each turns its parsed options into a call of the layer
+below (a run, a sweep, a report, a figure) and prints what it made."""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from saht.cli.parsers import DEFAULT_RUN, _protocol_options
+from saht.errors import ConfigError, SahtError
+
+__all__ = ["COMMANDS", "run_config_from_args"]
+
+#: What ``saht run`` runs when the learner was not chosen and the default one cannot run there.
+FALLBACK_LEARNER = "sagg-riac"
+
+
+def _config_file(path: Path) -> dict[str, Any]:
+    """The run configuration keys of a ``--config`` file, with the shapes checked that merging
+    with the options needs (a mapping for parameters, a list for imports)."""
+    from saht.experiment import RunConfig
+    from saht.rundir import read_json
+
+    loaded = read_json(path, "config file")
+    if not isinstance(loaded, dict):
+        raise ConfigError(f"config file {path} must hold a JSON object, not {type(loaded).__name__}")
+    RunConfig.from_dict(loaded)  # rejects unknown keys, naming the valid ones
+    for key in ("env_params", "learner_params"):
+        if key in loaded and not isinstance(loaded[key], dict):
+            raise ConfigError(f"config file {path}: {key} must be a mapping of names to values")
+    if "imports" in loaded and not isinstance(loaded["imports"], list):
+        raise ConfigError(f"config file {path}: imports must be a list of module names or .py files")
+    return loaded
+
+
+def run_config_from_args(args: argparse.Namespace):
+    """A RunConfig from ``saht run``'s options: defaults, then --config, then options."""
+    from saht.experiment import RunConfig
+
+    values: dict[str, Any] = dict(DEFAULT_RUN)
+    loaded: dict[str, Any] = {}
+    if args.config is not None:
+        loaded = _config_file(args.config)
+        if "env" in loaded and "env_config" not in loaded:
+            values["env_config"] = None
+        values.update(loaded)
+    if args.env is not None and args.env != values["env"]:
+        values["env"], values["env_config"] = args.env, None
+    for key in (
+        "env_config",
+        "learner",
+        "episodes",
+        "seed",
+        "eval_every",
+        "out",
+        "checkpoint_every",
+        "max_failed_fraction",
+        "outside_box",
+        "log",
+    ):
+        value = getattr(args, key)
+        if value is not None:
+            values[key] = value
+    protocol = _protocol_options(args)
+    if "primitives" in protocol and args.episodes is None:
+        values["episodes"] = None  # the default budget in episodes gives way to --primitives
+    if "eval_every_primitives" in protocol and args.eval_every is None:
+        values["eval_every"] = None
+    values.update(protocol)
+    values["imports"] = [*values.get("imports", []), *args.imports]
+    values["env_params"] = {**values.get("env_params", {}), **dict(args.env_param)}
+    values["learner_params"] = {**values.get("learner_params", {}), **dict(args.learner_param)}
+    if args.env is None and "env" not in loaded:
+        _refuse_unnamed_environment(values["imports"])
+    return RunConfig.from_dict(values)
+
+
+def _refuse_unnamed_environment(imports: list[str]) -> None:
+    """``saht run --import my_env.py`` without ``--env``: refuse, listing what the imports
+    registered, rather than run the default environment."""
+    from saht.plugins import import_user_modules, imported_environments
+
+    import_user_modules(imports)
+    found = imported_environments(imports)
+    if found:
+        raise ConfigError(
+            f"--import registered the environments {', '.join(found)}; name one with --env "
+            f"(without --env, saht runs {DEFAULT_RUN['env']})"
+        )
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from saht.experiment import run_experiment
+
+    config = run_config_from_args(args)
+    _fall_back_from_the_default_learner(args, config)
+    summary = run_experiment(config, progress=not args.no_progress, overwrite=args.overwrite)
+    errors = ", ".join(f"{k} {v:.4f}" for k, v in summary["final_error"].items())
+    print(
+        f"{config.run_dir}: {summary['episodes']} episodes in {summary['wall_seconds']:.1f} s "
+        f"({summary['episodes_per_second']:.0f}/s{_compiled(summary)}); final error: {errors}"
+    )
+    return 0
+
+
+def _compiled(summary: dict[str, Any]) -> str:
+    """``, after 11.8 s of numba compilation`` when the run compiled kernels (its first run)."""
+    seconds = summary.get("compile_seconds", 0.0)
+    return f" after {seconds:.1f} s of numba compilation" if seconds >= 0.05 else ""
+
+
+def _fall_back_from_the_default_learner(args: argparse.Namespace, config) -> None:
+    """Where the learner was not chosen (no ``--learner``, none in ``--config``) and the default
+    one cannot run on the environment (``sgim-pb`` needs teachers: a ``gym:`` world has none),
+    run ``sagg-riac`` instead, saying so on standard error."""
+    from saht.envs.registry import make
+    from saht.learners.registry import capability_problem, learner_spec
+
+    chosen = args.learner is not None or (args.config is not None and "learner" in _config_file(args.config))
+    if chosen or config.learner != DEFAULT_RUN["learner"]:
+        return
+    config.validate()  # imports the user's modules, checks the names
+    env = make(config.env, config.env_config, **config.env_params)
+    missing = [c for c in learner_spec(config.learner).requires if capability_problem(env, c) is not None]
+    if missing:
+        print(
+            f"saht: the default learner {config.learner} needs {', '.join(missing)}, which {config.env} "
+            f"lacks; running {FALLBACK_LEARNER} (choose one with --learner)",
+            file=sys.stderr,
+        )
+        config.learner = FALLBACK_LEARNER
+
+
+def _cmd_resume(args: argparse.Namespace) -> int:
+    from saht import rundir
+    from saht.experiment import resume_experiment
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
+    try:
+        rundir.read_finished_run(args.run_dir)
+        already = "already "
+    except SahtError:
+        already = ""
+    summary = resume_experiment(args.run_dir, progress=not args.no_progress)
+    print(
+        f"{args.run_dir}: {already}finished at {summary['episodes']} episodes; "
+        f"mean final error {summary['mean_final_error']:.4f}"
+    )
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from saht.exploration_plots import plot_coverage, plot_interest
+    from saht.plots import plot_runs
+
+    one_run = "--coverage" if args.coverage else "--interest" if args.interest else None
+    if one_run is None:
+        for option in ("at", "strategy", "maps"):
+            if getattr(args, option):
+                raise ConfigError(f"--{option.rstrip('s')} goes with --interest")
+        print(
+            plot_runs(
+                args.run_dirs,
+                args.out,
+                log_scale=args.log,
+                band=args.band,
+                x=args.x_axis,
+                allow_unequal_budgets=args.allow_unequal_budgets,
+            )
+        )
+        return 0
+    if len(args.run_dirs) != 1:
+        raise ConfigError(f"{one_run} draws one run, got {len(args.run_dirs)}")
+    if args.coverage:
+        print(plot_coverage(args.run_dirs[0], args.out))
+        return 0
+    at = list(args.at) if args.at else None
+    print(plot_interest(args.run_dirs[0], args.out, at=at, strategy=args.strategy, maps=args.maps))
+    return 0
+
+
+def _cmd_envs(args: argparse.Namespace) -> int:
+    from saht.envs import registered
+    from saht.envs.registry import registered_families
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
+
+    for name, spec in sorted(registered().items()):
+        presets = f" [configs: {', '.join(spec.presets)}]" if len(spec.presets) > 1 else ""
+        print(f"{name:14s} {spec.description}{presets}")
+    for prefix, description in sorted(registered_families().items()):
+        print(f"{prefix + ':ID':14s} {description}")
+    return 0
+
+
+def _cmd_learners(args: argparse.Namespace) -> int:
+    from saht.learners import registered_learners
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
+
+    for name, spec in sorted(registered_learners().items()):
+        print(f"{name:14s} {spec.description}")
+    return 0
+
+
+def _cmd_params(args: argparse.Namespace) -> int:
+    """Each parameter of a learner or an environment with its default value."""
+    from saht.envs.registry import env_spec, registered, resolve_config
+    from saht.learners import registered_learners
+    from saht.learners.registry import parameter_table
+    from saht.plugins import import_user_modules
+
+    import_user_modules(args.imports)
+    name = args.name
+    if name in registered_learners():
+        for key, default, description in parameter_table(name):
+            print(f"{key:30s} {json.dumps(default, default=list):12s} {description}".rstrip())
+        return 0
+    if name in registered() or ":" in name:
+        env_spec(name)
+        values = resolve_config(name, args.env_config)
+        signature = inspect.signature(env_spec(name).factory).parameters
+        for key, parameter in signature.items():
+            default = values.get(key, parameter.default)
+            shown = "(required)" if default is inspect.Parameter.empty else json.dumps(default, default=list)
+            print(f"{key:22s} {shown}")
+        return 0
+    raise ConfigError(
+        f"unknown learner or environment {name!r}; see saht learners and saht envs for the registered names"
+        + ("" if args.imports else " (for your own, add --import MODULE_OR_FILE)")
+    )
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from saht.sweep import run_sweep, spec_from_options
+
+    spec = spec_from_options(
+        args.file,
+        env=args.env,
+        env_config=args.env_config,
+        env_params=dict(args.env_param),
+        learners=args.learners,
+        seeds=args.seeds,
+        episodes=args.episodes,
+        eval_every=args.eval_every,
+        checkpoint_every=args.checkpoint_every,
+        imports=args.imports or None,
+        **_protocol_options(args),
+    )
+    for key, value in args.learner_param:
+        learner, _, name = key.rpartition(":")
+        if learner and learner not in spec.learners:
+            raise ConfigError(f"--learner-param {key}: {learner!r} is not a learner of the sweep")
+        for each in [learner] if learner else spec.learners:
+            spec.learner_params[each] = {**spec.learner_params.get(each, {}), name: value}
+    record = run_sweep(
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    counts = ", ".join(f"{n} {s}" for s, n in sorted(record["counts"].items()))
+    print(
+        f"{args.out}: {len(record['runs'])} runs ({counts}) in {record['wall_seconds']:.1f} s; "
+        f"status in {args.out / 'sweep.json'}"
+    )
+    return 1 if record["counts"].get("failed") else 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from saht.report import write_report
+
+    print(
+        write_report(
+            args.sweep_dir,
+            at=args.at,
+            figures=not args.no_figures,
+            margin=args.margin,
+            allow_unequal_budgets=args.allow_unequal_budgets,
+        )
+    )
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    import saht
+    from saht.render import check_render_options, render
+
+    try:
+        goal = [float(x) for x in args.goal.split(",")]
+    except ValueError:
+        raise ConfigError(f"--goal must be numbers separated by commas, got {args.goal!r}") from None
+    check_render_options(args.out, args.fps, args.seed, args.dpi)
+    path = render(saht.load(args.run_dir), args.subspace, goal, args.out, args.fps, args.seed, args.dpi)
+    print(path)
+    return 0
+
+
+COMMANDS = {
+    "run": _cmd_run,
+    "resume": _cmd_resume,
+    "plot": _cmd_plot,
+    "envs": _cmd_envs,
+    "learners": _cmd_learners,
+    "params": _cmd_params,
+    "sweep": _cmd_sweep,
+    "report": _cmd_report,
+    "render": _cmd_render,
+}
