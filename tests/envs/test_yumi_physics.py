@@ -194,8 +194,7 @@ def test_a_stopped_physics_run_resumes_to_the_same_bytes(tmp_path):
 TEACHING_LEARNERS = ("saht", "sgim-acts", "sgim-pb")  # the learners with n_demonstrations
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(
+@pytest.mark.parametrize(  # in the default suite (about 8 s each): CI installs MuJoCo
     "learner", ["chime", "im-pb", "random", "random-goal", "sagg-riac", "saht", "sgim-acts", "sgim-pb"]
 )
 def test_every_learner_runs_50_episodes_in_physics(tmp_path, learner):
