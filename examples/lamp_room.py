@@ -2,10 +2,12 @@
 
 Copy this file to start your own environment (see ``docs/environments/your-own.md``). It has
 every part of the contract: the four required members, the optional episode hook and policy
-length, ``observe()`` for CHIME's models and planning, and policy and procedural teachers for
-SGIM-ACTS and SGIM-PB. Run it from the command line without installing anything::
+length, ``observe()`` for CHIME's models and planning, policy and procedural teachers for
+SGIM-ACTS and SGIM-PB, and ``draw()`` for ``saht render``'s pictures. Run it from the command
+line without installing anything::
 
     saht run --import examples/lamp_room.py --env lamp-room --learner sgim-pb --episodes 2000
+    saht render runs/lamp-room__sgim-pb__0 --subspace lamp --goal 0.3 --out lamp.gif
 
 The world: a hand in the unit square starts at ``start``. A primitive π_θ = (x, y) is a target
 point; the hand moves straight towards it by at most ``reach``. A switch sits at ``switch``;
@@ -74,6 +76,7 @@ class LampRoom(Environment):
             self._rng = np.random.default_rng(seed)
         self._hand = np.array(self.start)
         self._lit = False
+        self._path = [self._hand.copy()]  # where the hand went since the reset (for draw)
 
     def begin_episode(self) -> None:
         """Outcomes are measured from here: the lamp has not been lit in this episode."""
@@ -85,6 +88,7 @@ class LampRoom(Environment):
         if self.noise:
             target = np.clip(target + self.noise * self._rng.standard_normal(2), 0.0, 1.0)
         self._hand = self._move(self._hand, target)
+        self._path.append(self._hand.copy())
         if np.hypot(*(self._hand - self.switch)) <= self.switch_radius:
             self._lit = True
         outcomes = {"hand": self._hand.copy()}
@@ -131,6 +135,34 @@ class LampRoom(Environment):
             demos.append((procedure, self._run(self._solve_lamp(brightness))["lamp"]))
         return demos
 
+    # -- optional: pictures (saht render) ------------------------------------------------------
+    def draw(self, ax, subspace: str, goal: np.ndarray) -> None:
+        """The room now on matplotlib axes: the switch (yellow once lit), the hand and its path
+        since the reset, the lamp's brightness as a bar, and the goal where its subspace lives."""
+        from matplotlib.patches import Circle, Rectangle
+
+        ax.add_patch(Circle(self.switch, self.switch_radius, color="gold" if self._lit else "0.8"))
+        ax.annotate("switch", self.switch, fontsize=6, ha="center", va="center")
+        path = np.array(self._path)
+        ax.plot(path[:, 0], path[:, 1], "o:", color="tab:blue", markersize=3, label="hand")
+        ax.plot(*self._hand, "o", color="tab:blue", markersize=8)
+        brightness = self._hand[1] if self._lit else 0.0
+        ax.axvline(1.0, color="0.4", linewidth=1)  # the room's wall; the lamp's bar beyond it
+        ax.add_patch(Rectangle((1.04, 0.0), 0.07, 1.0, fill=False, edgecolor="0.4"))
+        ax.add_patch(Rectangle((1.04, 0.0), 0.07, brightness, color="gold"))
+        ax.text(1.075, 1.02, "lamp", fontsize=6, ha="center")
+        if subspace == "hand":
+            ax.plot(*goal, "*", color="tab:red", markersize=12, label="goal")
+        else:  # a brightness: a mark on the lamp's bar
+            ax.plot(1.075, goal[0], "<", color="tab:red", markersize=8, label="goal")
+        space = self.outcome_spaces["hand"]
+        ax.set_xlim(0.0, 1.15)
+        ax.set_ylim(0.0, 1.06)
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"hand {space.labels[0]}", fontsize=7)
+        ax.set_ylabel(f"hand {space.labels[1]}", fontsize=7)
+        ax.legend(loc="lower left", fontsize=6)
+
     # -- the world's own solver ------------------------------------------------------------------
     def _move(self, hand: np.ndarray, target: np.ndarray) -> np.ndarray:
         step = target - hand
@@ -150,13 +182,13 @@ class LampRoom(Environment):
         return np.array(self._path_to(np.array(self.start), switch) + up_down)[: self.max_policy_length]
 
     def _run(self, policy: np.ndarray) -> dict[str, np.ndarray]:
-        saved = self._hand.copy(), self._lit, self.noise
+        saved = self._hand.copy(), self._lit, self.noise, self._path
         self.noise = 0.0
         self.reset()
         outcomes: dict[str, np.ndarray] = {}
         for primitive in policy:
             outcomes = self.execute(primitive)
-        (self._hand, self._lit, self.noise) = saved
+        (self._hand, self._lit, self.noise, self._path) = saved
         return outcomes
 
 

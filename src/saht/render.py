@@ -12,6 +12,12 @@ closed-loop attempt) and draws one frame for the reset state and one after every
   positions), numbered in plan order, as they were when each primitive ran;
 - ``simple-arm``: the arm's links in the posture of each primitive and the hand's track.
 
+Any other world is drawn by its own :meth:`saht.envs.Environment.draw` (the *draw* hook of the
+environment contract, ``docs/environments/your-own.md``): after the reset and after every
+primitive, :func:`record` lets it draw its current state on matplotlib axes and keeps the picture
+(:attr:`Frame.world` ``["image"]``, an RGB array); ``gym:`` worlds draw Gymnasium's own
+``rgb_array`` rendering. A world with neither is refused in one line naming the hook.
+
 The goal is drawn in every view where its subspace lives. Open-loop learners (``sgim-pb``,
 ``sagg-riac``, ...) have no plan: their frames' :attr:`Frame.plan` is empty.
 """
@@ -25,11 +31,13 @@ from typing import Any
 
 import numpy as np
 
+from saht.envs.base import CONTRACT_DOC, missing_members
 from saht.errors import ConfigError
 
 __all__ = [
     "DPI_RANGE",
     "FPS_RANGE",
+    "DRAW_HOOK",
     "Frame",
     "PLAN_COLOURS",
     "RENDERED",
@@ -38,8 +46,12 @@ __all__ = [
     "render",
 ]
 
-#: The registered environments :func:`render` draws.
+#: The registered environments :func:`render` draws itself (any other world draws itself with
+#: :meth:`saht.envs.Environment.draw`).
 RENDERED = ("simple-arm", "yumi-table", "playground")
+
+#: The hook of the environment contract a world needs for :func:`render` (the built-ins aside).
+DRAW_HOOK = "draw(ax, subspace, goal)"
 
 #: The playground's spaces whose plan waypoints are drawn, with their colours (the objects' own;
 #: the robot's lighter than its body and track).
@@ -53,7 +65,8 @@ class Frame:
     Attributes:
         index: primitives executed.
         outcomes: the outcomes since the episode began (empty before the first primitive).
-        world: environment-specific positions (see :func:`_snapshot`).
+        world: environment-specific positions (see :func:`_snapshot`); for a world drawn by its
+            own :meth:`~saht.envs.Environment.draw`, ``{"image": RGB array}``.
         plan: for closed-loop learners, the chain of subgoals the planner chose through the
             hierarchy H that drove primitive ``index`` (frame 0: the first primitive), outermost
             first: :class:`saht.planning.SubgoalChain` s with waypoints in raw units (empty for
@@ -69,8 +82,9 @@ class Frame:
 class _Recorder:
     """The environment as the learner sees it, recording a :class:`Frame` after each primitive."""
 
-    def __init__(self, env) -> None:
+    def __init__(self, env, snapshot=None) -> None:
         self._env = env
+        self._snapshot = snapshot or (lambda tips: _snapshot(env, tips))
         self.frames: list[Frame] = []
         self._tips: list[np.ndarray] = []
         if hasattr(env, "tip_path") and hasattr(env, "step"):  # the YuMi table: keep each tip path
@@ -85,13 +99,13 @@ class _Recorder:
 
     def reset(self, seed=None):
         self._env.reset(seed=seed)
-        self.frames = [Frame(0, {}, _snapshot(self._env, None))]
+        self.frames = [Frame(0, {}, self._snapshot(None))]
         self._tips = []
 
     def execute(self, primitive):
         outcomes = self._env.execute(primitive)
         tips = self._tips[-1] if self._tips else None
-        world = _snapshot(self._env, tips)
+        world = self._snapshot(tips)
         world["primitive"] = np.array(primitive, dtype=float)
         self.frames.append(Frame(len(self.frames), dict(outcomes), world))
         return outcomes
@@ -123,11 +137,43 @@ def _kind(env) -> str:
     for kind, cls in (("yumi-table", YumiTable), ("playground", Playground), ("simple-arm", SimpleArm)):
         if isinstance(env, cls):
             return kind
-    raise ConfigError(f"saht render draws {', '.join(RENDERED)}; {type(env).__name__} is not one of them")
+    if not missing_members(env, "draw"):
+        return "draw"
+    raise ConfigError(
+        f"saht render draws {', '.join(RENDERED)} and worlds with a {DRAW_HOOK} method "
+        f"({CONTRACT_DOC}); {type(env).__name__} has none"
+    )
 
 
-def record(learner, env, subspace: str, goal, seed: int = 0) -> tuple[list[Frame], np.ndarray | None]:
+#: The size of a frame drawn by a world's own hook (inches), and the part of it the world's axes
+#: take (the top strip holds :func:`render`'s title).
+PICTURE_SIZE = (4, 4)
+PICTURE_AXES = {"left": 0.15, "right": 0.95, "bottom": 0.12, "top": 0.84}
+
+
+def _picture(env, subspace: str, goal, dpi: int) -> np.ndarray:
+    """The world's current state drawn by its own :meth:`~saht.envs.Environment.draw`: an RGB
+    array of :data:`PICTURE_SIZE` at ``dpi``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=PICTURE_SIZE, dpi=dpi)
+    fig.subplots_adjust(**PICTURE_AXES)
+    ax = fig.add_subplot()
+    env.draw(ax, subspace, np.array(goal, dtype=float))
+    ax.tick_params(labelsize=6)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def record(
+    learner, env, subspace: str, goal, seed: int = 0, dpi: int = 72
+) -> tuple[list[Frame], np.ndarray | None]:
     """Let ``learner`` reach ``goal`` on ``env`` (reset with ``seed``), recording every primitive.
+
+    A world outside :data:`RENDERED` draws each frame with its own
+    :meth:`~saht.envs.Environment.draw` at ``dpi`` as it goes (``Frame.world["image"]``).
 
     Returns:
         The frames (the reset state, then one per primitive) and the outcome reached (or None:
@@ -135,8 +181,14 @@ def record(learner, env, subspace: str, goal, seed: int = 0) -> tuple[list[Frame
         :attr:`Frame.plan` holds the plans of a closed-loop learner's attempt (its
         ``last_plan``) that drove that frame's primitive.
     """
-    _kind(env)
-    recorder = _Recorder(env)
+    snapshot = None
+    if _kind(env) == "draw":
+        goal = np.array(goal, dtype=float)
+
+        def snapshot(tips):
+            return {"image": _picture(env, subspace, goal, dpi)}
+
+    recorder = _Recorder(env, snapshot)
     reached = learner.reach(subspace, goal, env=recorder, seed=seed)
     if not recorder.frames:  # no policy known: the reset state alone
         recorder.reset(seed=seed)
@@ -167,11 +219,15 @@ def render(
         seed: the environment's reset seed.
         dpi: resolution (the figure is 8 × 4 inches for the YuMi table, 4 × 4 otherwise).
 
+    The built-in worlds (:data:`RENDERED`) are drawn here; any other by its own
+    :meth:`~saht.envs.Environment.draw`.
+
     Returns:
         The path written. The GIF has one frame for the reset state and one per primitive.
 
     Raises:
-        ConfigError: an environment :func:`render` does not draw, a bad goal, or options
+        ConfigError: an environment :func:`render` does not draw (one line naming the hook
+            :data:`DRAW_HOOK`), a bad goal, or options
             :func:`check_render_options` refuses.
     """
     from matplotlib.animation import FuncAnimation, PillowWriter
@@ -181,15 +237,23 @@ def render(
     env = type(run.env)(**run.env.get_config())  # a fresh instance: the run's learner is untouched
     kind = _kind(env)
     goal = run.learner._goal(subspace, goal)
-    frames, reached = record(run.learner, env, subspace, goal, seed)
+    frames, reached = record(run.learner, env, subspace, goal, seed, dpi)
     space = env.outcome_spaces[subspace]
     error = 1.0 if reached is None else float(space.distance(goal, reached))
     title = f"{run.config['run']['learner']} · {subspace} goal {np.round(goal, 2).tolist()}"
 
     wide = kind == "yumi-table"
     fig = Figure(figsize=(8 if wide else 4, 4), dpi=dpi)
-    axes = fig.subplots(1, 2) if wide else [fig.subplots()]
-    draw = {"yumi-table": _draw_yumi, "playground": _draw_playground, "simple-arm": _draw_arm}[kind]
+    if kind == "draw":  # the world's pictures, pixel for pixel, under the title
+        axes = [fig.add_axes((0.0, 0.0, 1.0, 1.0))]
+    else:
+        axes = fig.subplots(1, 2) if wide else [fig.subplots()]
+    draw = {
+        "yumi-table": _draw_yumi,
+        "playground": _draw_playground,
+        "simple-arm": _draw_arm,
+        "draw": _draw_picture,
+    }[kind]
 
     def update(i: int):
         for ax in axes:
@@ -230,6 +294,13 @@ def check_render_options(out: str | Path, fps: float, seed: int, dpi: int) -> No
         raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
     if isinstance(dpi, bool) or not isinstance(dpi, int) or not DPI_RANGE[0] <= dpi <= DPI_RANGE[1]:
         raise ConfigError(f"dpi must be an integer from {DPI_RANGE[0]} to {DPI_RANGE[1]}, got {dpi!r}")
+
+
+def _draw_picture(axes, env, frames: list[Frame], i: int, subspace: str, goal) -> None:
+    """Frame ``i`` of a world drawn by its own hook: its picture, pixel for pixel."""
+    ax = axes[0]
+    ax.imshow(frames[i].world["image"], interpolation="none", aspect="auto")
+    ax.set_axis_off()
 
 
 def _goal_marker(ax, goal) -> None:

@@ -9,7 +9,9 @@ subspace. An outcome that did not happen is absent from the dict (docs/algorithm
 Some learners need more of a world, stated as small capabilities checked before the first
 episode (``docs/environments/your-own.md``): *teachers* (:class:`TeachingEnvironment`: the
 world's own solver demonstrates, for SGIM-ACTS and SGIM-PB) and *observe* (an
-:meth:`Environment.observe` giving the current value of every outcome subspace, for CHIME).
+:meth:`Environment.observe` giving the current value of every outcome subspace, for CHIME). And
+one for pictures: *draw* (:meth:`Environment.draw`, the world's current state on matplotlib axes,
+for ``saht render``).
 """
 
 from __future__ import annotations
@@ -109,6 +111,18 @@ class Environment(ABC):
         """
         raise NotImplementedError(f"{type(self).__name__} does not expose its state")
 
+    def draw(self, ax, subspace: str, goal: np.ndarray) -> None:
+        """Draw the world's current state on the matplotlib axes ``ax`` (``saht render``, optional).
+
+        ``saht render`` calls it after the reset and after every primitive of one attempt at
+        ``goal`` (a point of outcome subspace ``subspace``, in raw units), and makes one GIF frame
+        of each drawing; it adds the title (learner, goal, primitive, final error) itself. Mark the
+        goal where it lives when you can. A world with its own renderer returning an RGB array
+        draws it with ``ax.imshow(image)`` (the ``gym:`` adapter does so with Gymnasium's
+        ``rgb_array``). Environments without it are refused by ``saht render`` in one line.
+        """
+        raise NotImplementedError(f"{type(self).__name__} has no draw(ax, subspace, goal) method")
+
     def get_config(self) -> dict[str, Any]:
         """The constructor's hyper-parameters, JSON-ready: each argument of ``__init__`` read
         from the attribute of the same name, so that ``type(env)(**env.get_config())`` rebuilds
@@ -162,6 +176,7 @@ class TeachingEnvironment(Protocol):
 CAPABILITIES: dict[str, tuple[str, ...]] = {
     "teachers": ("teacher_subspaces", "policy_demonstrations", "procedure_demonstrations"),
     "observe": ("observe",),
+    "draw": ("draw",),
 }
 """What each capability a learner may require consists of: members the environment must have."""
 
@@ -169,14 +184,14 @@ CAPABILITIES: dict[str, tuple[str, ...]] = {
 def missing_members(env: Environment, capability: str) -> list[str]:
     """The members of ``capability`` (see :data:`CAPABILITIES`) that ``env`` lacks.
 
-    ``observe`` counts only when overridden (the base class's raises). An unknown capability
+    ``observe`` and ``draw`` count only when overridden (the base class's raise). An unknown capability
     is read as the name of one attribute.
     """
     members = CAPABILITIES.get(capability, (capability,))
     missing = []
     for member in members:
-        if member == "observe":
-            if type(env).observe is Environment.observe:
+        if member in ("observe", "draw"):
+            if getattr(type(env), member, None) is getattr(Environment, member):
                 missing.append(member)
         elif not hasattr(type(env), member) and not hasattr(env, member):
             missing.append(member)

@@ -196,9 +196,9 @@ class GymnasiumEnvironment(Environment):
             graph[outcome] = list(needs)
         return graph
 
-    def _make(self):
+    def _make(self, **extra: Any):
         gym = _gymnasium()
-        kwargs = {"disable_env_checker": True, **self.make_kwargs}
+        kwargs = {"disable_env_checker": True, **self.make_kwargs, **extra}
         try:
             env = gym.make(self.env_id, **kwargs)
         except Exception as err:
@@ -306,10 +306,12 @@ class GymnasiumEnvironment(Environment):
     def _gym_reset(self, seed: int) -> tuple[Any, dict]:
         obs, info = self._env.reset(seed=int(seed), options=self.reset_options)
         self._obs, self._info, self._done, self._last_reset = obs, info, False, int(seed)
+        self._since_reset: list[np.ndarray] = []
         return obs, info
 
     def _run(self, primitive: np.ndarray) -> None:
         """Run π_θ's action sequence; stop at the step where Gymnasium ends the episode."""
+        self._since_reset.append(np.array(primitive, dtype=float))
         actions = self._form.actions(primitive).astype(self._action_dtype)
         env = self._env
         for action in actions:
@@ -391,6 +393,39 @@ class GymnasiumEnvironment(Environment):
                 space = self.outcome_spaces[name]
                 goals[name] = points[spread_subset(space.normalize(points), self.n_test_goals)]
         return {name: goals[name] for name in self.outcome_spaces}
+
+    def draw(self, ax, subspace: str, goal: np.ndarray) -> None:
+        """Gymnasium's own picture of the current state (``render_mode="rgb_array"``) on ``ax``,
+        with the goal and the current outcome of its subspace written under it.
+
+        The first call remakes the Gymnasium environment with ``render_mode="rgb_array"`` (unless
+        ``make_kwargs`` already asks for it) and brings it back to the current state: the last
+        reset, then the primitives run since.
+
+        Raises:
+            ConfigError: Gymnasium cannot render this task as an RGB array (e.g. Pendulum-v1
+                without pygame: ``pip install 'saht[gymnasium]'``).
+        """
+        if getattr(self._env, "render_mode", None) != "rgb_array":
+            replay = list(self._since_reset)
+            self._env.close()
+            self._env = self._make(render_mode="rgb_array")
+            self._gym_reset(self._last_reset)
+            for primitive in replay:
+                self._run(primitive)
+        try:
+            image = self._env.render()
+        except Exception as err:
+            raise ConfigError(f"gym:{self.env_id} cannot draw itself: {_first_line(err)}") from None
+        if image is None or np.asarray(image).ndim != 3:
+            raise ConfigError(f"gym:{self.env_id} returns no RGB array from render(); saht render needs one")
+        ax.imshow(np.asarray(image))
+        ax.set_xticks([])
+        ax.set_yticks([])
+        now = self._clipped(self._read(self._obs, self._info)).get(subspace)
+        reached = "absent" if now is None else np.round(now, 2).tolist()
+        ax.set_xlabel(f"{subspace}: goal {np.round(goal, 2).tolist()}, now {reached}", fontsize=6)
+        ax.set_title(f"gym:{self.env_id} (Gymnasium's rgb_array)", fontsize=7)
 
     def close(self) -> None:
         """Close the Gymnasium environment."""
