@@ -293,3 +293,31 @@ def test_one_learner_with_two_settings_is_two_groups_never_one(tmp_path):
         ["random max_policy_length=1", "random max_policy_length=2", 2, 2]
     ]
     assert len(list((tmp_path / "report").glob("simple-arm__random_max_policy_length_*__lengths.png"))) == 2
+
+
+def test_labels_name_only_the_parameters_that_differ_between_the_runs_compared(tmp_path, capsys):
+    """chime beside sagg-riac: each is its name alone (their parameter sets differ, their values
+    were never set); sagg-riac with two settings adds the one parameter set, and file names stay
+    short (issue 25, item 5)."""
+    setups = [("chime", {}), ("sagg-riac", {}), ("sagg-riac", {"max_policy_length": 2})]
+    for k, (learner, params) in enumerate(setups):
+        config = RunConfig(
+            env="simple-arm",
+            env_config="low_dimensional",
+            learner=learner,
+            learner_params=params,
+            episodes=40,
+            eval_every=20,
+            eval_budget=2,
+        )
+        config.out = str(tmp_path / "runs" / f"run{k}")
+        run_experiment(config, progress=False)
+    assert main(["report", str(tmp_path)]) == 0
+    capsys.readouterr()
+    final = pd.read_csv(tmp_path / "report" / "final_errors.csv")
+    assert set(final["group"]) == {"chime", "sagg-riac max_policy_length=1", "sagg-riac max_policy_length=2"}
+    markdown = (tmp_path / "report" / "report.md").read_text()
+    assert "gamma" not in markdown and "divide_by_length" not in markdown
+    names = [p.name for p in (tmp_path / "report").iterdir()]
+    assert "simple-arm__chime__lengths.png" in names
+    assert max(len(n) for n in names) <= 60

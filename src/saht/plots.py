@@ -130,22 +130,24 @@ def _plain(text: str) -> dict:
 
 def setup_labels(runs: list[rundir.FinishedRun]) -> dict[tuple, str]:
     """A label per setup (:attr:`~saht.rundir.FinishedRun.setup`) of ``runs``: the learner, the
-    environment when there are several, and the parameters whose values differ between setups
-    (``sagg-riac gamma=2``); the learner's name alone when nothing else differs."""
+    environment when there are several, and the parameters that differ between the setups
+    compared, nothing else (``sagg-riac gamma=2``): a learner parameter is named when its value
+    differs between setups of that learner, an environment parameter when it differs between
+    setups on that environment. Parameters one learner has and another lacks (CHIME's
+    ``max_policy_length`` beside SAGG-RIAC) are not a difference, nor are the defaults a run
+    recorded: the learner's name alone when nothing else differs."""
     setups = list(dict.fromkeys(r.setup for r in runs))
     envs = {s[0] for s in setups}
     params = {s: (_plain(s[1]), _plain(s[3])) for s in setups}
-    differing: list[tuple[int, str]] = []
-    for i in (0, 1):
-        keys = sorted({k for p in params.values() for k in p[i]})
-        for key in keys:
-            values = {json.dumps(p[i].get(key), sort_keys=True) for p in params.values()}
-            if len(values) > 1:
-                differing.append((i, key))
     labels = {}
     for s in setups:
         parts = [s[2], *([f"on {s[0]}"] if len(envs) > 1 else [])]
-        parts += [f"{key}={_short(params[s][i].get(key))}" for i, key in differing]
+        for i, owner in ((0, 0), (1, 2)):  # env params among the env's setups, learner's among its own
+            peers = [params[t][i] for t in setups if t[owner] == s[owner]]
+            keys = sorted({k for p in peers for k in p})
+            for key in keys:
+                if len({json.dumps(p.get(key), sort_keys=True) for p in peers}) > 1:
+                    parts.append(f"{key}={_short(params[s][i].get(key))}")
         labels[s] = " ".join(parts)
     return labels
 
