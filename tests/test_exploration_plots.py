@@ -125,3 +125,46 @@ def test_chime_records_one_map_per_model_and_the_cli_draws_them(tmp_path, capsys
     assert (tmp_path / "i.png").exists() and (tmp_path / "c.png").exists()
     assert main(["plot", "--coverage", str(run), str(run), "--out", str(tmp_path / "x.png")]) != 0
     assert "draws one run" in capsys.readouterr().err
+
+
+def _drawn(monkeypatch):
+    """The figures the plotting functions save, kept open for inspection (they are still saved)."""
+    import saht.exploration_plots as plots
+
+    drawn = []
+    save = plots.save_figure
+
+    def keep(fig, out):
+        drawn.append(fig)
+        return save(fig, out)
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    return drawn
+
+
+def test_interest_maps_label_their_axes_and_colour_bar_and_episode_0_is_not_black(
+    arm_run, tmp_path, monkeypatch
+):
+    """Issue 25, item 8: axes named by the Box's labels (``hand x``), the colour bar named, and
+    the episode-0 map (interest 0 everywhere) drawn pale with a note, not as a black square."""
+    drawn = _drawn(monkeypatch)
+    plot_interest(arm_run, tmp_path / "i.png", at=[0, 400])
+    (fig,) = drawn
+    panels = [ax for ax in fig.axes if ax.get_title()]
+    assert [ax.get_xlabel() for ax in panels] == ["hand x", "hand x"]
+    assert [ax.get_ylabel() for ax in panels] == ["hand y", "hand y"]
+    bars = [ax for ax in fig.axes if not ax.get_title()]
+    assert [ax.get_ylabel() for ax in bars] == ["interest (largest over strategies)"]
+    first = panels[0]
+    assert "no interest yet" in " ".join(t.get_text() for t in first.texts)
+    colours = first.collections[0].get_facecolors()
+    assert colours[:, :3].min() > 0.7  # pale: no interest is the lightest colour, not black
+
+
+def test_coverage_axes_read_the_boxs_labels(arm_run, tmp_path, monkeypatch):
+    drawn = _drawn(monkeypatch)
+    plot_coverage(arm_run, tmp_path / "c.png")
+    ax = drawn[0].axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("hand x", "hand y")
+    config = json.loads((arm_run / "config.json").read_text())
+    assert config["spaces"]["outcomes"]["hand"]["labels"] == ["x", "y"]

@@ -43,6 +43,10 @@ def test_the_template_environment_draws_itself(tmp_path, capsys):
     assert pictures[0].shape == (160, 160, 3)  # 4 × 4 inches at 40 dpi
     moved = [not np.array_equal(a, b) for a, b in zip(pictures, pictures[1:], strict=False)]
     assert all(moved)  # the hand moves at every primitive
+    readme = (ROOT / "README.md").read_text()
+    (row,) = [line for line in readme.splitlines() if line.startswith("| `figures/` |")]
+    written = sorted(p.name for p in (run / "figures").iterdir())
+    assert "procedures.png" in written and all(f"`{name}`" in row for name in written)
 
 
 def test_a_gym_run_renders_with_gymnasiums_rgb_array(tmp_path, monkeypatch):

@@ -100,6 +100,18 @@ def _grid(n: int, cols: int, size=(3.6, 3.2)) -> tuple[plt.Figure, np.ndarray]:
     return fig, axes
 
 
+def axis_labels(run: rundir.FinishedRun, subspace: str, dim: int) -> list[str]:
+    """The axis labels of ``subspace``'s coordinates: its ``Box.labels`` as ``config.json``
+    records them (``hand x``), or ``hand[0]`` for a run that recorded none (older saht) or a
+    box declared without labels."""
+    spaces = run.config.get("spaces")
+    box = spaces.get("outcomes", {}).get(subspace) if isinstance(spaces, dict) else None
+    labels = box.get("labels") if isinstance(box, dict) else None
+    if not isinstance(labels, list) or len(labels) != dim:
+        return [f"{subspace}[{i}]" for i in range(dim)]
+    return [label if label.startswith(f"{subspace}[") else f"{subspace} {label}" for label in labels]
+
+
 def _title(run: rundir.FinishedRun) -> str:
     return f"{run.env}, {run.learner}, seed {run.seed}"
 
@@ -123,7 +135,7 @@ def plot_coverage(run_dir: Path, out: Path) -> Path:
         if points.shape[1] == 1:
             ax.scatter(episodes, points[:, 0], c=episodes, norm=norm, s=2, cmap="viridis", rasterized=True)
             ax.set_xlabel("episode")
-            ax.set_ylabel(name)
+            ax.set_ylabel(axis_labels(run, name, 1)[0])
         else:
             ax.scatter(
                 points[:, 0], points[:, 1], c=episodes, norm=norm, s=2, cmap="viridis", rasterized=True
@@ -132,9 +144,10 @@ def plot_coverage(run_dir: Path, out: Path) -> Path:
             if target is not None:
                 ax.scatter(target[:, 0], target[:, 1], marker="x", c="k", s=14, label="test goals")
                 ax.legend(fontsize=7, loc="best")
-            ax.set_xlabel(f"{name}[0]")
+            x_label, y_label = axis_labels(run, name, points.shape[1])[:2]
+            ax.set_xlabel(x_label)
             first_two = f" (first 2 of {points.shape[1]})" if points.shape[1] > 2 else ""
-            ax.set_ylabel(f"{name}[1]{first_two}")
+            ax.set_ylabel(f"{y_label}{first_two}")
         every = f", every {step}th" if step > 1 else ""
         ax.set_title(f"{name}: {len(points)} outcomes{every}", fontsize=9)
         ax.grid(alpha=0.3)
@@ -198,18 +211,40 @@ def _values(regions: dict, strategy: str | None) -> np.ndarray:
     return interest[:, regions["strategies"].index(strategy)]
 
 
-def _draw_regions(ax, regions: dict, values: np.ndarray, norm: Normalize) -> None:
+#: The interest maps' colours: no interest is the palest (a map with none yet is not a black
+#: square), the most interest the darkest; a strategy not available on a subspace is grey.
+INTEREST_CMAP = "YlOrRd"
+
+
+def _interest_cmap():
+    return plt.get_cmap(INTEREST_CMAP).with_extremes(bad="0.85")
+
+
+def _draw_regions(ax, regions: dict, values: np.ndarray, norm: Normalize, labels: list[str]) -> None:
+    """The regions of one map, coloured by ``values``, on axes labelled with the subspace's
+    coordinates (a 1-D subspace: strips over its range, no y axis); a map whose interest is 0
+    everywhere says so."""
     low, high = np.array(regions["low"]), np.array(regions["high"])
-    if low.shape[1] == 1:  # a 1-D subspace: strips over its range
+    one_d = low.shape[1] == 1
+    if one_d:
         low = np.column_stack((low, np.zeros(len(low))))
         high = np.column_stack((high, np.ones(len(high))))
     size = high[:, :2] - low[:, :2]
     patches = [Rectangle((x, y), w, h) for (x, y), (w, h) in zip(low[:, :2], size, strict=True)]
-    collection = PatchCollection(patches, cmap="magma", norm=norm, edgecolor="0.6", linewidth=0.4)
-    collection.set_array(values)
+    collection = PatchCollection(patches, cmap=_interest_cmap(), norm=norm, edgecolor="0.6", linewidth=0.4)
+    collection.set_array(np.ma.masked_invalid(values))
     ax.add_collection(collection)
     ax.set_xlim(low[:, 0].min(), high[:, 0].max())
     ax.set_ylim(low[:, 1].min(), high[:, 1].max())
+    ax.set_xlabel(labels[0], fontsize=7, labelpad=1)
+    ax.locator_params(nbins=5)  # ticks that do not run into each other at the panel's size
+    if one_d:
+        ax.set_yticks([])
+    else:
+        ax.set_ylabel(labels[1], fontsize=7, labelpad=1)
+    if not np.any(np.nan_to_num(values) > 0):
+        note = "no interest yet (0 everywhere)" if np.isfinite(values).any() else "strategy not available"
+        ax.text(0.5, 0.5, note, ha="center", va="center", fontsize=6, transform=ax.transAxes)
 
 
 def _panels(snapshots: list[dict], maps: list[str] | None) -> list[tuple[str, str]]:
@@ -246,6 +281,7 @@ def plot_interest(
     rows = _panels(snapshots, maps)
     if not rows:
         raise ConfigError(f"{run_dir}: its learner had no interest map at the chosen episodes")
+    what = f"interest of {strategy!r}" if strategy else "interest (largest over strategies)"
     fig, axes = _grid(len(rows) * len(snapshots), len(snapshots), size=(3.0, 2.9))
     for r, (label, subspace) in enumerate(rows):
         found = [s["maps"].get(label, {}).get(subspace) for s in snapshots]
@@ -255,12 +291,15 @@ def plot_interest(
         for c, (snapshot, regions) in enumerate(zip(snapshots, found, strict=True)):
             ax = axes[r, c]
             if regions:
-                _draw_regions(ax, regions, values[c], norm)
+                dim = np.array(regions["low"]).shape[1]
+                _draw_regions(ax, regions, values[c], norm, axis_labels(run, subspace, dim))
             else:
                 ax.text(0.5, 0.5, "not yet created", ha="center", va="center", transform=ax.transAxes)
             ax.set_title(f"{label} · {subspace}\nepisode {snapshot['episode']}", fontsize=7)
             ax.tick_params(labelsize=6)
-        fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="magma"), ax=axes[r].tolist(), pad=0.01)
-    what = f"interest of {strategy!r}" if strategy else "interest (largest over strategies)"
+        bar = plt.cm.ScalarMappable(norm=norm, cmap=_interest_cmap())
+        colorbar = fig.colorbar(bar, ax=axes[r].tolist(), pad=0.01)
+        colorbar.set_label(what, fontsize=7)
+        colorbar.ax.tick_params(labelsize=6)
     fig.suptitle(f"interest map regions, coloured by {what}: {_title(run)}", fontsize=9)
     return save_figure(fig, out)

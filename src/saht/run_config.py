@@ -243,7 +243,9 @@ def non_default_params(
 
 
 def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
-    """config.json: the run config plus the resolved environment and learner parameters."""
+    """config.json: the run config plus the resolved environment and learner parameters, and the
+    environment's spaces (``spaces``: the policy space and every outcome subspace's box, with the
+    labels that figures put on their axes)."""
     return {
         "saht_version": __version__,
         "run": config.to_dict(),
@@ -261,6 +263,10 @@ def full_config(config: RunConfig, env, learner: Learner) -> dict[str, Any]:
                 },
                 **_registration(learner_spec(config.learner)),
             },
+        },
+        "spaces": {  # the boxes, for figures' axis labels (not part of the run's fingerprint)
+            "policy": env.policy_space.to_dict(),
+            "outcomes": {name: box.to_dict() for name, box in env.outcome_spaces.items()},
         },
         "python_seed_note": "all randomness derives from numpy SeedSequence(run.seed)",
     }

@@ -19,16 +19,19 @@ __all__ = ["plot_model_selection", "plot_model_graph", "graph_levels"]
 
 def plot_model_selection(learner, path: Path, bins: int = 25) -> None:
     """Share of episodes spent on each model over time (the paper's Fig. 4); "none" is motor
-    babbling before any model exists."""
+    babbling before any model exists. Records of one model (a model removed and created again
+    has a record each) share one band and one legend entry."""
     choice = learner.model_choice.data
     records = learner.hierarchy.records
     if len(choice) == 0:
         return
     edges = np.linspace(0, len(choice), min(bins, len(choice)) + 1).astype(int)
-    labels = ["none (babbling)"] + [r.spec.label for r in records]
+    names = ["none (babbling)"] + [r.spec.label for r in records]
+    labels = list(dict.fromkeys(names))
+    band = np.array([labels.index(name) for name in names])  # choice + 1 -> its label's band
     shares = np.zeros((len(edges) - 1, len(labels)))
     for b, (lo, hi) in enumerate(itertools.pairwise(edges)):
-        counts = np.bincount(choice[lo:hi] + 1, minlength=len(labels))
+        counts = np.bincount(band[np.asarray(choice[lo:hi]) + 1], minlength=len(labels))
         shares[b] = counts / max(1, counts.sum())
     centres = (edges[:-1] + edges[1:]) / 2
     fig, ax = plt.subplots(figsize=(7, 4))
