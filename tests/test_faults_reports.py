@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from test_faults_support import arm_run, copy_run, saht_cli, snapshot, write_plugin
 
 from saht import rundir
+from saht.errors import RunDirectoryError
 
 SEEDS = (0, 1, 2)
 VICTIM = "simple-arm__random__1"
@@ -374,7 +375,7 @@ def test_property_any_damage_is_left_out_or_harmless(file, how, where, byte, swe
     try:
         rundir.read_finished_run(s / "runs" / VICTIM)
         valid = True
-    except rundir.RunDirectoryError:
+    except RunDirectoryError:
         valid = False
     assert (VICTIM in left) == (not valid)
     after = snapshot(tmp_path)
