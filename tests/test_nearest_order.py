@@ -136,3 +136,18 @@ def test_policy_index_follows_the_same_rules():
     for q in data[:20]:
         _assert_same(index.query(q, 3), nearest(data, q, 3))
     assert math.isclose(float(index.query(data[0] + 0.01, 1)[0][0]), math.sqrt(30) * 0.01)
+
+
+def test_compiled_kernels_load_without_importing_scipy_linalg():
+    """numba's BLAS probe is skipped at start-up (saht._numeric._numba) and restored after."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import saht.memory_grid as g; g.load_compiled()\n"
+        "from numba.np import arraymath, linalg\n"
+        "assert 'scipy.linalg' not in sys.modules\n"
+        "assert arraymath._HAVE_BLAS and arraymath.ensure_blas is linalg.ensure_blas\n"
+        "linalg.ensure_blas(); assert 'scipy.linalg.cython_blas' in sys.modules\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -10,6 +10,7 @@ foundations compile their kernels with numba.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -37,11 +38,45 @@ def row_norms(v: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.sqrt(np.add.reduce(v * v, axis=axis))
 
 
+def _numba():
+    """numba, with its numpy support imported without its BLAS probe.
+
+    At its first compilation numba imports ``numba.np.arraymath``, which probes for a BLAS by
+    importing ``scipy.linalg`` whole (0.2 CPU-s, a fifth of numba's start-up) only to set a flag
+    that lets ``np.dot`` of vectors call BLAS. scipy is a dependency, so the flag is True
+    anyway: that module is imported here with the probe skipped, and the real probe is put back
+    for every later use (the first ``np.dot`` numba compiles still imports scipy's BLAS). saht's
+    kernels use no BLAS. Anything unexpected (another numba layout) leaves numba as it is.
+    """
+    import numba
+
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return numba
+    try:
+        from numba.np import linalg
+
+        probe = linalg.ensure_blas
+        linalg.ensure_blas = _no_probe
+        try:
+            from numba.np import arraymath
+        finally:
+            linalg.ensure_blas = probe
+        if getattr(arraymath, "ensure_blas", None) is _no_probe:
+            arraymath.ensure_blas = probe
+    except Exception:  # pragma: no cover - a numba without these modules: its own probe runs
+        pass
+    return numba
+
+
+def _no_probe() -> None:
+    """Stands in for numba's BLAS probe while its numpy support is imported (:func:`_numba`)."""
+
+
 def compiled(function):
     """``numba.njit`` with its on-disk cache (compiled once per installation, loaded once per
     process), or without it where numba finds no writable cache directory (then compiled once
     per process). Never ``fastmath``: the arithmetic is IEEE's, in the order written."""
-    import numba
+    numba = _numba()
 
     try:
         return numba.njit(cache=True)(function)
