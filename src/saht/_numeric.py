@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-__all__ = ["clip", "compiled", "einsum", "norm", "row_norms"]
+__all__ = ["all_finite", "clip", "compiled", "einsum", "norm", "row_norms"]
 
 try:
     from numpy._core.umath import clip
@@ -25,6 +25,12 @@ try:
     from numpy._core._multiarray_umath import c_einsum as einsum
 except ImportError:
     einsum = np.einsum
+
+
+def all_finite(v: np.ndarray) -> bool:
+    """``bool(np.isfinite(v).all())`` of a short vector (a point), in Python floats: for a few
+    numbers numpy's two calls and the ``.all()`` wrapper cost several times the work."""
+    return all(map(math.isfinite, v.tolist()))
 
 
 def norm(v: np.ndarray) -> float:

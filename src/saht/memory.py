@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from saht._numeric import all_finite
 from saht.memory_grid import PointGrid
 from saht.memory_reference import nearest as nearest_reference
 from saht.memory_reference import nearest_batch as nearest_batch_reference
@@ -180,7 +181,7 @@ class NearestNeighbourIndex:
     def add(self, point: np.ndarray) -> int:
         """Insert one point; return its index."""
         index = self._points.append(point)
-        if self._finite and not _isfinite(self._points._data[index]).all():
+        if self._finite and not all_finite(self._points._data[index]):
             self._finite = False
         if index + 1 - self._n_tree > self._buffer_limit:
             self._rebuild()
@@ -240,7 +241,7 @@ class NearestNeighbourIndex:
             return np.empty(0), np.empty(0, dtype=np.intp)
         if type(q) is not np.ndarray or q.dtype != np.float64 or q.shape != (self.dim,):
             q = np.asarray(q, dtype=float).reshape(self.dim)
-        if not self._finite or not _isfinite(q).all():
+        if not self._finite or not all_finite(q):
             return nearest_reference(self._points.data, q, k)
         n_tree = self._n_tree
         return self._current_grid().query(q, k, self._points._data[n_tree:n], n_tree)

@@ -119,7 +119,8 @@ def _plainly_inside(env: Environment, space: Box | None, value: object, check_bo
     if bounds is not None and bounds.mode == "clip":
         return False
     low, high = space.padded_bounds(OUTCOME_TOLERANCE)
-    return bool((value >= low).all() and (value <= high).all())
+    # in Python floats: for a few numbers numpy's comparisons and .all() cost several times more
+    return all(lo <= x <= hi for x, lo, hi in zip(value.tolist(), low.tolist(), high.tolist(), strict=True))
 
 
 def validate_outcomes(env: Environment, outcomes: object, check_box: bool = True) -> Outcomes:
