@@ -3,10 +3,13 @@
 Each case is one CLI run (imports, teachers, learning, evaluation, outputs and figures), timed as
 a subprocess (its own CPU time and ``ru_maxrss``). With ``--baseline REV`` every case runs under
 both that commit's interpreter and this checkout's, interleaved, and the table gives
-current / baseline ratios and whether the run's result files are byte-identical.
+current / baseline ratios (median and range over the pairs) beside issue 21's target, whether the
+current checkout's runs (one seed) are byte-identical to each other (``repeatable``), and whether
+they are byte-identical to the baseline's (``as baseline``: "no" is expected against a commit
+before issue 21's tie orders).
 
-    python benchmarks/bench_run.py --baseline REV [--cases arm-sagg-riac,arm-random-goal]
-                                   [--episodes N] [--repeats 3]
+    python benchmarks/bench_run.py --baseline e5c4df3 [--cases arm-sagg-riac,arm-random-goal,
+                                   yumi-sgim-pb,playground-chime] [--episodes N] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -23,11 +26,13 @@ from baseline import add_baseline_arguments, baseline_python, child_usage, ratio
 CASES = {
     "arm-sagg-riac": ("--env simple-arm --env-config high_dimensional --learner sagg-riac", 40000),
     "arm-random-goal": ("--env simple-arm --env-config high_dimensional --learner random-goal", 40000),
-    "yumi-sgim-pb": ("--env yumi-table --learner sgim-pb", 25000),
-    "playground-chime": ("--env playground --learner chime", 25000),
+    "yumi-sgim-pb": ("--env yumi-table --learner sgim-pb", 5000),
+    "playground-chime": ("--env playground --learner chime", 5000),
     "playground-saht": ("--env playground --learner saht", 5000),
     "arm-im-pb": ("--env simple-arm --env-config low_dimensional --learner im-pb", 20000),
 }
+#: Issue 21's targets: whole-run CPU time, current / e5c4df3, at the cases' default episodes.
+TARGETS = {"arm-sagg-riac": 0.5, "arm-random-goal": 0.5, "yumi-sgim-pb": 0.5, "playground-chime": 0.33}
 RESULT_FILES = ("evaluation.csv", "episodes.csv", "chosen_lengths.csv", "models.json")
 
 
@@ -94,7 +99,7 @@ def measure_case(case: str, pythons: dict[str, Path], episodes: int | None, repe
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", default="arm-sagg-riac,arm-random-goal", help=", ".join(CASES))
+    parser.add_argument("--cases", default=",".join(TARGETS), help=", ".join(CASES))
     parser.add_argument("--episodes", type=int, help="override every case's episodes")
     add_baseline_arguments(parser)
     args = parser.parse_args()
@@ -106,9 +111,9 @@ def main() -> None:
         }
     print(
         "| case | episodes | " + " | ".join(f"{k} CPU-s | {k} MiB" for k in pythons) + " | ratio CPU | "
-        "ratio MiB | identical |"
+        "target | ratio MiB | repeatable | as baseline |"
     )
-    print("|---|---:|" + "---:|---:|" * len(pythons) + "---:|---:|---|")
+    print("|---|---:|" + "---:|---:|" * len(pythons) + "---:|---:|---:|---|---|")
     for case in args.cases.split(","):
         done = measure_case(case, pythons, args.episodes, args.repeats)
         res, outs = done["results"], done["outs"]
@@ -122,11 +127,15 @@ def main() -> None:
                 [m.maxrss_mib for m in res["current"]], [m.maxrss_mib for m in res["baseline"]]
             )
             pairs = zip(outs["baseline"], outs["current"], strict=True)
-            same = "yes" if all(identical(a, b) for a, b in pairs) else "NO"
+            same = "yes" if all(identical(a, b) for a, b in pairs) else "no"
         else:
             cpu = mem = same = "-"
+        runs = outs["current"]
+        repeatable = "-" if len(runs) < 2 else "yes" if all(identical(runs[0], b) for b in runs[1:]) else "NO"
         episodes = args.episodes or CASES[case][1]
-        print(f"| {case} | {episodes:,} | {cells} | {cpu} | {mem} | {same} |", flush=True)
+        target = f"≤ {TARGETS[case]}" if case in TARGETS else "-"
+        row = f"| {case} | {episodes:,} | {cells} | {cpu} | {target} | {mem} | {repeatable} | {same} |"
+        print(row, flush=True)
 
 
 if __name__ == "__main__":
