@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from saht._numeric import norm
 from saht.envs.base import Environment
 from saht.envs.checker import checked_outcome, outcome_bounds
 from saht.errors import ConfigError, EnvironmentFailure
@@ -182,19 +183,18 @@ class Evaluator:
     def _error(self, learner, subspace: str, goal: np.ndarray, start: _Start) -> tuple[float, float, int]:
         """(normalised error, raw error, number of primitives executed) of one attempt."""
         space = self.env.outcome_spaces[subspace]
-        absent = (1.0, float(np.linalg.norm(space.range)))
         budget = self._budget(learner)
         if hasattr(learner, "attempt"):  # closed-loop learners (CHIME): act with feedback
             reached, length = self._attempt(learner, subspace, goal, start, budget)
         else:
             policy = learner.best_policy(subspace, goal)
             if policy is None or len(policy) == 0:
-                return (*absent, 0)
+                return 1.0, norm(space.range), 0
             policy = policy[:budget]
             reached, length = self._run(policy, subspace, start), len(policy)
         if reached is None:
-            return (*absent, length)
-        return float(space.distance(goal, reached)), float(np.linalg.norm(goal - reached)), length
+            return 1.0, norm(space.range), length
+        return float(space.distance(goal, reached)), norm(goal - reached), length
 
     def _attempt(
         self, learner, subspace: str, goal: np.ndarray, start: _Start, budget: int | None
