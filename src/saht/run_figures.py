@@ -234,35 +234,40 @@ def save_figure(fig: plt.Figure, out: Path, dpi: int = 110) -> Path:
 def plot_run_chosen_lengths(learner, lengths: dict[str, np.ndarray], env: str, path: Path) -> Path:
     """:func:`plot_chosen_lengths` of one run: the policy lengths its learner chose for each
     test set's goals at the end (``lengths``: test set → length per goal, 0 = no policy)."""
-    import pandas as pd
-
-    frame = pd.DataFrame(
-        [(env, learner.name, learner.seed, name, int(n)) for name, values in lengths.items() for n in values],
-        columns=["env", "learner", "seed", "test_set", "length"],
-    )
-    return plot_chosen_lengths(frame, env, learner.name, path)
+    per_set = {name: np.asarray(values, dtype=int) for name, values in lengths.items() if len(values)}
+    return _draw_chosen_lengths(per_set, 1, env, learner.name, path)  # no pandas for one run
 
 
 def plot_chosen_lengths(lengths: pd.DataFrame, env: str, learner: str, path: str | Path) -> Path:
     """Histogram of the policy lengths ``learner`` (a group when ``lengths`` has a ``group``
     column, see :func:`run_groups`) chose for each test set's goals at the end of its runs on
     ``env`` (all seeds pooled; share of goals per length, 0 = no policy)."""
-    plt = pyplot()
     column = "group" if "group" in lengths.columns else "learner"
     rows = lengths[(lengths["env"] == env) & (lengths[column] == learner)]
-    test_sets = list(dict.fromkeys(rows["test_set"]))
-    top = int(rows["length"].max()) if len(rows) else 1
+    per_set = {
+        name: rows.loc[rows["test_set"] == name, "length"].to_numpy(int)
+        for name in dict.fromkeys(rows["test_set"])
+    }
+    return _draw_chosen_lengths(per_set, rows["seed"].nunique(), env, learner, path)
+
+
+def _draw_chosen_lengths(
+    per_set: dict[str, np.ndarray], n: int, env: str, learner: str, path: str | Path
+) -> Path:
+    """:func:`plot_chosen_lengths`'s figure from the lengths per test set (``n`` seeds pooled)."""
+    plt = pyplot()
+    test_sets = list(per_set)
+    top = max((int(v.max()) for v in per_set.values()), default=1)
     fig, ax = plt.subplots(figsize=(min(10.0, 2.5 + 0.8 * (top + 1)), 3.6))
     width = 0.8 / max(1, len(test_sets))
     for k, name in enumerate(test_sets):
-        counts = np.bincount(rows.loc[rows["test_set"] == name, "length"].to_numpy(int), minlength=top + 1)
+        counts = np.bincount(per_set[name], minlength=top + 1)
         ax.bar(
             np.arange(top + 1) + (k - (len(test_sets) - 1) / 2) * width,
             counts / counts.sum(),
             width,
             label=name,
         )
-    n = rows["seed"].nunique()
     ax.set_xticks(range(top + 1), ["none", *map(str, range(1, top + 1))])
     ax.set_xlabel("length of the chosen policy (primitives)")
     ax.set_ylabel("share of test goals")
