@@ -68,6 +68,23 @@ def test_learners_of_different_policy_lengths_spend_the_same_primitives_in_diffe
     assert 400 <= long["primitives"] <= 401 and long["episodes"] < 400
 
 
+def test_an_episode_that_executes_nothing_is_refused_in_one_line():
+    from saht.strategies.base import FeatureSequence
+
+    learner = make_learner("random", saht.make("simple-arm", "low_dimensional"), 0)
+    empty = FeatureSequence(np.zeros((0, learner.env.policy_space.dim)))
+    for strategy in learner.strategies.values():
+        strategy.build = lambda subspace, goal: empty
+    with pytest.raises(ConfigError, match="'random' built a feature sequence that executed no primitive"):
+        learner.learn(None, primitives=10)  # a budget in primitives would never be spent
+    assert (
+        make_learner("random", saht.make("simple-arm", "low_dimensional"), 0)
+        .learn(None, primitives=10)
+        .primitives
+        == 10
+    )
+
+
 def test_episodes_and_primitives_together_are_refused(tmp_path):
     with pytest.raises(ConfigError, match="give episodes or primitives, not both"):
         RunConfig(**ARM, episodes=10, primitives=10).validate()

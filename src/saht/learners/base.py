@@ -456,6 +456,11 @@ class Learner:
         except EnvironmentFailure as failure:
             self._record_failure(selection, sequence, failure)
             return
+        if not prefix_outcomes:  # every episode acts: a budget in primitives is always spent
+            raise ConfigError(
+                f"strategy {selection.strategy!r} of learner {self.name!r} built a feature sequence that "
+                "executed no primitive; an episode executes at least one"
+            )
         self.memory.add(sequence.policy, prefix_outcomes)
         self.after_store(selection, sequence, prefix_outcomes)
         length = len(sequence.policy)
