@@ -9,9 +9,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-from test_faults_support import arm_run, copy_run, saht_cli, snapshot
+from test_faults_support import Stop, StopAt, arm_run, copy_run, saht_cli, snapshot
 
-from saht.callbacks import Callback
 from saht.checkpoint import content_sha256, latest_checkpoint
 from saht.experiment import RunConfig, run_experiment
 
@@ -30,20 +29,6 @@ def _run(out: Path, *extra, seed: int = 4, learner: str = "random") -> Path:
     result = saht_cli(*args)
     assert result.code == 0, result.err
     return out
-
-
-class _Stop(Exception):
-    """Ends a run half-way, as a kill would (but in this process)."""
-
-
-class _StopAt(Callback):
-    def __init__(self, episode: int) -> None:
-        super().__init__(1)
-        self.episode = episode
-
-    def _on_episode(self, learner) -> None:
-        if learner.episode == self.episode:
-            raise _Stop
 
 
 @pytest.fixture(scope="module")
@@ -66,8 +51,8 @@ def source(tmp_path_factory):
         checkpoint_every=40,
         out=str(out),
     )
-    with pytest.raises(_Stop):
-        run_experiment(config, progress=False, extra_callbacks=[_StopAt(100)])
+    with pytest.raises(Stop):
+        run_experiment(config, progress=False, extra_callbacks=[StopAt(100)])
     assert latest_checkpoint(out / "checkpoints").name == f"{CKPT}.json"
     return out
 

@@ -3,6 +3,7 @@
 - :func:`saht_cli`: ``saht ARGS...`` run in this process through :func:`saht.cli.main` (argument
   parsing and its error handling), with its exit status, standard output and standard error;
 - :func:`snapshot`: every file under a directory and its bytes, to assert that nothing changed;
+- :class:`StopAt`: a callback that ends a run at an episode, as a kill would (raising :class:`Stop`);
 - :data:`FAULTY_ENV`: the ``faulty-lamp`` environment family, the template lamp room of
   ``examples/lamp_room.py`` with one fault at one call, chosen by its parameters.
 """
@@ -14,6 +15,8 @@ import io
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+
+from saht.learners.base import Callback
 
 ROOT = Path(__file__).resolve().parents[1]
 LAMP_ROOM = ROOT / "examples" / "lamp_room.py"
@@ -210,6 +213,22 @@ class Result:
         assert len(errors) == 1, self.err
         assert errors[0].startswith("saht: error: "), errors[0]
         return errors[0]
+
+
+class Stop(Exception):
+    """Ends a run half-way, as a kill would (but in this process)."""
+
+
+class StopAt(Callback):
+    """Raises :class:`Stop` after episode ``episode``."""
+
+    def __init__(self, episode: int) -> None:
+        super().__init__(1)
+        self.episode = episode
+
+    def _on_episode(self, learner) -> None:
+        if learner.episode == self.episode:
+            raise Stop
 
 
 def saht_cli(*args: object) -> Result:

@@ -104,27 +104,18 @@ class PointGrid:
         grown.empty_rings = _empty_rings((grown.starts[1:] - grown.starts[:-1]).reshape(nx, ny))
         return grown
 
+    def _cells(self) -> tuple:
+        """What the compiled searches read of the grid: its sorted points and their ids, the
+        cells' starts and empty rings, the box's low corner, the cell size and the smallest."""
+        return self.points, self.ids, self.starts, self.empty_rings, self.low, self.size, self.min_size
+
     def query(self, q: np.ndarray, k: int, buffer: np.ndarray, n_tree: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest of the grid's points and of ``buffer`` (points ``n_tree``, ``n_tree +
         1``, ...) to the finite float64 point ``q``: (distances, indices), by (distance, index);
         ``k`` at most the number of points."""
         dist = np.empty(k)
         idx = np.empty(k, dtype=np.int64)
-        _grid_query(
-            q,
-            k,
-            self.points,
-            self.ids,
-            self.starts,
-            self.empty_rings,
-            self.low,
-            self.size,
-            self.min_size,
-            buffer,
-            n_tree,
-            dist,
-            idx,
-        )
+        _grid_query(q, k, *self._cells(), buffer, n_tree, dist, idx)
         return np.sqrt(dist), idx
 
     def query_batch(
@@ -135,21 +126,7 @@ class PointGrid:
         m = queries.shape[0]
         dist = np.empty((m, k))
         idx = np.empty((m, k), dtype=np.int64)
-        _grid_query_batch(
-            queries,
-            k,
-            self.points,
-            self.ids,
-            self.starts,
-            self.empty_rings,
-            self.low,
-            self.size,
-            self.min_size,
-            buffer,
-            n_tree,
-            dist,
-            idx,
-        )
+        _grid_query_batch(queries, k, *self._cells(), buffer, n_tree, dist, idx)
         return np.sqrt(dist), idx
 
 

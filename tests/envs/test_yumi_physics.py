@@ -152,22 +152,10 @@ def test_scene_follows_the_environment_geometry():
 
 
 # ----------------------------------------------------------------------------- runs
-class _Stop(Exception):
-    """Ends a run half-way, as a kill would (but in this process)."""
-
-
 def test_a_stopped_physics_run_resumes_to_the_same_bytes(tmp_path):
-    from saht.callbacks import Callback
+    from test_faults_support import Stop, StopAt
+
     from saht.experiment import RunConfig, resume_experiment, run_experiment
-
-    class StopAt(Callback):
-        def __init__(self, episode: int) -> None:
-            super().__init__(1)
-            self.episode = episode
-
-        def _on_episode(self, learner) -> None:
-            if learner.episode == self.episode:
-                raise _Stop
 
     def config(out) -> RunConfig:
         return RunConfig(
@@ -182,7 +170,7 @@ def test_a_stopped_physics_run_resumes_to_the_same_bytes(tmp_path):
         )
 
     run_experiment(config(tmp_path / "reference"), progress=False)
-    with pytest.raises(_Stop):
+    with pytest.raises(Stop):
         run_experiment(config(tmp_path / "stopped"), progress=False, extra_callbacks=[StopAt(15)])
     resume_experiment(tmp_path / "stopped", progress=False)
     for name in ("evaluation.csv", "episodes.csv", "chosen_lengths.csv"):
