@@ -71,6 +71,11 @@ class OccupancyGrid:
         if len(cells):
             self._mark(cells)
 
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+        """What a compiled occupancy test reads (:mod:`saht.planning.kernels`): the dilated map,
+        the box's low corner, the cell width and the last cell index per dimension."""
+        return self._dilated, self.low, self.cell, self._top
+
     def occupied(self, points: np.ndarray) -> np.ndarray:
         """For each point, whether a stored point lies in its cell or a neighbouring one."""
         cells = self._cells(points)

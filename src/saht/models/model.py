@@ -30,12 +30,12 @@ import math
 
 import numpy as np
 
-from saht._numeric import clip as _clip  # np.clip's ufunc: same results, less overhead
-from saht._numeric import norm, row_norms
+from saht._numeric import norm
 from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
-from saht.models.regression import LocalFit, fit_local
+from saht.models.fit_kernels import fit_neighbourhoods, invert_fits
+from saht.models.regression import LocalFit
 from saht.models.restore import check_array, check_int, check_keys, load_index, load_rows
 from saht.models.spec import InverseResult, ModelParams, ModelSpec, quality, same_kind
 from saht.spaces import Box
@@ -349,8 +349,8 @@ class Model:
         dist, idx = self._z.query_batch(z, k)
         if exclude_self and idx.shape[1] > 1:
             dist, idx = dist[:, 1:], idx[:, 1:]
-        points = self._z.points
-        fits = fit_local(points[idx], self._y.points[idx], z, self.params.ridge, residual)
+        b, a, r = fit_neighbourhoods(self._z.points, self._y.points, idx, z, self.params.ridge, residual)
+        fits = LocalFit(z, b, a, r)
         return (fits, dist[:, -1]) if radius else fits
 
     def _fits_at(self, idx: np.ndarray, store: bool = True) -> tuple[LocalFit, np.ndarray]:
@@ -457,6 +457,12 @@ class Model:
         d, _ = self._y.query_batch(np.atleast_2d(y), 1)
         return d[:, 0] if d.shape[1] else np.full(len(np.atleast_2d(y)), np.inf)
 
+    @property
+    def reachability_grid(self) -> OccupancyGrid | None:
+        """The occupancy grid of reached outcome changes behind :meth:`reachable` (outcomes of
+        ≤ 2 dimensions; None otherwise): the planner's compiled move test reads it."""
+        return self._support
+
     def reachable(self, y: np.ndarray) -> np.ndarray:
         """Whether the inverse model can aim at each wanted outcome y: some reached outcome lies
         within about ``reach_tolerance`` of it (an occupancy grid for outcomes of ≤ 2
@@ -517,37 +523,25 @@ class Model:
         """:meth:`inverse` once the data points ``idx`` whose local maps it inverts are chosen."""
         p, dx = self.params, self.dx
         fits, trust = self._fits_at(idx, store=learning)
-        z0 = fits.centre  # scaled inputs: the fits' slopes are per scaled unit
-        scale_x, scale_c = self._z_scale[:dx], self._z_scale[dx:]
-        c_now = context / scale_c  # broadcast over the m solutions
-        target = y_goal - fits.intercept  # (m, dy)
-        if free_context:
-            jac = fits.slope
-        else:
-            target = target - np.einsum("mij,mj->mi", fits.slope[:, :, dx:], c_now - z0[:, dx:])
-            jac = fits.slope[:, :, :dx]
-        gram = np.einsum("mki,mkj->mij", jac, jac)
-        diagonal = np.arange(jac.shape[2])
-        gram[:, diagonal, diagonal] += p.inverse_damping
-        delta = np.linalg.solve(gram, np.einsum("mki,mk->mi", jac, target)[..., None])[..., 0]
-        size = row_norms(delta)  # trust region: no farther than the neighbours
-        delta *= np.minimum(1.0, trust / np.maximum(size, 1e-12))[:, None]
         low = -1.0 if self.spec.relative and not self.feature_is_primitive else 0.0
-        z = np.empty_like(z0)  # (x, c) of each solution
-        x, c = z[:, :dx], z[:, dx:]
-        np.add(z0[:, :dx], delta[:, :dx], out=x)
-        np.divide(_clip(x * scale_x, low, 1.0), scale_x, out=x)
-        if free_context:
-            np.add(z0[:, dx:], delta[:, dx:], out=c)
-        else:
-            c[:] = c_now
-        predicted = fits(z)
-        score = row_norms(predicted - y_goal) + fits.residual  # mismatch + fit residual
-        if free_context and self.dc:
-            score = score + p.context_cost * row_norms((c - c_now) * scale_c)
-        best = int(score.argmin())
-        error = float(norm(predicted[best] - wanted) + fits.residual[best])
-        return InverseResult(x[best] * scale_x, c[best] * scale_c, error)
+        scale_x, scale_c = self._z_scale[:dx], self._z_scale[dx:]
+        x, c, error = invert_fits(
+            fits.centre,
+            fits.intercept,
+            fits.slope,
+            fits.residual,
+            trust,
+            y_goal,
+            wanted,
+            context / scale_c,
+            scale_x,
+            scale_c,
+            p.inverse_damping,
+            low,
+            p.context_cost,
+            free_context,
+        )
+        return InverseResult(x, c, error)
 
 
 def _model_index(dim: int) -> NearestNeighbourIndex:

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from saht.models.fit_kernels import fit_neighbourhoods
+
 __all__ = ["LocalFit", "fit_local", "predict_local"]
 
 
@@ -50,22 +52,10 @@ def fit_local(
         residual: whether to compute the fits' residuals (NaN otherwise).
     """
     m, k, dz = z_nbrs.shape
-    x = np.empty((m, k, dz + 1))
-    x[:, :, 0] = 1.0
-    np.subtract(z_nbrs, centre[:, None, :], out=x[:, :, 1:])
-    xt = x.transpose(0, 2, 1)
-    gram = xt @ x
-    diagonal = gram.reshape(m, -1)[:, :: dz + 2]
-    diagonal[:, 1:] += ridge * k
-    diagonal[:, 0] += 1e-12
-    beta = np.linalg.solve(gram, xt @ y_nbrs)  # (m, dz + 1, dy)
-    if residual:
-        misfit = x @ beta - y_nbrs
-        # .sum(axis=2).mean(axis=1) with the same arithmetic (mean = sum / count), less overhead
-        res = np.sqrt(np.add.reduce(np.add.reduce(misfit * misfit, axis=2), axis=1) / k)
-    else:
-        res = np.full(m, np.nan)
-    return LocalFit(centre, beta[:, 0, :], beta[:, 1:, :].transpose(0, 2, 1), res)
+    rows = np.arange(m * k).reshape(m, k)
+    y_rows = y_nbrs.reshape(m * k, y_nbrs.shape[2])
+    b, a, res = fit_neighbourhoods(z_nbrs.reshape(m * k, dz), y_rows, rows, centre, ridge, residual)
+    return LocalFit(centre, b, a, res)
 
 
 def predict_local(

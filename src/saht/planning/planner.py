@@ -20,7 +20,9 @@ from saht._numeric import clip as _clip  # np.clip's ufunc: same results, less o
 from saht._numeric import norm as _norm
 from saht._numeric import row_norms
 from saht.models.model import Model
+from saht.planning.kernels import MoveTest, grow_round
 from saht.planning.obstacles import ObstacleMap, _Blockers
+from saht.planning.reference import free_moves_reference, grow_round_reference
 
 __all__ = ["Plan", "Planner", "PlannerParams"]
 
@@ -146,34 +148,20 @@ class Planner:
         parents = np.full(p.max_iterations + 2, -1)
         nodes[0], n = start, 1
         towards = goal - start
-        length = _norm(towards)
-        sigma = p.segment_spread * max(length, step)
-        goal_row = goal[None, :]
+        sigma = p.segment_spread * max(_norm(towards), step)
+        grow = _grow_round(free)
         tried = 0
         while tried < p.max_iterations:
             m = min(p.batch, p.max_iterations - tried)
             tried += m
             along = rng.random((m, 1))
-            samples = start + along * towards + sigma * rng.standard_normal((m, start.size))
-            samples[rng.random(m) < p.goal_bias] = goal
-            samples = np.minimum(np.maximum(samples, 0.0), 1.0)
-            diff = nodes[None, :n, :] - samples[:, None, :]
-            d = row_norms(diff, axis=2)
-            near, dist = d.argmin(axis=1), d.min(axis=1)
-            keep = dist > 1e-9
-            if not keep.all():
-                near, dist, samples = near[keep], dist[keep], samples[keep]
-            origin = nodes[near]
-            new = origin + (samples - origin) * np.minimum(1.0, step / dist)[:, None]
-            added = np.flatnonzero(free(origin, new))
-            if len(added):
-                first, n = n, n + len(added)
-                nodes[first:n], parents[first:n] = new[added], near[added]
-                reach = free(nodes[first:n], goal_row)
-                if reach.any():
-                    nodes[n], parents[n], n = goal, first + int(np.flatnonzero(reach)[0]), n + 1
-                    path = self._shortcut(self._path(nodes, parents, n - 1), free)
-                    return Plan(path, "reached", tried)
+            noise = rng.standard_normal((m, start.size))
+            to_goal = rng.random(m) < p.goal_bias
+            n, reach = grow(nodes, parents, n, start, towards, sigma, along, noise, to_goal, goal, step, free)
+            if reach >= 0:
+                nodes[n], parents[n], n = goal, reach, n + 1
+                path = self._shortcut(self._path(nodes, parents, n - 1), free)
+                return Plan(path, "reached", tried)
         left = nodes[:n] - goal
         nearest = int(row_norms(left).argmin())
         if nearest == 0:
@@ -206,22 +194,25 @@ class Planner:
 _DETOUR_TURNS = np.radians([30, -30, 60, -60, 90, -90])
 
 
-def _free_moves(
-    model: Model, step: float, blockers: _Blockers
-) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+def _free_moves(model: Model, step: float, blockers: _Blockers) -> MoveTest | Callable:
     """The planner's move test: which moves a[i] → b[i] are one reachable step of ``model`` and
-    hit no blocker (either side may be a single row, broadcast to the other's rows)."""
+    hit no blocker (either side may be a single row, broadcast to the other's rows). Compiled
+    (:class:`~saht.planning.kernels.MoveTest`) when the model has a reachability grid, numpy
+    (:func:`~saht.planning.reference.free_moves_reference`) otherwise."""
     limit = step * (1 + 1e-9)
+    grid = model.reachability_grid
+    if grid is not None:
+        dilated, low, cell, top = grid.arrays()
+        points = blockers.points if len(blockers) else np.empty((0, model.dy))
+        return MoveTest(limit, points, blockers.radius, dilated, low, cell, top)
+    blocked = blockers.blocked if len(blockers) else None
 
     def free(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        move = b - a
-        ok = row_norms(move) <= limit
-        if len(blockers):
-            ok &= ~blockers.blocked(a, b)
-        if ok.any():
-            if ok.all():
-                return model.reachable(move)
-            ok[ok] = model.reachable(move[ok])
-        return ok
+        return free_moves_reference(a, b, limit, blocked, model.reachable)
 
     return free
+
+
+def _grow_round(free: MoveTest | Callable) -> Callable:
+    """One round of tree growth: compiled with a compiled move test, numpy otherwise."""
+    return grow_round if isinstance(free, MoveTest) else grow_round_reference
