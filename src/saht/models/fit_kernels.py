@@ -283,3 +283,49 @@ def _invert_fits(
             for j in range(dx, dz):
                 c_out[j - dx] = z[j] * scale_c[j - dx]
     return best_error
+
+
+def gather_cached_fits(
+    idx: np.ndarray, n: int, cache: tuple[np.ndarray, ...], points: np.ndarray
+) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """The cached local fits of data points ``idx`` for the inverse model
+    (:meth:`saht.models.model.Model._fits_at`): their centres (the points) and the cached
+    intercepts, slopes, residuals and trust radii, and which are stale (the data have grown past
+    1.1 × the size they were fitted at). ``cache`` is ``(n, b, a, r, t)``, the cache's arrays.
+    """
+    cache_n, cache_b, cache_a, cache_r, cache_t = cache
+    m = len(idx)
+    centre, b = np.empty((m, points.shape[1])), np.empty((m, cache_b.shape[1]))
+    a, r, t = np.empty((m, *cache_a.shape[1:])), np.empty(m), np.empty(m)
+    stale = np.empty(m, dtype=np.bool_)
+    _gather_cached_fits(
+        np.ascontiguousarray(idx, dtype=np.intp),
+        float(n),
+        cache_n,
+        cache_b,
+        cache_a,
+        cache_r,
+        cache_t,
+        points,
+        centre,
+        b,
+        a,
+        r,
+        t,
+        stale,
+    )
+    return (centre, b, a, r, t), stale
+
+
+@compiled
+def _gather_cached_fits(
+    idx, n, cache_n, cache_b, cache_a, cache_r, cache_t, points, centre, b, a, r, t, stale
+):  # pragma: no cover - compiled
+    for q in range(len(idx)):
+        row = idx[q]
+        stale[q] = n > 1.1 * cache_n[row]
+        centre[q] = points[row]
+        b[q] = cache_b[row]
+        a[q] = cache_a[row]
+        r[q] = cache_r[row]
+        t[q] = cache_t[row]

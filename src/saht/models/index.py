@@ -7,8 +7,11 @@ in constant time.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from saht._numeric import compiled
 from saht.models.restore import check_array, check_keys
 
 __all__ = ["OccupancyGrid"]
@@ -43,9 +46,15 @@ class OccupancyGrid:
         """Mark the cells of ``points`` (and their neighbours in the dilated map)."""
         if len(points) == 0:
             return
-        self._mark(self._cells(points))
+        if len(self.shape) > 2:
+            self._mark(self._cells(points))
+            return
+        points = np.ascontiguousarray(np.atleast_2d(points), dtype=float)
+        _mark_points(points, self.low, self.cell, self._top, _planar(self._hits), _planar(self._dilated))
 
     def _mark(self, cells: np.ndarray) -> None:
+        """Mark ``cells`` and, in the dilated map, their neighbours (numpy: the reference of
+        :func:`_mark_points`, and the path of grids of more than two dimensions)."""
         self._hits[tuple(cells.T)] = True
         dim = cells.shape[1]
         for offset in np.ndindex(*(3,) * dim):
@@ -82,3 +91,26 @@ class OccupancyGrid:
         if cells.shape[1] == 2:  # the common planar case, without building an index tuple
             return self._dilated[cells[:, 0], cells[:, 1]]
         return self._dilated[tuple(cells.T)]
+
+
+def _planar(grid: np.ndarray) -> np.ndarray:
+    """A grid of one or two dimensions as a two-dimensional view (``(n, 1)`` for one)."""
+    return grid if grid.ndim == 2 else grid.reshape(-1, 1)
+
+
+@compiled
+def _mark_points(points, low, cell, top, hits, dilated):  # pragma: no cover - compiled
+    """:meth:`OccupancyGrid.extend` of a grid of one or two dimensions (as ``(n0, n1)`` views):
+    each point's cell (floor((p − low) / cell), clipped to the grid) is marked in ``hits``, and
+    it and its neighbours (clipped) in ``dilated``."""
+    dim = points.shape[1]
+    cells = np.zeros(2, dtype=np.intp)
+    for i in range(len(points)):
+        for d in range(dim):
+            value = math.floor((points[i, d] - low[d]) / cell)
+            cells[d] = 0 if value < 0 else (top[d] if value > top[d] else int(value))
+        hits[cells[0], cells[1]] = True
+        last1 = dilated.shape[1] - 1
+        for u in range(max(cells[0] - 1, 0), min(cells[0] + 1, dilated.shape[0] - 1) + 1):
+            for v in range(max(cells[1] - 1, 0), min(cells[1] + 1, last1) + 1):
+                dilated[u, v] = True

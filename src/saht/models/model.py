@@ -34,7 +34,7 @@ from saht._numeric import norm
 from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
-from saht.models.fit_kernels import fit_neighbourhoods, invert_fits
+from saht.models.fit_kernels import fit_neighbourhoods, gather_cached_fits, invert_fits
 from saht.models.regression import LocalFit
 from saht.models.restore import check_array, check_int, check_keys, load_index, load_rows
 from saht.models.spec import InverseResult, ModelParams, ModelSpec, quality, same_kind
@@ -360,9 +360,8 @@ class Model:
         n = len(self)
         if len(self._cache_n) < n:
             self._grow_cache(n)
-        fresh = n > 1.1 * self._cache_n[idx]
-        b, a = self._cache_b[idx], self._cache_a[idx]
-        r, t = self._cache_r[idx], self._cache_t[idx]
+        cache = (self._cache_n, self._cache_b, self._cache_a, self._cache_r, self._cache_t)
+        (centre, b, a, r, t), fresh = gather_cached_fits(idx, n, cache, self._z.points)
         if fresh.any():
             rows = np.sort(idx[fresh])  # np.unique: a query's neighbours are distinct points
             fits, trust = self._neighbour_fits(self._z.points[rows], radius=True)
@@ -373,7 +372,7 @@ class Model:
                 self._cache_b[rows], self._cache_a[rows] = fits.intercept, fits.slope
                 self._cache_r[rows], self._cache_t[rows] = fits.residual, trust
                 self._cache_n[rows] = n
-        return LocalFit(self._z.points[idx], b, a, r), t
+        return LocalFit(centre, b, a, r), t
 
     def _grow_cache(self, n: int) -> None:
         size = max(n, 2 * len(self._cache_n), 64)

@@ -3,6 +3,8 @@
 * :func:`free_moves`: which moves a[i] → b[i] are free: no longer than one model step, clear of
   every obstacle point and disc (:mod:`saht.planning.obstacles`' geometry) and aiming at an
   occupied cell of the model's reachability grid (:class:`~saht.models.index.OccupancyGrid`);
+* :func:`far_from_move`: which obstacle points a successful move passed no closer than a radius
+  to (those it does not forget, :meth:`~saht.planning.obstacles.ObstacleMap.clear`);
 * :func:`grow_round`: one round of the RRT-like tree growth (:meth:`Planner._grow`): the batch's
   samples, each one's nearest node (the first of equal distances), the step towards it, the
   move test, the new nodes in sample order and the first new node that reaches the goal.
@@ -19,7 +21,7 @@ import numpy as np
 
 from saht._numeric import compiled
 
-__all__ = ["MoveTest", "free_moves", "grow_round", "load_compiled"]
+__all__ = ["MoveTest", "far_from_move", "free_moves", "grow_round", "load_compiled"]
 
 
 class MoveTest:
@@ -245,3 +247,36 @@ def _nearest(nodes, n, sample):  # pragma: no cover - compiled
         if dist < best_d:
             best, best_d = j, dist
     return best, best_d
+
+
+def far_from_move(a: np.ndarray, b: np.ndarray, points: np.ndarray, radius: float) -> np.ndarray:
+    """For each obstacle point, whether the segment a → b's closest approach to it is at least
+    ``radius`` (the points a successful move keeps, :meth:`ObstacleMap.clear`)."""
+    keep = np.empty(len(points), dtype=np.bool_)
+    _far_from_move(
+        np.ascontiguousarray(a, dtype=float),
+        np.ascontiguousarray(b, dtype=float),
+        np.ascontiguousarray(points, dtype=float),
+        float(radius),
+        keep,
+    )
+    return keep
+
+
+@compiled
+def _far_from_move(a, b, points, radius, keep):  # pragma: no cover - compiled
+    dim = len(a)
+    ab2 = 0.0
+    for d in range(dim):
+        ab2 += (b[d] - a[d]) * (b[d] - a[d])
+    denom = max(ab2, 1e-18)
+    for j in range(len(points)):
+        dot = 0.0
+        for d in range(dim):
+            dot += (points[j, d] - a[d]) * (b[d] - a[d])
+        t = min(max(dot / denom, 0.0), 1.0)
+        off2 = 0.0
+        for d in range(dim):
+            off = (points[j, d] - a[d]) - t * (b[d] - a[d])
+            off2 += off * off
+        keep[j] = math.sqrt(off2) >= radius

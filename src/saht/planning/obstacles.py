@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from saht.models.restore import check_array, check_keys
+from saht.planning.kernels import far_from_move
 
 __all__ = ["ObstacleMap"]
 
@@ -44,8 +45,7 @@ class ObstacleMap:
     def clear(self, a: np.ndarray, b: np.ndarray, radius: float) -> None:
         """Forget the obstacle points a successful move a → b passed within ``radius`` of."""
         if len(self._points):
-            _, closest, _ = _segment_geometry(a[None, :], b[None, :], self._points)
-            keep = closest[0] >= radius
+            keep = far_from_move(a, b, self._points, radius)
             if not keep.all():
                 self._points = self._points[keep]
 
