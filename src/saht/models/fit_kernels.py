@@ -21,7 +21,7 @@ import numpy as np
 
 from saht._numeric import compiled
 
-__all__ = ["fit_neighbourhoods", "invert_fits", "load_compiled"]
+__all__ = ["fit_neighbourhoods", "gather_cached_fits", "invert_fits", "load_compiled", "refresh_fits"]
 
 
 def load_compiled() -> None:
@@ -57,20 +57,7 @@ def fit_neighbourhoods(
         ``(intercept (m, dy), slope (m, dy, dz), residual (m,))``; the residual (RMS misfit on
         the neighbours) is NaN when ``residual`` is False.
     """
-    m, dz, dy = len(idx), inputs.shape[1], outputs.shape[1]
-    intercept, slope, res = np.empty((m, dy)), np.empty((m, dy, dz)), np.empty(m)
-    _fit_neighbourhoods(
-        np.ascontiguousarray(inputs),
-        np.ascontiguousarray(outputs),
-        np.ascontiguousarray(idx, dtype=np.intp),
-        np.ascontiguousarray(centre, dtype=float),
-        float(ridge),
-        bool(residual),
-        intercept,
-        slope,
-        res,
-    )
-    return intercept, slope, res
+    return _fit_neighbourhoods(inputs, outputs, idx, centre, float(ridge), bool(residual))
 
 
 def invert_fits(
@@ -152,11 +139,10 @@ def _solve(gram, rhs, n, cols):  # pragma: no cover - compiled
 
 
 @compiled
-def _fit_neighbourhoods(
-    inputs, outputs, idx, centre, ridge, residual, intercept, slope, res
-):  # pragma: no cover - compiled
+def _fit_neighbourhoods(inputs, outputs, idx, centre, ridge, residual):  # pragma: no cover - compiled
     m, k = idx.shape
     dz, dy = inputs.shape[1], outputs.shape[1]
+    intercept, slope, res = np.empty((m, dy)), np.empty((m, dy, dz)), np.empty(m)
     p = dz + 1
     x = np.empty((k, p))
     gram, rhs = np.empty((p, p)), np.empty((p, dy))
@@ -185,6 +171,7 @@ def _fit_neighbourhoods(
             for d in range(dz):
                 slope[q, t, d] = rhs[d + 1, t]
         res[q] = _misfit(x, outputs, idx[q], rhs) if residual else np.nan
+    return intercept, slope, res
 
 
 @compiled
@@ -329,3 +316,36 @@ def _gather_cached_fits(
         a[q] = cache_a[row]
         r[q] = cache_r[row]
         t[q] = cache_t[row]
+
+
+def refresh_fits(
+    idx: np.ndarray,
+    stale: np.ndarray,
+    rows: np.ndarray,
+    fresh: tuple[np.ndarray, ...],
+    gathered: tuple[np.ndarray, ...],
+    cache: tuple[np.ndarray, ...] | None,
+    n: int,
+) -> None:
+    """Put the fresh fits ``fresh = (b, a, r, t)`` of data points ``rows`` (sorted, distinct) in
+    place of the stale entries of ``gathered`` (the intercepts, slopes, residuals and trust
+    radii of data points ``idx``, :func:`gather_cached_fits`), and, unless ``cache`` is None
+    (evaluation), into the cache ``(n, b, a, r, t)``, stamped with the data size ``n``."""
+    store = cache is not None
+    cache = cache if store else (np.zeros(0), *(np.zeros((0, *v.shape[1:])) for v in fresh))
+    _refresh_fits(idx, stale, rows, *fresh, *gathered, *cache, store, float(n))
+
+
+@compiled
+def _refresh_fits(
+    idx, stale, rows, fb, fa, fr, ft, b, a, r, t, cn, cb, ca, cr, ct, store, n
+):  # pragma: no cover - compiled
+    for q in range(len(idx)):
+        if stale[q]:
+            where = np.searchsorted(rows, idx[q])
+            b[q], a[q], r[q], t[q] = fb[where], fa[where], fr[where], ft[where]
+    if store:
+        for j in range(len(rows)):
+            row = rows[j]
+            cb[row], ca[row], cr[row], ct[row] = fb[j], fa[j], fr[j], ft[j]
+            cn[row] = n

@@ -87,10 +87,12 @@ class OccupancyGrid:
 
     def occupied(self, points: np.ndarray) -> np.ndarray:
         """For each point, whether a stored point lies in its cell or a neighbouring one."""
-        cells = self._cells(points)
-        if cells.shape[1] == 2:  # the common planar case, without building an index tuple
-            return self._dilated[cells[:, 0], cells[:, 1]]
-        return self._dilated[tuple(cells.T)]
+        if len(self.shape) <= 2:
+            points = np.atleast_2d(points)
+            out = np.empty(len(points), dtype=np.bool_)
+            _occupied_points(points, self.low, self.cell, self._top, _planar(self._dilated), out)
+            return out
+        return self._dilated[tuple(self._cells(points).T)]
 
 
 def _planar(grid: np.ndarray) -> np.ndarray:
@@ -103,14 +105,28 @@ def _mark_points(points, low, cell, top, hits, dilated):  # pragma: no cover - c
     """:meth:`OccupancyGrid.extend` of a grid of one or two dimensions (as ``(n0, n1)`` views):
     each point's cell (floor((p − low) / cell), clipped to the grid) is marked in ``hits``, and
     it and its neighbours (clipped) in ``dilated``."""
-    dim = points.shape[1]
     cells = np.zeros(2, dtype=np.intp)
     for i in range(len(points)):
-        for d in range(dim):
-            value = math.floor((points[i, d] - low[d]) / cell)
-            cells[d] = 0 if value < 0 else (top[d] if value > top[d] else int(value))
+        _cell_of(points[i], low, cell, top, cells)
         hits[cells[0], cells[1]] = True
         last1 = dilated.shape[1] - 1
         for u in range(max(cells[0] - 1, 0), min(cells[0] + 1, dilated.shape[0] - 1) + 1):
             for v in range(max(cells[1] - 1, 0), min(cells[1] + 1, last1) + 1):
                 dilated[u, v] = True
+
+
+@compiled
+def _cell_of(point, low, cell, top, cells):  # pragma: no cover - compiled
+    """The grid cell of ``point`` (floor((p − low) / cell), clipped to the grid) into ``cells``."""
+    for d in range(len(point)):
+        value = math.floor((point[d] - low[d]) / cell)
+        cells[d] = 0 if value < 0 else (top[d] if value > top[d] else int(value))
+
+
+@compiled
+def _occupied_points(points, low, cell, top, dilated, out):  # pragma: no cover - compiled
+    """:meth:`OccupancyGrid.occupied` of a grid of one or two dimensions (an ``(n0, n1)`` view)."""
+    cells = np.zeros(2, dtype=np.intp)
+    for i in range(len(points)):
+        _cell_of(points[i], low, cell, top, cells)
+        out[i] = dilated[cells[0], cells[1]]

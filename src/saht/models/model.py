@@ -34,7 +34,7 @@ from saht._numeric import norm
 from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
-from saht.models.fit_kernels import fit_neighbourhoods, gather_cached_fits, invert_fits
+from saht.models.fit_kernels import fit_neighbourhoods, gather_cached_fits, invert_fits, refresh_fits
 from saht.models.regression import LocalFit
 from saht.models.restore import check_array, check_int, check_keys, load_index, load_rows
 from saht.models.spec import InverseResult, ModelParams, ModelSpec, quality, same_kind
@@ -365,13 +365,8 @@ class Model:
         if fresh.any():
             rows = np.sort(idx[fresh])  # np.unique: a query's neighbours are distinct points
             fits, trust = self._neighbour_fits(self._z.points[rows], radius=True)
-            where = np.searchsorted(rows, idx[fresh])
-            b[fresh], a[fresh] = fits.intercept[where], fits.slope[where]
-            r[fresh], t[fresh] = fits.residual[where], trust[where]
-            if store:
-                self._cache_b[rows], self._cache_a[rows] = fits.intercept, fits.slope
-                self._cache_r[rows], self._cache_t[rows] = fits.residual, trust
-                self._cache_n[rows] = n
+            computed = (fits.intercept, fits.slope, fits.residual, trust)
+            refresh_fits(idx, fresh, rows, computed, (b, a, r, t), cache if store else None, n)
         return LocalFit(centre, b, a, r), t
 
     def _grow_cache(self, n: int) -> None:
