@@ -21,7 +21,14 @@ import numpy as np
 
 from saht._numeric import compiled
 
-__all__ = ["fit_neighbourhoods", "gather_cached_fits", "invert_fits", "load_compiled", "refresh_fits"]
+__all__ = [
+    "fit_neighbourhoods",
+    "gather_cached_fits",
+    "invert_fits",
+    "load_compiled",
+    "refresh_fits",
+    "take_scratch_fits",
+]
 
 
 def load_compiled() -> None:
@@ -349,3 +356,27 @@ def _refresh_fits(
             row = rows[j]
             cb[row], ca[row], cr[row], ct[row] = fb[j], fa[j], fr[j], ft[j]
             cn[row] = n
+
+
+def take_scratch_fits(
+    idx: np.ndarray,
+    stale: np.ndarray,
+    n: int,
+    scratch: tuple[np.ndarray, ...],
+    gathered: tuple[np.ndarray, ...],
+) -> np.ndarray:
+    """Fill the stale entries of ``gathered`` (:func:`gather_cached_fits`) that the evaluation's
+    scratch cache ``(n, b, a, r, t)`` holds a fit of at exactly the current data size ``n``;
+    return which entries remain stale."""
+    remaining = stale.copy()
+    _take_scratch_fits(idx, remaining, float(n), *scratch, *gathered)
+    return remaining
+
+
+@compiled
+def _take_scratch_fits(idx, stale, n, sn, sb, sa, sr, st, b, a, r, t):  # pragma: no cover - compiled
+    for q in range(len(idx)):
+        row = idx[q]
+        if stale[q] and sn[row] == n:
+            b[q], a[q], r[q], t[q] = sb[row], sa[row], sr[row], st[row]
+            stale[q] = False

@@ -34,7 +34,13 @@ from saht._numeric import norm
 from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
-from saht.models.fit_kernels import fit_neighbourhoods, gather_cached_fits, invert_fits, refresh_fits
+from saht.models.fit_kernels import (
+    fit_neighbourhoods,
+    gather_cached_fits,
+    invert_fits,
+    refresh_fits,
+    take_scratch_fits,
+)
 from saht.models.regression import LocalFit
 from saht.models.restore import check_array, check_int, check_keys, load_index, load_rows
 from saht.models.spec import InverseResult, ModelParams, ModelSpec, quality, same_kind
@@ -114,6 +120,7 @@ class Model:
         self._cache_a = np.zeros((0, self.dy, self.dx + self.dc))
         self._cache_r = np.zeros(0)
         self._cache_t = np.zeros(0)
+        self._scratch: tuple[np.ndarray, ...] | None = None  # evaluation's fits, see _fits_at
         self._z_scale = np.ones(self.dx + self.dc)
         self._y_scale = np.ones(self.dy)
         if read_log:
@@ -186,6 +193,7 @@ class Model:
             self._support.load_state(state["support"], f"{what}.support")
         self._load_step(state["step"], state["step_next"], what)
         self._load_cache(state["cache"], f"{what}.cache")
+        self._scratch = None
         self._z_scale = check_array(state["z_scale"], f"{what}.z_scale", (self.dx + self.dc,), "f").copy()
         self._y_scale = check_array(state["y_scale"], f"{what}.y_scale", (self.dy,), "f").copy()
 
@@ -356,18 +364,34 @@ class Model:
     def _fits_at(self, idx: np.ndarray, store: bool = True) -> tuple[LocalFit, np.ndarray]:
         """The local fits around data points ``idx`` and their trust radii, cached: a fit is
         refreshed once the data have grown by 10% since it was computed. With ``store=False``
-        (evaluation) fresh fits are not kept, so that evaluating never changes learning."""
+        (evaluation) fresh fits are not kept in the cache, so that evaluating never changes
+        learning; they are kept in a scratch cache valid while the data keep their size (a fit
+        is a function of the data: the same fit as computing it again, never saved)."""
         n = len(self)
         if len(self._cache_n) < n:
             self._grow_cache(n)
         cache = (self._cache_n, self._cache_b, self._cache_a, self._cache_r, self._cache_t)
         (centre, b, a, r, t), fresh = gather_cached_fits(idx, n, cache, self._z.points)
+        if not store and fresh.any():
+            scratch = self._scratch_cache()
+            fresh = take_scratch_fits(idx, fresh, n, scratch, (b, a, r, t))
         if fresh.any():
             rows = np.sort(idx[fresh])  # np.unique: a query's neighbours are distinct points
             fits, trust = self._neighbour_fits(self._z.points[rows], radius=True)
             computed = (fits.intercept, fits.slope, fits.residual, trust)
-            refresh_fits(idx, fresh, rows, computed, (b, a, r, t), cache if store else None, n)
+            refresh_fits(idx, fresh, rows, computed, (b, a, r, t), cache if store else scratch, n)
         return LocalFit(centre, b, a, r), t
+
+    def _scratch_cache(self) -> tuple[np.ndarray, ...]:
+        """The scratch cache of evaluation's fits (as the cache's arrays, each fit stamped with
+        the data size it was computed at), as large as the cache."""
+        size = len(self._cache_n)
+        if self._scratch is None or len(self._scratch[0]) < size:
+            self._scratch = tuple(np.zeros((size, *v.shape[1:])) for v in self._cache_arrays())
+        return self._scratch
+
+    def _cache_arrays(self) -> tuple[np.ndarray, ...]:
+        return (self._cache_n, self._cache_b, self._cache_a, self._cache_r, self._cache_t)
 
     def _grow_cache(self, n: int) -> None:
         size = max(n, 2 * len(self._cache_n), 64)
