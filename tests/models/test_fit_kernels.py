@@ -146,3 +146,41 @@ def test_grid_lookup_equals_the_numpy_reference(seed, kind, dim):
     queries = 2.4 * data(rng, kind, 50, dim) - 1.2
     want = grid._dilated[tuple(grid._cells(queries).T)]
     np.testing.assert_array_equal(grid.occupied(queries), want)
+
+
+def test_evaluation_scratch_fits_equal_fresh_ones_and_leave_the_cache_alone():
+    import saht
+    import saht.models as models
+
+    env = saht.make("playground")
+    observer = models.Observer(env)
+    log = models.TransitionLog(observer.spaces, env.policy_space)
+    rng = np.random.default_rng(0)
+    for step in range(400):
+        before = observer(env)
+        primitive = env.policy_space.sample(rng)
+        env.execute(primitive)
+        log.add(before, primitive, observer(env), step)
+    spec = models.ModelSpec("robot", "wheels", ("heading",))
+    hierarchy = models.ModelHierarchy(log, observer.spaces, observer.context_only)
+    model, twin = hierarchy._fit(spec, None), hierarchy._fit(spec, None)
+    idx = np.arange(0, min(len(model), 200), 7)
+    first, t_first = model._fits_at(idx, store=False)
+    cache_before = [v.copy() for v in model._cache_arrays()]
+    again, t_again = model._fits_at(idx, store=False)  # from the scratch cache
+    fresh, t_fresh = twin._fits_at(idx, store=False)  # computed anew
+    for got in ((again, t_again), (fresh, t_fresh)):
+        for name in ("centre", "intercept", "slope", "residual"):
+            np.testing.assert_array_equal(getattr(got[0], name), getattr(first, name))
+        np.testing.assert_array_equal(got[1], t_first)
+    for before, after in zip(cache_before, model._cache_arrays(), strict=True):
+        np.testing.assert_array_equal(before, after)
+    assert not model._cache_n.any()
+
+
+def test_compiled_kernels_load():
+    from saht.models import fit_kernels
+    from saht.planning import kernels
+
+    fit_kernels.load_compiled()
+    kernels.load_compiled()
