@@ -121,6 +121,7 @@ class Model:
         self._cache_r = np.zeros(0)
         self._cache_t = np.zeros(0)
         self._scratch: tuple[np.ndarray, ...] | None = None  # evaluation's fits, see _fits_at
+        self._competence = (-1, 0.0)  # (data size, competence() at it)
         self._z_scale = np.ones(self.dx + self.dc)
         self._y_scale = np.ones(self.dy)
         if read_log:
@@ -194,6 +195,7 @@ class Model:
         self._load_step(state["step"], state["step_next"], what)
         self._load_cache(state["cache"], f"{what}.cache")
         self._scratch = None
+        self._competence = (-1, 0.0)
         self._z_scale = check_array(state["z_scale"], f"{what}.z_scale", (self.dx + self.dc,), "f").copy()
         self._y_scale = check_array(state["y_scale"], f"{what}.y_scale", (self.dy,), "f").copy()
 
@@ -442,10 +444,13 @@ class Model:
         """Global quality on the latest ``competence_samples`` data points (0 below
         ``min_points`` points or, absolute coding, events)."""
         n = len(self)
+        if self._competence[0] == n:  # a function of the data: the same while they keep their size
+            return self._competence[1]
         if min(n, self.n_events) < self.params.min_points:
             return 0.0
         rows = np.arange(max(0, n - self.params.competence_samples), n)
-        return self._quality(rows)
+        self._competence = (n, self._quality(rows))
+        return self._competence[1]
 
     def event_competence(self) -> float:
         """Quality on the latest data points in which Ω_i changed: how well the model explains
