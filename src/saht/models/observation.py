@@ -131,7 +131,7 @@ class TransitionLog:
             b, a = before[name], after[name]
             self.before[name].append(b)
             self.after[name].append(a)
-            self.changed[name].append(bool(np.abs(a - b).max() > threshold))
+            self.changed[name].append(_moved(a, b, threshold))
             self.failed[name].append(False)
         self.episode.append(episode)
         return self.primitive.append(primitive)
@@ -172,3 +172,13 @@ class TransitionLog:
             column = check_keys(state[key], self.spaces, f"transition log.{key}")
             for name, rows in column.items():
                 load_rows(getattr(self, key)[name], rows, f"transition log.{key}.{name}", n)
+
+
+def _moved(a: np.ndarray, b: np.ndarray, threshold: float) -> bool:
+    """``bool(np.abs(a - b).max() > threshold)`` of two short vectors (a state of one space), in
+    Python floats: numpy's calls cost more than the work. A NaN difference gives False, as
+    numpy's max propagates it."""
+    differences = [abs(v) for v in (a - b).tolist()]
+    if any(v != v for v in differences):
+        return False
+    return max(differences) > threshold
