@@ -159,11 +159,11 @@ def _fit_neighbourhoods(inputs, outputs, idx, centre, ridge, residual):  # pragm
             for d in range(dz):
                 x[j, d + 1] = inputs[idx[q, j], d] - centre[q, d]
         for a in range(p):
-            for b in range(p):
+            for b in range(a + 1):  # symmetric: x[j, a]·x[j, b] is x[j, b]·x[j, a], bit for bit
                 total = 0.0
                 for j in range(k):
                     total += x[j, a] * x[j, b]
-                gram[a, b] = total
+                gram[a, b] = gram[b, a] = total
             for t in range(dy):
                 total = 0.0
                 for j in range(k):

@@ -237,15 +237,16 @@ def _grow_round(
 @compiled
 def _nearest(nodes, n, sample):  # pragma: no cover - compiled
     """The first of the ``n`` nodes at the least Euclidean distance from ``sample``."""
-    best, best_d = 0, np.inf
+    best, best_d, best_squared = 0, np.inf, np.inf
     for j in range(n):
         total = 0.0
         for d in range(len(sample)):
             diff = nodes[j, d] - sample[d]
             total += diff * diff
-        dist = math.sqrt(total)
-        if dist < best_d:
-            best, best_d = j, dist
+        if total < best_squared:  # else its distance is no less (√ is monotone): no √ needed
+            dist = math.sqrt(total)
+            if dist < best_d:
+                best, best_d, best_squared = j, dist, total
     return best, best_d
 
 
