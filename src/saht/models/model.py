@@ -30,12 +30,18 @@ import math
 
 import numpy as np
 
-from saht._numeric import clip as _clip  # np.clip's ufunc: same results, less overhead
-from saht._numeric import norm, row_norms
+from saht._numeric import norm
 from saht.memory import GrowingArray, NearestNeighbourIndex
 from saht.models.index import OccupancyGrid
 from saht.models.observation import TransitionLog
-from saht.models.regression import LocalFit, fit_local
+from saht.models.fit_kernels import (
+    fit_neighbourhoods,
+    gather_cached_fits,
+    invert_fits,
+    refresh_fits,
+    take_scratch_fits,
+)
+from saht.models.regression import LocalFit
 from saht.models.restore import check_array, check_int, check_keys, load_index, load_rows
 from saht.models.spec import InverseResult, ModelParams, ModelSpec, quality, same_kind
 from saht.spaces import Box
@@ -114,6 +120,8 @@ class Model:
         self._cache_a = np.zeros((0, self.dy, self.dx + self.dc))
         self._cache_r = np.zeros(0)
         self._cache_t = np.zeros(0)
+        self._scratch: tuple[np.ndarray, ...] | None = None  # evaluation's fits, see _fits_at
+        self._competence = (-1, 0.0)  # (data size, competence() at it)
         self._z_scale = np.ones(self.dx + self.dc)
         self._y_scale = np.ones(self.dy)
         if read_log:
@@ -186,6 +194,8 @@ class Model:
             self._support.load_state(state["support"], f"{what}.support")
         self._load_step(state["step"], state["step_next"], what)
         self._load_cache(state["cache"], f"{what}.cache")
+        self._scratch = None
+        self._competence = (-1, 0.0)
         self._z_scale = check_array(state["z_scale"], f"{what}.z_scale", (self.dx + self.dc,), "f").copy()
         self._y_scale = check_array(state["y_scale"], f"{what}.y_scale", (self.dy,), "f").copy()
 
@@ -349,31 +359,41 @@ class Model:
         dist, idx = self._z.query_batch(z, k)
         if exclude_self and idx.shape[1] > 1:
             dist, idx = dist[:, 1:], idx[:, 1:]
-        points = self._z.points
-        fits = fit_local(points[idx], self._y.points[idx], z, self.params.ridge, residual)
+        b, a, r = fit_neighbourhoods(self._z.points, self._y.points, idx, z, self.params.ridge, residual)
+        fits = LocalFit(z, b, a, r)
         return (fits, dist[:, -1]) if radius else fits
 
     def _fits_at(self, idx: np.ndarray, store: bool = True) -> tuple[LocalFit, np.ndarray]:
         """The local fits around data points ``idx`` and their trust radii, cached: a fit is
         refreshed once the data have grown by 10% since it was computed. With ``store=False``
-        (evaluation) fresh fits are not kept, so that evaluating never changes learning."""
+        (evaluation) fresh fits are not kept in the cache, so that evaluating never changes
+        learning; they are kept in a scratch cache valid while the data keep their size (a fit
+        is a function of the data: the same fit as computing it again, never saved)."""
         n = len(self)
         if len(self._cache_n) < n:
             self._grow_cache(n)
-        fresh = n > 1.1 * self._cache_n[idx]
-        b, a = self._cache_b[idx], self._cache_a[idx]
-        r, t = self._cache_r[idx], self._cache_t[idx]
+        cache = (self._cache_n, self._cache_b, self._cache_a, self._cache_r, self._cache_t)
+        (centre, b, a, r, t), fresh = gather_cached_fits(idx, n, cache, self._z.points)
+        if not store and fresh.any():
+            scratch = self._scratch_cache()
+            fresh = take_scratch_fits(idx, fresh, n, scratch, (b, a, r, t))
         if fresh.any():
             rows = np.sort(idx[fresh])  # np.unique: a query's neighbours are distinct points
             fits, trust = self._neighbour_fits(self._z.points[rows], radius=True)
-            where = np.searchsorted(rows, idx[fresh])
-            b[fresh], a[fresh] = fits.intercept[where], fits.slope[where]
-            r[fresh], t[fresh] = fits.residual[where], trust[where]
-            if store:
-                self._cache_b[rows], self._cache_a[rows] = fits.intercept, fits.slope
-                self._cache_r[rows], self._cache_t[rows] = fits.residual, trust
-                self._cache_n[rows] = n
-        return LocalFit(self._z.points[idx], b, a, r), t
+            computed = (fits.intercept, fits.slope, fits.residual, trust)
+            refresh_fits(idx, fresh, rows, computed, (b, a, r, t), cache if store else scratch, n)
+        return LocalFit(centre, b, a, r), t
+
+    def _scratch_cache(self) -> tuple[np.ndarray, ...]:
+        """The scratch cache of evaluation's fits (as the cache's arrays, each fit stamped with
+        the data size it was computed at), as large as the cache."""
+        size = len(self._cache_n)
+        if self._scratch is None or len(self._scratch[0]) < size:
+            self._scratch = tuple(np.zeros((size, *v.shape[1:])) for v in self._cache_arrays())
+        return self._scratch
+
+    def _cache_arrays(self) -> tuple[np.ndarray, ...]:
+        return (self._cache_n, self._cache_b, self._cache_a, self._cache_r, self._cache_t)
 
     def _grow_cache(self, n: int) -> None:
         size = max(n, 2 * len(self._cache_n), 64)
@@ -424,10 +444,13 @@ class Model:
         """Global quality on the latest ``competence_samples`` data points (0 below
         ``min_points`` points or, absolute coding, events)."""
         n = len(self)
+        if self._competence[0] == n:  # a function of the data: the same while they keep their size
+            return self._competence[1]
         if min(n, self.n_events) < self.params.min_points:
             return 0.0
         rows = np.arange(max(0, n - self.params.competence_samples), n)
-        return self._quality(rows)
+        self._competence = (n, self._quality(rows))
+        return self._competence[1]
 
     def event_competence(self) -> float:
         """Quality on the latest data points in which Ω_i changed: how well the model explains
@@ -456,6 +479,12 @@ class Model:
         """Normalised distance from each wanted outcome y to the nearest reached one."""
         d, _ = self._y.query_batch(np.atleast_2d(y), 1)
         return d[:, 0] if d.shape[1] else np.full(len(np.atleast_2d(y)), np.inf)
+
+    @property
+    def reachability_grid(self) -> OccupancyGrid | None:
+        """The occupancy grid of reached outcome changes behind :meth:`reachable` (outcomes of
+        ≤ 2 dimensions; None otherwise): the planner's compiled move test reads it."""
+        return self._support
 
     def reachable(self, y: np.ndarray) -> np.ndarray:
         """Whether the inverse model can aim at each wanted outcome y: some reached outcome lies
@@ -517,37 +546,25 @@ class Model:
         """:meth:`inverse` once the data points ``idx`` whose local maps it inverts are chosen."""
         p, dx = self.params, self.dx
         fits, trust = self._fits_at(idx, store=learning)
-        z0 = fits.centre  # scaled inputs: the fits' slopes are per scaled unit
-        scale_x, scale_c = self._z_scale[:dx], self._z_scale[dx:]
-        c_now = context / scale_c  # broadcast over the m solutions
-        target = y_goal - fits.intercept  # (m, dy)
-        if free_context:
-            jac = fits.slope
-        else:
-            target = target - np.einsum("mij,mj->mi", fits.slope[:, :, dx:], c_now - z0[:, dx:])
-            jac = fits.slope[:, :, :dx]
-        gram = np.einsum("mki,mkj->mij", jac, jac)
-        diagonal = np.arange(jac.shape[2])
-        gram[:, diagonal, diagonal] += p.inverse_damping
-        delta = np.linalg.solve(gram, np.einsum("mki,mk->mi", jac, target)[..., None])[..., 0]
-        size = row_norms(delta)  # trust region: no farther than the neighbours
-        delta *= np.minimum(1.0, trust / np.maximum(size, 1e-12))[:, None]
         low = -1.0 if self.spec.relative and not self.feature_is_primitive else 0.0
-        z = np.empty_like(z0)  # (x, c) of each solution
-        x, c = z[:, :dx], z[:, dx:]
-        np.add(z0[:, :dx], delta[:, :dx], out=x)
-        np.divide(_clip(x * scale_x, low, 1.0), scale_x, out=x)
-        if free_context:
-            np.add(z0[:, dx:], delta[:, dx:], out=c)
-        else:
-            c[:] = c_now
-        predicted = fits(z)
-        score = row_norms(predicted - y_goal) + fits.residual  # mismatch + fit residual
-        if free_context and self.dc:
-            score = score + p.context_cost * row_norms((c - c_now) * scale_c)
-        best = int(score.argmin())
-        error = float(norm(predicted[best] - wanted) + fits.residual[best])
-        return InverseResult(x[best] * scale_x, c[best] * scale_c, error)
+        scale_x, scale_c = self._z_scale[:dx], self._z_scale[dx:]
+        x, c, error = invert_fits(
+            fits.centre,
+            fits.intercept,
+            fits.slope,
+            fits.residual,
+            trust,
+            y_goal,
+            wanted,
+            context / scale_c,
+            scale_x,
+            scale_c,
+            p.inverse_damping,
+            low,
+            p.context_cost,
+            free_context,
+        )
+        return InverseResult(x, c, error)
 
 
 def _model_index(dim: int) -> NearestNeighbourIndex:
