@@ -13,8 +13,11 @@ gives the policy teacher of subspace ``hand`` (SGIM-ACTS / SGIM-PB's teachers, d
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from saht._numeric import compiled
 from saht.envs.base import Environment, Outcomes
 from saht.spaces import Box
 
@@ -86,54 +89,142 @@ def inverse_kinematics(
     each solution came (an unreachable goal ends as near as the limits let it).
     """
     goals = np.atleast_2d(np.asarray(goals, dtype=float))
+    lengths = np.ascontiguousarray(lengths, dtype=float)
     n = len(lengths)
     q = (
         np.zeros((len(goals), n))
         if start is None
         else np.tile(np.asarray(start, dtype=float), (len(goals), 1))
     )
-    eye = damping**2 * np.eye(2)
     for _ in range(iterations):
-        cumulative = np.cumsum(q, axis=-1)
-        hand = np.stack([np.cos(cumulative) @ lengths, np.sin(cumulative) @ lengths], axis=-1)
-        error = goals - hand
+        error = goals - _hands(q, lengths)
         jac = arm_jacobian(q, lengths)
-        pinv = np.transpose(jac, (0, 2, 1)) @ np.linalg.inv(jac @ np.transpose(jac, (0, 2, 1)) + eye)
-        step = np.einsum("mnk,mk->mn", pinv, error)
+        pinv_x, pinv_y = _damped_pseudo_inverse(jac, damping)
+        step = pinv_x * error[:, :1] + pinv_y * error[:, 1:]
         smooth = np.zeros_like(q)
         if n > 1:
             diff = np.diff(q, axis=-1)
             smooth[:, :-1] += diff
             smooth[:, 1:] -= diff
-        smooth -= np.einsum("mnk,mk->mn", pinv, np.einsum("mkn,mn->mk", jac, smooth))
+        smooth -= _along(pinv_x, pinv_y, jac, smooth)
         step += smoothing * smooth
-        norm = np.linalg.norm(step, axis=-1, keepdims=True)
+        norm = np.sqrt(np.add.reduce(step * step, axis=-1, keepdims=True))
         step *= np.minimum(1.0, max_step / np.maximum(norm, 1e-300))
         q = np.clip(q + step, -limit, limit)
     return q
 
 
+def _damped_pseudo_inverse(jac: np.ndarray, damping: float) -> tuple[np.ndarray, np.ndarray]:
+    """The columns of J^T (J J^T + λ² I)^{-1} for Jacobians ``(m, 2, n)``: two ``(m, n)``
+    arrays, the 2 × 2 inverse written out and every sum in index order (no BLAS, no LAPACK)."""
+    dx, dy = jac[:, 0], jac[:, 1]
+    a = np.add.reduce(dx * dx, axis=-1, keepdims=True) + damping**2
+    b = np.add.reduce(dx * dy, axis=-1, keepdims=True)
+    d = np.add.reduce(dy * dy, axis=-1, keepdims=True) + damping**2
+    det = a * d - b * b
+    return (dx * d - dy * b) / det, (dy * a - dx * b) / det
+
+
+def _along(pinv_x: np.ndarray, pinv_y: np.ndarray, jac: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """J^+ (J v) for every row: ``v`` projected onto the hand's motion and back to the joints."""
+    hand_x = np.add.reduce(jac[:, 0] * v, axis=-1, keepdims=True)
+    hand_y = np.add.reduce(jac[:, 1] * v, axis=-1, keepdims=True)
+    return pinv_x * hand_x + pinv_y * hand_y
+
+
 _MASK64 = (1 << 64) - 1
-_PCG_INCREMENT = 0xDA3E39CB94B95BDB_5851F42D4C957F2D  # any odd 128-bit constant
+_GOLDEN = 0x9E3779B97F4A7C15  # SplitMix64's increment
 
 
-def _splitmix64(x: int) -> int:
-    x = (x + 0x9E3779B97F4A7C15) & _MASK64
-    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
-    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK64
-    return x ^ (x >> 31)
+@compiled
+def _hand(angles, lengths):  # pragma: no cover - compiled
+    """Hand (x, y) of one posture: Σ_i l_i (cos c_i, sin c_i), c_i = θ_1 + … + θ_i, in joint order."""
+    c = x = y = 0.0
+    for i in range(angles.shape[0]):
+        c += angles[i]
+        x += lengths[i] * math.cos(c)
+        y += lengths[i] * math.sin(c)
+    return x, y
 
 
-def _pcg64_state(seed: int) -> dict:
-    """A PCG64 state derived from ``seed`` by SplitMix64 (distinct seeds, distinct streams)."""
-    high = _splitmix64(seed & _MASK64)
-    low = _splitmix64(high ^ (seed >> 64))
-    return {
-        "bit_generator": "PCG64",
-        "state": {"state": (high << 64) | low, "inc": _PCG_INCREMENT},
-        "has_uint32": 0,
-        "uinteger": 0,
-    }
+@compiled
+def _hands(postures, lengths):  # pragma: no cover - compiled
+    """:func:`_hand` of every row of ``postures`` ``(m, n)``: ``(m, 2)``."""
+    out = np.empty((postures.shape[0], 2))
+    for row in range(postures.shape[0]):
+        out[row, 0], out[row, 1] = _hand(postures[row], lengths)
+    return out
+
+
+@compiled
+def _mix64(z):  # pragma: no cover - compiled
+    """SplitMix64's output function of a 64-bit word."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@compiled
+def _unit(key, draw):  # pragma: no cover - compiled
+    """Draw ``draw`` of SplitMix64 seeded with ``key``, as a float in [0, 1) (its top 53 bits)."""
+    z = _mix64(np.uint64(key) + np.uint64(draw + 1) * np.uint64(0x9E3779B97F4A7C15))
+    return float(z >> np.uint64(11)) * (2.0**-53)
+
+
+@compiled
+def _observed_hand(angles, lengths, noise, key, draw):  # pragma: no cover - compiled
+    """The hand of ``angles`` plus Gaussian noise of σ ``noise``: one Box–Muller pair from draws
+    ``draw`` and ``draw + 1`` of the stream ``key``."""
+    x, y = _hand(angles, lengths)
+    out = np.empty(2)
+    if noise > 0.0:
+        radius = math.sqrt(-2.0 * math.log(1.0 - _unit(key, draw)))
+        turn = 2.0 * math.pi * _unit(key, draw + 1)
+        x += noise * (radius * math.cos(turn))
+        y += noise * (radius * math.sin(turn))
+    out[0], out[1] = x, y
+    return out
+
+
+def hand_reference(angles: np.ndarray, lengths: np.ndarray) -> tuple[float, float]:
+    """The compiled forward kinematics in plain Python: the same sums in the same order."""
+    c = x = y = 0.0
+    for angle, length in zip(angles.tolist(), lengths.tolist(), strict=True):
+        c += angle
+        x += length * math.cos(c)
+        y += length * math.sin(c)
+    return x, y
+
+
+def _mix64_reference(z: int) -> int:
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return z ^ (z >> 31)
+
+
+def unit_reference(key: int, draw: int) -> float:
+    """Draw ``draw`` of SplitMix64 seeded with ``key`` as a float in [0, 1), in Python integers."""
+    word = _mix64_reference(((key & _MASK64) + (draw + 1) * _GOLDEN) & _MASK64)
+    return (word >> 11) * (2.0**-53)
+
+
+def observed_hand_reference(angles, lengths, noise: float, key: int, draw: int) -> np.ndarray:
+    """:meth:`SimpleArm.execute`'s compiled observation in plain Python (the property tests'
+    reference): the hand plus a Box–Muller pair of normals from the counter-based stream."""
+    x, y = hand_reference(np.asarray(angles, dtype=float), np.asarray(lengths, dtype=float))
+    if noise > 0.0:
+        radius = math.sqrt(-2.0 * math.log(1.0 - unit_reference(key, draw)))
+        turn = 2.0 * math.pi * unit_reference(key, draw + 1)
+        x += noise * (radius * math.cos(turn))
+        y += noise * (radius * math.sin(turn))
+    return np.array([x, y])
+
+
+def noise_key(seed: int) -> int:
+    """The noise stream's key of a reset seed: SplitMix64's output of the seed (distinct seeds,
+    unrelated streams), as the signed 64-bit integer of the same bits (what numba passes)."""
+    key = _mix64_reference((int(seed) + _GOLDEN) & _MASK64)
+    return key - (1 << 64) if key >> 63 else key
 
 
 class SimpleArm(Environment):
@@ -198,33 +289,39 @@ class SimpleArm(Environment):
         self.policy_space = Box("joints", -limits, limits)
         self.outcome_spaces = {"hand": Box("hand", self.hand_low, self.hand_high, ("x", "y"))}
         self.dependencies = {"hand": ("joints",)}  # the true graph: the joint angles set the hand
-        self._rng = np.random.Generator(np.random.PCG64())
+        self._noise_key = noise_key(0)  # until the first reset(seed=...)
+        self._draw = 0
         self._rest_hand = self.forward(np.zeros(self.n_joints))
         self._hand = self._rest_hand
 
     def reset(self, seed: int | None = None) -> None:
-        """Back to the rest posture (all angles 0); a seed restarts the hand noise's generator.
+        """Back to the rest posture (all angles 0); a seed restarts the hand noise.
 
-        Reseeding sets the PCG64 state directly from the seed (about 1 µs, against ~10 µs for a
-        new ``default_rng``): learners reseed at every reset, so this is on the hot path.
+        The noise is counter-based: the normals of the k-th observation after a reset come from
+        draws 2k and 2k + 1 of a SplitMix64 stream keyed by the seed (:func:`noise_key`), so a
+        reset costs one integer hash (learners reseed at every reset: the hot path).
         """
         self._hand = self._rest_hand
         if seed is not None:
-            self._rng.bit_generator.state = _pcg64_state(int(seed))
+            self._noise_key = noise_key(seed)
+            self._draw = 0
 
     def forward(self, angles: np.ndarray) -> np.ndarray:
-        """Noise-free hand position(s) for joint angles of shape ``(n_joints,)`` or ``(m, n)``."""
-        if isinstance(angles, np.ndarray) and angles.ndim == 1:  # one posture: the same sums, fewer calls
-            cumulative = angles.cumsum()
-            return np.array((np.cos(cumulative) @ self.lengths, np.sin(cumulative) @ self.lengths))
-        cumulative = np.cumsum(angles, axis=-1)
-        return np.stack([np.cos(cumulative) @ self.lengths, np.sin(cumulative) @ self.lengths], axis=-1)
+        """Noise-free hand position(s) for joint angles of shape ``(n_joints,)`` or ``(m, n)``:
+        the links' vectors summed in joint order (the same bits on every CPU, no BLAS)."""
+        angles = np.asarray(angles, dtype=float)
+        if angles.ndim == 1:
+            return np.array(_hand(angles, self.lengths))
+        return _hands(np.ascontiguousarray(angles.reshape(-1, angles.shape[-1])), self.lengths).reshape(
+            *angles.shape[:-1], 2
+        )
 
     def execute(self, primitive: np.ndarray) -> Outcomes:
         """Move to the posture ``primitive`` and observe the noisy hand position."""
-        hand = self.forward(primitive)
-        if self.noise:
-            hand = hand + self.noise * self._rng.standard_normal(2)
+        if type(primitive) is not np.ndarray or primitive.dtype != np.float64:
+            primitive = np.asarray(primitive, dtype=float)
+        hand = _observed_hand(primitive, self.lengths, self.noise, self._noise_key, self._draw)
+        self._draw += 2
         self._hand = hand
         return {"hand": hand}
 
