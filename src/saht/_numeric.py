@@ -34,8 +34,12 @@ def all_finite(v: np.ndarray) -> bool:
 
 
 def norm(v: np.ndarray) -> float:
-    """``float(np.linalg.norm(v))`` of a vector, with its arithmetic (√(v·v)) and less overhead."""
-    return math.sqrt(v.dot(v))
+    """The Euclidean norm √(Σ v_i²) of a short vector, the squares summed in index order (not
+    ``v.dot(v)``: a BLAS dot, whose summation order and fused multiply-adds depend on the CPU)."""
+    total = 0.0
+    for x in v.tolist():
+        total += x * x
+    return math.sqrt(total)
 
 
 def row_norms(v: np.ndarray, axis: int = -1) -> np.ndarray:

@@ -152,7 +152,10 @@ def test_fast_forms_match_the_plain_ones_bit_for_bit(env: YumiTable):
     state = env.start_state()
     for p in np.vstack([env.policy_space.sample(rng, 50), env.policy_space.low, env.policy_space.high]):
         weights = p[3:].reshape(3, env.dmp.n_basis)
-        path = env.dmp.response @ np.vstack([state.tip, p[:3], weights.T])
+        # the plain form sums over the basis in einsum's order for C-ordered operands (a BLAS
+        # product's order may vary by CPU; einsum's follows the operands' layout, fixed here)
+        rhs = np.ascontiguousarray(np.vstack([state.tip, p[:3], weights.T]))
+        path = np.einsum("sk,kd->sd", env.dmp.response, rhs)
         assert np.array_equal(env.dmp.rollout(state.tip, p[:3], weights), path)
         tips = rm.project(np.clip(path, *env._workspace))
         tips[:, 2] = np.maximum(tips[:, 2], env.table_height)

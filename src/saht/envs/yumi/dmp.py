@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from saht._numeric import einsum
+
 __all__ = ["TipDMP"]
 
 
@@ -99,7 +101,7 @@ class TipDMP:
         rhs[0] = start
         rhs[1] = goal
         rhs[2:] = np.asarray(weights).T
-        return self.response @ rhs
+        return einsum("sk,kd->sd", self.response, rhs)  # fixed order, no BLAS (same on every CPU)
 
     def _rollout_packed(self, start: np.ndarray, primitive: np.ndarray) -> np.ndarray:
         """:meth:`rollout` from ``start`` of a primitive ``(goal, w_x, w_y, w_z)`` ``(3 + 3 n_basis,)``.
@@ -109,4 +111,4 @@ class TipDMP:
         if primitive.shape != (3 + 3 * self.n_basis,):
             raise ValueError(f"a primitive must have {3 + 3 * self.n_basis} values, got {primitive.shape}")
         packed = np.concatenate((start, primitive))[self._packed_order]
-        return self.response @ packed.reshape(2 + self.n_basis, 3)
+        return einsum("sk,kd->sd", self.response, packed.reshape(2 + self.n_basis, 3))
