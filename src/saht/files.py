@@ -66,11 +66,11 @@ def write_json(path: Path, data: Any) -> None:
 
 
 def write_compact_json(path: Path, data: Any) -> None:
-    """Write JSON atomically without indentation (the C encoder: interest snapshots run to
-    megabytes)."""
+    """Write JSON atomically without indentation, with the C encoder (interest snapshots run to
+    megabytes; ``json.dump`` to a file would take the pure-Python one): the same text."""
 
     def dump(fh) -> None:
-        json.dump(data, fh, separators=(",", ":"))
+        fh.write(json.dumps(data, separators=(",", ":")))
         fh.write("\n")
 
     write_atomic(Path(path), dump)

@@ -45,6 +45,16 @@ def pyplot():
     return plt
 
 
+def _subplots(nrows: int = 1, ncols: int = 1, figsize=None, **kwargs) -> tuple[plt.Figure, np.ndarray]:
+    """A run figure and its axes, drawn without pyplot (a bare Figure saved by the Agg canvas:
+    the same pixels, without importing pyplot and its backend machinery, or keeping the figure
+    in pyplot's registry)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
 def spans_decades(values: np.ndarray) -> bool:
     """Whether positive errors span a factor of 10 or more (then a log axis reads better)."""
     values = np.asarray(values, dtype=float)
@@ -62,10 +72,9 @@ def _curves(rows, xs=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def _grid(n: int) -> tuple[plt.Figure, np.ndarray]:
-    plt = pyplot()
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    fig, axes = _subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
     for ax in axes.ravel()[n:]:
         ax.set_visible(False)
     return fig, axes.ravel()
@@ -73,11 +82,10 @@ def _grid(n: int) -> tuple[plt.Figure, np.ndarray]:
 
 def plot_evaluation(results, path: Path, title: str) -> None:
     """Mean error per test set vs episodes for one run."""
-    plt = pyplot()
     curves: dict[str, list[tuple[int, float]]] = defaultdict(list)
     for r in results:
         curves[r.test_set].append((r.episode, r.mean_error))
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = _subplots(figsize=(6, 4))
     for name, points in curves.items():
         ax.plot([e for e, _ in points], [m for _, m in points], marker=".", label=name)
     ax.set_xlabel("episodes")
@@ -89,12 +97,10 @@ def plot_evaluation(results, path: Path, title: str) -> None:
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_strategy_choice(learner, path: Path, bins: int = 20) -> None:
     """Share of each strategy over time, per goal subspace (which strategy for which task)."""
-    plt = pyplot()
     log = learner.log
     sub, strat = log.goal_subspace.data, log.strategy.data
     names = [n for i, n in enumerate(log.subspaces) if np.any(sub == i)]
@@ -119,12 +125,10 @@ def plot_strategy_choice(learner, path: Path, bins: int = 20) -> None:
     axes[0].legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_policy_lengths(learner, path: Path) -> None:
     """Histogram of the policy length chosen per goal subspace (the paper's Fig. 7)."""
-    plt = pyplot()
     log = learner.log
     sub, length = log.goal_subspace.data, log.policy_length.data
     names = [n for i, n in enumerate(log.subspaces) if np.any(sub == i)]
@@ -142,7 +146,6 @@ def plot_policy_lengths(learner, path: Path) -> None:
     axes[0].set_ylabel("share of episodes")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def procedure_matrix(learner) -> tuple[list[str], list[str], np.ndarray]:
@@ -157,12 +160,11 @@ def procedure_matrix(learner) -> tuple[list[str], list[str], np.ndarray]:
 
 def plot_procedure_matrix(learner, path: Path) -> None:
     """The procedure-use matrix: which subspace pairs are used to reach which subspace."""
-    plt = pyplot()
     rows, cols, counts = procedure_matrix(learner)
     if not rows:
         return
     share = counts / np.maximum(1, counts.sum(axis=0, keepdims=True))
-    fig, ax = plt.subplots(figsize=(1.2 * len(cols) + 2, 0.35 * len(rows) + 1.5))
+    fig, ax = _subplots(figsize=(1.2 * len(cols) + 2, 0.35 * len(rows) + 1.5))
     image = ax.imshow(share, cmap="viridis", aspect="auto", vmin=0, vmax=max(1e-9, share.max()))
     ax.set_xticks(range(len(cols)), cols)
     ax.set_yticks(range(len(rows)), rows)
@@ -171,7 +173,6 @@ def plot_procedure_matrix(learner, path: Path) -> None:
     fig.colorbar(image, ax=ax, label="share of the subspace's procedures")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def write_run_figures(
@@ -255,10 +256,9 @@ def _draw_chosen_lengths(
     per_set: dict[str, np.ndarray], n: int, env: str, learner: str, path: str | Path
 ) -> Path:
     """:func:`plot_chosen_lengths`'s figure from the lengths per test set (``n`` seeds pooled)."""
-    plt = pyplot()
     test_sets = list(per_set)
     top = max((int(v.max()) for v in per_set.values()), default=1)
-    fig, ax = plt.subplots(figsize=(min(10.0, 2.5 + 0.8 * (top + 1)), 3.6))
+    fig, ax = _subplots(figsize=(min(10.0, 2.5 + 0.8 * (top + 1)), 3.6))
     width = 0.8 / max(1, len(test_sets))
     for k, name in enumerate(test_sets):
         counts = np.bincount(per_set[name], minlength=top + 1)
@@ -277,5 +277,4 @@ def _draw_chosen_lengths(
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
