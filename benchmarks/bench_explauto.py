@@ -62,7 +62,8 @@ def main() -> None:
     for i in range(args.repeats):
         explauto.append(child_usage(explauto_argv(args.explauto_python, args.episodes, i)).cpu)
         saht.append(child_usage(saht_argv(args.learner, args.episodes, i, scratch / f"run-{i}")).cpu)
-        print(f"  [{i + 1}/{args.repeats}] Explauto {explauto[-1]:.1f} CPU-s, saht {saht[-1]:.1f}", file=sys.stderr)
+        progress = f"Explauto {explauto[-1]:.1f} CPU-s, saht {saht[-1]:.1f}"
+        print(f"  [{i + 1}/{args.repeats}] {progress}", file=sys.stderr)
     ratios = [e / s for e, s in zip(explauto, saht, strict=True)]
     print("| episodes | Explauto tree CPU-s | saht " + args.learner + " CPU-s | Explauto / saht |")
     print("|---:|---:|---:|---:|")
