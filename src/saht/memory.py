@@ -65,6 +65,17 @@ class GrowingArray:
         self._n += 1
         return self._n - 1
 
+    def reserve(self, needed: int) -> np.ndarray:
+        """Make room for ``needed`` rows; return the underlying buffer, whose rows from
+        ``len(self)`` on may be written by index and then kept with :meth:`commit`."""
+        if needed > len(self._data):
+            self._grow(needed)
+        return self._data
+
+    def commit(self, n: int) -> None:
+        """Keep the first ``n`` rows of the buffer (rows written through :meth:`reserve`)."""
+        self._n = n
+
     def extend(self, rows: np.ndarray) -> None:
         """Store several rows at once."""
         rows = np.asarray(rows, dtype=self._data.dtype)

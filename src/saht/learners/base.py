@@ -277,6 +277,10 @@ class EpisodeLog:
         self._sub_ids = {name: i for i, name in enumerate(self.subspaces)}
         self._strat_ids = {name: i for i, name in enumerate(self.strategies)}
         self.primitives = 0
+        self._columns = [getattr(self, name) for name in self._COLUMNS]
+        self._rows = [self.goal, *self.outcome.values()] if self.dims else []
+        self._buffers: list[np.ndarray] = []
+        self._capacity = 0
 
     def __len__(self) -> int:
         return len(self.strategy)
@@ -312,6 +316,7 @@ class EpisodeLog:
         NaN goals and outcomes for its episodes)."""
         self.procedures = []
         self._procedure_ids = {}
+        self._capacity = 0  # the columns' buffers are replaced: cache them again
         for label in state["procedures"]:
             self.procedure_id(label)
         for name in self._COLUMNS:
@@ -332,25 +337,49 @@ class EpisodeLog:
         failed: bool,
         outcomes: Outcomes | None = None,
     ) -> None:
-        """Record one episode (``outcomes``: what its whole policy reached; None if it failed)."""
-        self.goal_subspace.append(-1 if selection.subspace is None else self._sub_ids[selection.subspace])
-        self.strategy.append(self._strat_ids[selection.strategy])
-        self.policy_length.append(length)
+        """Record one episode (``outcomes``: what its whole policy reached; None if it failed).
+
+        One write by index per column into preallocated buffers (not one append per column).
+        """
+        n = len(self.strategy)
+        if n >= self._capacity:
+            self._reserve(n + 1)
+        sub, strat, length_, proc, comp_, mode, fail, *rows = self._buffers
+        sub[n] = -1 if selection.subspace is None else self._sub_ids[selection.subspace]
+        strat[n] = self._strat_ids[selection.strategy]
+        length_[n] = length
         self.primitives += int(length)
-        self.procedure.append(self.procedure_id(procedure))
-        self.competence.append(comp)
-        self.mode.append(selection.mode)
-        self.failed.append(failed)
-        if not self.dims:
-            return
-        goal = selection.goal
+        proc[n] = self.procedure_id(procedure)
+        comp_[n] = comp
+        mode[n] = selection.mode
+        fail[n] = failed
+        if rows:
+            self._write_points(rows, n, selection.goal, outcomes or {})
+        for column in self._columns:
+            column.commit(n + 1)
+        for column in self._rows:
+            column.commit(n + 1)
+
+    def _write_points(
+        self, rows: list[np.ndarray], n: int, goal: np.ndarray | None, outcomes: Outcomes
+    ) -> None:
+        """Row ``n`` of the goal ω_g (NaN-padded; all NaN without a goal) and of each subspace's
+        outcome (NaN where none was reached)."""
+        goal_rows, *outcome_rows = rows
         if goal is None:
-            self.goal.append(np.nan)
+            goal_rows[n] = np.nan
         else:
-            self.goal.append_prefix(goal, len(goal), fill=np.nan)
-        outcomes = outcomes or {}
-        for name, rows in self.outcome.items():
-            rows.append(outcomes.get(name, np.nan))
+            k = len(goal)
+            goal_rows[n, :k] = goal
+            goal_rows[n, k:] = np.nan
+        for name, out in zip(self.outcome, outcome_rows, strict=True):
+            out[n] = outcomes.get(name, np.nan)
+
+    def _reserve(self, needed: int) -> None:
+        """Grow every column to room for ``needed`` episodes (doubling) and cache its buffer."""
+        needed = max(needed, 2 * self._capacity, 1024)
+        self._buffers = [column.reserve(needed) for column in (*self._columns, *self._rows)]
+        self._capacity = min(len(buffer) for buffer in self._buffers)
 
 
 class Learner:
