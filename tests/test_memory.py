@@ -183,3 +183,21 @@ def test_the_compiled_functions_load_up_front():
     from saht.memory_grid import load_compiled
 
     load_compiled()  # 2-D and 1-D grids, merged, searched with a buffer
+
+
+@pytest.mark.parametrize(("gamma", "max_length"), [(1.0, None), (1.0, 1), (1.2, None), (1.2, 2)])
+def test_batched_best_policies_equal_one_by_one(gamma, max_length):
+    """The evaluation's batched inverse look-ups give what :meth:`best_policy` gives per goal,
+    bit for bit, across the grid and the buffer, with duplicates and ties."""
+    rng = np.random.default_rng(3)
+    memory = _memory()
+    assert memory.best_policies("a", rng.random((4, 2))) == [None] * 4
+    for step in range(2500):
+        n = int(rng.integers(1, 4))
+        outcome = np.round(rng.random(2), 1) if step % 3 == 0 else rng.random(2)  # duplicates
+        memory.add(rng.random((n, 1)), [{"a": outcome + 0.01 * k} for k in range(n)])
+    goals = np.vstack([rng.random((60, 2)), np.round(rng.random((20, 2)), 1)])
+    batched = memory.best_policies("a", goals, gamma, 5, max_length)
+    for goal, policy in zip(goals, batched, strict=True):
+        expected = memory.best_policy("a", goal, gamma, 5, max_length)
+        assert policy.tobytes() == expected.tobytes() and policy.shape == expected.shape

@@ -14,6 +14,9 @@ from saht.errors import ConfigError, EnvironmentFailure
 
 __all__ = ["BudgetSpent", "Evaluator", "EvaluationResult", "save_test_goals", "load_test_goals"]
 
+#: "No policy looked up yet for this goal: ask the learner" (its answer may be None).
+_ASK = object()
+
 
 @dataclass(frozen=True)
 class EvaluationResult:
@@ -118,8 +121,9 @@ class Evaluator:
         offset = 0
         for name, goals in self.test_goals.items():
             subspace = self.env.test_set_subspace(name)
+            policies = self._policies(learner, subspace, goals)
             attempts = [
-                self._error(learner, subspace, g, _Start(name, i, offset + i + r * self._goals))
+                self._error(learner, subspace, g, _Start(name, i, offset + i + r * self._goals), policies[i])
                 for i, g in enumerate(goals)
                 for r in range(self.repeats)
             ]
@@ -180,14 +184,26 @@ class Evaluator:
         own = getattr(learner, "evaluation_budget", None)
         return own() if own is not None else None
 
-    def _error(self, learner, subspace: str, goal: np.ndarray, start: _Start) -> tuple[float, float, int]:
-        """(normalised error, raw error, number of primitives executed) of one attempt."""
+    @staticmethod
+    def _policies(learner, subspace: str, goals: np.ndarray) -> list:
+        """The open-loop learner's best policy for each test goal, looked up in one batch when it
+        can (else ``_ASK`` for each: :meth:`_error` asks goal by goal)."""
+        batched = getattr(learner, "best_policies", None)
+        found = None if hasattr(learner, "attempt") or batched is None else batched(subspace, goals)
+        return [_ASK] * len(goals) if found is None else found
+
+    def _error(
+        self, learner, subspace: str, goal: np.ndarray, start: _Start, policy: object = _ASK
+    ) -> tuple[float, float, int]:
+        """(normalised error, raw error, number of primitives executed) of one attempt
+        (``policy``: the learner's best policy for ``goal`` when already looked up)."""
         space = self.env.outcome_spaces[subspace]
         budget = self._budget(learner)
         if hasattr(learner, "attempt"):  # closed-loop learners (CHIME): act with feedback
             reached, length = self._attempt(learner, subspace, goal, start, budget)
         else:
-            policy = learner.best_policy(subspace, goal)
+            if policy is _ASK:
+                policy = learner.best_policy(subspace, goal)
             if policy is None or len(policy) == 0:
                 return 1.0, norm(space.range), 0
             policy = policy[:budget]

@@ -476,6 +476,28 @@ class EpisodicMemory:
         found = self.best_point(subspace, goal, gamma, k, max_length)
         return None if found is None else self.point_policy(found[0])[:max_length]
 
+    def best_policies(
+        self,
+        subspace: str,
+        goals: np.ndarray,
+        gamma: float = 1.0,
+        k: int = 10,
+        max_length: int | None = None,
+    ) -> list[np.ndarray | None]:
+        """:meth:`best_policy` of every row of ``goals`` (raw units), their k-NN look-ups made in
+        one batched search (the same neighbours, in the same order, as one by one)."""
+        sub = self._subspaces[subspace]
+        goals = np.asarray(goals, dtype=float).reshape(-1, sub.space.dim)
+        if len(sub.index) == 0:
+            return [None] * len(goals)
+        narrow = gamma == 1.0 and max_length is None
+        dist, idx = sub.index.query_batch(sub.normalize(goals), 1 if narrow else k)
+        dist = dist / sub.sqrt_dim
+        chosen = (
+            self.choose_point(subspace, d, i, gamma, max_length)[0] for d, i in zip(dist, idx, strict=True)
+        )
+        return [self.point_policy(point)[:max_length] for point in chosen]
+
     def state(self) -> dict:
         """Everything stored, as arrays (for checkpoints)."""
         return {

@@ -602,6 +602,16 @@ class Learner:
             subspace, goal, params.gamma, params.candidates, max_length=self.eval_budget
         )
 
+    def best_policies(self, subspace: str, goals: np.ndarray) -> list[np.ndarray | None] | None:
+        """:meth:`best_policy` of every row of ``goals`` in one batched look-up; None when a
+        learner overrides :meth:`best_policy` (then ask it goal by goal)."""
+        if type(self).best_policy is not Learner.best_policy:
+            return None
+        params = self.params
+        return self.memory.best_policies(
+            subspace, goals, params.gamma, params.candidates, max_length=self.eval_budget
+        )
+
     # -- using what was learned (saht.load) ----------------------------------------------------
     def _goal(self, subspace: str, goal) -> np.ndarray:
         space = self.env.outcome_spaces.get(subspace)
