@@ -65,6 +65,17 @@ class GrowingArray:
         self._n += 1
         return self._n - 1
 
+    def reserve(self, needed: int) -> np.ndarray:
+        """Make room for ``needed`` rows; return the underlying buffer, whose rows from
+        ``len(self)`` on may be written by index and then kept with :meth:`commit`."""
+        if needed > len(self._data):
+            self._grow(needed)
+        return self._data
+
+    def commit(self, n: int) -> None:
+        """Keep the first ``n`` rows of the buffer (rows written through :meth:`reserve`)."""
+        self._n = n
+
     def extend(self, rows: np.ndarray) -> None:
         """Store several rows at once."""
         rows = np.asarray(rows, dtype=self._data.dtype)
@@ -464,6 +475,28 @@ class EpisodicMemory:
         cut to ``max_length`` primitives when given."""
         found = self.best_point(subspace, goal, gamma, k, max_length)
         return None if found is None else self.point_policy(found[0])[:max_length]
+
+    def best_policies(
+        self,
+        subspace: str,
+        goals: np.ndarray,
+        gamma: float = 1.0,
+        k: int = 10,
+        max_length: int | None = None,
+    ) -> list[np.ndarray | None]:
+        """:meth:`best_policy` of every row of ``goals`` (raw units), their k-NN look-ups made in
+        one batched search (the same neighbours, in the same order, as one by one)."""
+        sub = self._subspaces[subspace]
+        goals = np.asarray(goals, dtype=float).reshape(-1, sub.space.dim)
+        if len(sub.index) == 0:
+            return [None] * len(goals)
+        narrow = gamma == 1.0 and max_length is None
+        dist, idx = sub.index.query_batch(sub.normalize(goals), 1 if narrow else k)
+        dist = dist / sub.sqrt_dim
+        chosen = (
+            self.choose_point(subspace, d, i, gamma, max_length)[0] for d, i in zip(dist, idx, strict=True)
+        )
+        return [self.point_policy(point)[:max_length] for point in chosen]
 
     def state(self) -> dict:
         """Everything stored, as arrays (for checkpoints)."""
