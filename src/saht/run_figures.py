@@ -55,6 +55,33 @@ def _subplots(nrows: int = 1, ncols: int = 1, figsize=None, **kwargs) -> tuple[p
     return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
+def _fixed_layout(
+    fig: plt.Figure,
+    left: float = 0.8,
+    bottom: float = 0.6,
+    top: float = 0.4,
+    right: float = 0.2,
+    wspace: float = 0.7,
+    hspace: float = 0.8,
+) -> None:
+    """Set margins (inches) around the axes and between them (inches, in a grid): a fixed layout
+    in place of ``tight_layout``, which draws every text once more to measure it before saving.
+    The defaults hold a title, tick labels and an axis label on each side that has them."""
+    width, height = fig.get_size_inches()
+    grid = fig.axes[0].get_subplotspec().get_gridspec() if fig.axes else None
+    rows, cols = grid.get_geometry() if grid is not None else (1, 1)
+    cell_w = (width - left - right - (cols - 1) * wspace) / cols
+    cell_h = (height - bottom - top - (rows - 1) * hspace) / rows
+    fig.subplots_adjust(
+        left=left / width,
+        right=1 - right / width,
+        bottom=bottom / height,
+        top=1 - top / height,
+        wspace=wspace / cell_w,
+        hspace=hspace / cell_h,
+    )
+
+
 def spans_decades(values: np.ndarray) -> bool:
     """Whether positive errors span a factor of 10 or more (then a log axis reads better)."""
     values = np.asarray(values, dtype=float)
@@ -95,7 +122,7 @@ def plot_evaluation(results, path: Path, title: str) -> None:
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    _fixed_layout(fig)
     fig.savefig(path, dpi=110)
 
 
@@ -123,7 +150,7 @@ def plot_strategy_choice(learner, path: Path, bins: int = 20) -> None:
         ax.set_ylim(0, 1)
     axes[0].set_ylabel("strategy share")
     axes[0].legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
+    _fixed_layout(fig)
     fig.savefig(path, dpi=110)
 
 
@@ -144,7 +171,7 @@ def plot_policy_lengths(learner, path: Path) -> None:
         ax.set_xlabel("policy length")
         ax.set_xticks(np.arange(1, n_max + 1))
     axes[0].set_ylabel("share of episodes")
-    fig.tight_layout()
+    _fixed_layout(fig)
     fig.savefig(path, dpi=110)
 
 
@@ -170,8 +197,9 @@ def plot_procedure_matrix(learner, path: Path) -> None:
     ax.set_yticks(range(len(rows)), rows)
     ax.set_xlabel("goal subspace")
     ax.set_ylabel("procedure")
+    longest = max(len(name) for name in rows)
+    _fixed_layout(fig, left=0.55 + 0.085 * longest, top=0.2, right=0.9)  # before the colorbar takes its share
     fig.colorbar(image, ax=ax, label="share of the subspace's procedures")
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
 
 
@@ -274,7 +302,7 @@ def _draw_chosen_lengths(
     ax.set_title(f"{env}: {learner}, policies chosen for the test goals (n={n} seeds)", fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
+    _fixed_layout(fig)
     path = Path(path)
     fig.savefig(path, dpi=120)
     return path
