@@ -13,10 +13,56 @@ from __future__ import annotations
 
 import numpy as np
 
-from saht._numeric import clip, einsum
+from saht._numeric import clip, compiled, einsum
 from saht.envs.yumi.kinematics import ArmChain
 
-__all__ = ["ReachMap", "build_reach_map"]
+__all__ = ["ReachMap", "build_reach_map", "trilinear_reference"]
+
+
+def _trilinear(points, low, high, origin, spacing, last_cell, strides, cell_tips):
+    """Tips reached from ``points`` ``(m, 3)``: each clipped to ``[low, high]``, its cell found
+    from the grid's ``origin`` and ``spacing`` (the last cell ``last_cell`` per axis), and the
+    cell's 8 corner tips ``cell_tips[cell]`` weighted trilinearly, corner ``4 i + 2 j + k`` by
+    ``(w_x * w_y) * w_z``, summed in corner order (compiled in :data:`trilinear`; see
+    :func:`trilinear_reference`)."""
+    m = points.shape[0]
+    out = np.empty((m, 3))
+    cell = np.empty(3, dtype=np.int64)
+    factors = np.empty((2, 3))
+    for p in range(m):
+        flat = 0
+        for d in range(3):
+            u = min(max(points[p, d], low[d]), high[d])
+            u = (u - origin[d]) / spacing
+            cell[d] = min(int(u), last_cell[d])
+            factors[1, d] = u - cell[d]
+            factors[0, d] = 1.0 - factors[1, d]
+            flat += strides[d] * cell[d]
+        tips = cell_tips[flat]
+        acc = np.zeros(3)
+        for c in range(8):
+            w = (factors[c >> 2, 0] * factors[(c >> 1) & 1, 1]) * factors[c & 1, 2]
+            for d in range(3):
+                acc[d] += w * tips[c, d]
+        out[p] = acc
+    return out
+
+
+trilinear = compiled(_trilinear)
+
+
+def trilinear_reference(points, low, high, origin, spacing, last_cell, strides, cell_tips):
+    """Plain numpy form of :data:`trilinear` (the same arithmetic, one corner at a time)."""
+    u = (np.minimum(np.maximum(points, low), high) - origin) / spacing
+    cell = np.minimum(u.astype(np.int64), last_cell)
+    frac = u - cell
+    factors = np.stack([1.0 - frac, frac])  # (bit, point, axis)
+    tips = cell_tips[cell @ strides]  # integer indices: exact
+    out = np.zeros((len(points), 3))
+    for c in range(8):
+        w = (factors[c >> 2, :, 0] * factors[(c >> 1) & 1, :, 1]) * factors[c & 1, :, 2]
+        out += w[:, None] * tips[:, c]
+    return out
 
 
 class ReachMap:
@@ -53,7 +99,9 @@ class ReachMap:
         # The 8 corner tips of the cell starting at each node, (n_nodes, 8, 3): one row gather per
         # point in :meth:`project` instead of 8 (rows of nodes on the far faces start no cell).
         corner_nodes = np.arange(len(self._tips))[:, None] + self._corner_offsets
-        self._cell_tips = self._tips[np.minimum(corner_nodes, len(self._tips) - 1)]
+        self._cell_tips = np.ascontiguousarray(self._tips[np.minimum(corner_nodes, len(self._tips) - 1)])
+        self._last_cell_flat = np.ascontiguousarray(self.shape - 2, dtype=np.int64)
+        self._strides_flat = np.ascontiguousarray(self._strides, dtype=np.int64)
 
     @staticmethod
     def grid(low: np.ndarray, high: np.ndarray, spacing: float) -> np.ndarray:
@@ -91,14 +139,21 @@ class ReachMap:
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """Tip positions reached when the arm is sent to ``points`` ``(m, 3)``."""
-        cell, w = self._weights(points)
-        return einsum("mc,mcd->md", w, self._cell_tips[cell])
+        return self._project_in(points, self._low_column, self._high_column)
 
     def _project_in(self, points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
         """:meth:`project` of the points clipped to the box ``[low, high]`` (``(3, 1)`` columns,
         inside the grid's box): one clip for what would otherwise take two."""
-        cell, w = self._weights(points, low, high)
-        return einsum("mc,mcd->md", w, self._cell_tips[cell])
+        return trilinear(
+            np.ascontiguousarray(points, dtype=float),
+            low[:, 0],
+            high[:, 0],
+            self.low,
+            self.spacing,
+            self._last_cell_flat,
+            self._strides_flat,
+            self._cell_tips,
+        )
 
     def _clip_box(self, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The box, as ``(3, 1)`` columns, such that clipping to it is clipping to ``[low, high]``
