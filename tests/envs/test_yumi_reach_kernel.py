@@ -24,7 +24,7 @@ def _arguments(rm, points):
         rm.high,
         rm.low,
         rm.spacing,
-        rm._last_cell_flat,
+        rm._last_cell,
         rm._strides_flat,
         rm._cell_tips,
     )

@@ -95,12 +95,11 @@ class ReachMap:
         self._corner_offsets = corners @ self._strides
         # column forms (one row per axis) for the axis-by-point layout of _weights
         self._low_column, self._high_column = self.low[:, None], self.high[:, None]
-        self._last_cell = (self.shape - 2)[:, None]
         # The 8 corner tips of the cell starting at each node, (n_nodes, 8, 3): one row gather per
         # point in :meth:`project` instead of 8 (rows of nodes on the far faces start no cell).
         corner_nodes = np.arange(len(self._tips))[:, None] + self._corner_offsets
         self._cell_tips = np.ascontiguousarray(self._tips[np.minimum(corner_nodes, len(self._tips) - 1)])
-        self._last_cell_flat = np.ascontiguousarray(self.shape - 2, dtype=np.int64)
+        self._last_cell = np.ascontiguousarray(self.shape - 2, dtype=np.int64)
         self._strides_flat = np.ascontiguousarray(self._strides, dtype=np.int64)
 
     @staticmethod
@@ -128,7 +127,7 @@ class ReachMap:
         u -= self._low_column
         u /= self.spacing
         cell = u.astype(int)
-        np.minimum(cell, self._last_cell, out=cell)
+        np.minimum(cell, self._last_cell[:, None], out=cell)
         factors = np.empty((2, *u.shape))  # factors[b, d]: bit b's factor along axis d
         np.subtract(u, cell, out=factors[1])
         np.subtract(1.0, factors[1], out=factors[0])
@@ -139,31 +138,24 @@ class ReachMap:
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """Tip positions reached when the arm is sent to ``points`` ``(m, 3)``."""
-        return self._project_in(points, self._low_column, self._high_column)
+        return self._project_in(np.ascontiguousarray(points, dtype=float), self.low, self.high)
 
     def _project_in(self, points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-        """:meth:`project` of the points clipped to the box ``[low, high]`` (``(3, 1)`` columns,
-        inside the grid's box): one clip for what would otherwise take two."""
+        """:meth:`project` of the points (C-ordered floats) clipped to the box ``[low, high]``
+        (``(3,)`` rows, inside the grid's box): one clip for what would otherwise take two."""
         return trilinear(
-            np.ascontiguousarray(points, dtype=float),
-            low[:, 0],
-            high[:, 0],
-            self.low,
-            self.spacing,
-            self._last_cell_flat,
-            self._strides_flat,
-            self._cell_tips,
+            points, low, high, self.low, self.spacing, self._last_cell, self._strides_flat, self._cell_tips
         )
 
     def _clip_box(self, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The box, as ``(3, 1)`` columns, such that clipping to it is clipping to ``[low, high]``
+        """The box, as ``(3,)`` rows, such that clipping to it is clipping to ``[low, high]``
         and then to the grid's box (a bound of the grid replaces one only where it is tighter)."""
         low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
         inner_low = np.where(self.low > low, self.low, low)
         inner_high = np.where(self.high < high, self.high, high)
         if np.any(inner_low > inner_high):
             raise ValueError("the box does not overlap the reach map's box")
-        return inner_low[:, None], inner_high[:, None]
+        return inner_low, inner_high
 
     def joints_at(self, points: np.ndarray) -> np.ndarray:
         """Joint configurations ``(m, 7)`` for targets ``points`` ``(m, 3)`` (within the limits)."""
