@@ -6,15 +6,23 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from saht.models.hierarchy import ModelHierarchy
 
 __all__ = ["plot_model_selection", "plot_model_graph", "graph_levels"]
+
+
+def _axes(figsize: tuple[float, float], left: float, bottom: float, top: float, right: float):
+    """A bare matplotlib Figure (saved by the Agg canvas, no pyplot) with one axes and fixed
+    margins (inches): in place of ``tight_layout``, which draws every text once more to measure it."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    width, height = figsize
+    fig.subplots_adjust(left=left / width, right=1 - right / width)
+    fig.subplots_adjust(bottom=bottom / height, top=1 - top / height)
+    return fig, fig.add_subplot()
 
 
 def plot_model_selection(learner, path: Path, bins: int = 25) -> None:
@@ -34,7 +42,8 @@ def plot_model_selection(learner, path: Path, bins: int = 25) -> None:
         counts = np.bincount(band[np.asarray(choice[lo:hi]) + 1], minlength=len(labels))
         shares[b] = counts / max(1, counts.sum())
     centres = (edges[:-1] + edges[1:]) / 2
-    fig, ax = plt.subplots(figsize=(7, 4))
+    longest = max(len(label) for label in labels)  # room for the legend beside the axes
+    fig, ax = _axes((7, 4), left=0.8, bottom=0.6, top=0.4, right=min(3.5, 0.6 + 0.06 * longest))
     ax.stackplot(centres, shares.T, labels=labels)
     for record in records:
         ax.axvline(record.created_episode, color="k", lw=0.6, ls=":")
@@ -43,9 +52,7 @@ def plot_model_selection(learner, path: Path, bins: int = 25) -> None:
     ax.set_ylim(0, 1)
     ax.set_title("CHIME: model selection over time")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def graph_levels(hierarchy: ModelHierarchy) -> dict[str, int]:
@@ -79,7 +86,8 @@ def plot_model_graph(hierarchy: ModelHierarchy, path: Path) -> None:
     for lvl, names in rows.items():
         for i, name in enumerate(names):
             pos[name] = ((i + 1) / (len(names) + 1), lvl)
-    fig, ax = plt.subplots(figsize=(6.5, 1.6 + 1.3 * max(levels.values(), default=1)))
+    height = 1.6 + 1.3 * max(levels.values(), default=1)
+    fig, ax = _axes((6.5, height), left=0.1, bottom=0.1, top=0.4, right=0.1)  # no axes drawn: a title
     edges: dict[tuple[str, str], list] = {}
     for record in hierarchy.records:
         edges.setdefault((record.spec.outcome, record.spec.feature), []).append(record)
@@ -114,6 +122,4 @@ def plot_model_graph(hierarchy: ModelHierarchy, path: Path) -> None:
     ax.set_ylim(-0.5, max(levels.values(), default=1) + 0.5)
     ax.axis("off")
     ax.set_title("CHIME: discovered models (arrow: outcome → lower feature)")
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
