@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from saht.envs.yumi import YumiTable
-from saht.envs.yumi.reach import trilinear, trilinear_reference
+from saht.envs.yumi.reach import rollout_tips, rollout_tips_reference, trilinear, trilinear_reference
 
 
 @pytest.fixture(scope="module")
@@ -47,3 +47,24 @@ def test_projection_on_the_far_faces_equals_the_reference(reach_map):
     args = _arguments(reach_map, points)
     assert np.array_equal(trilinear(*args), trilinear_reference(*args))
     assert np.array_equal(reach_map.project(points), trilinear_reference(*args))
+
+
+@pytest.fixture(scope="module")
+def env():
+    return YumiTable()
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.integers(0, 2**32 - 1), st.floats(-0.5, 0.5))
+def test_compiled_rollout_equals_the_reference_bit_for_bit(env, seed, floor_shift):
+    """A primitive's DMP path through the map and above the table: the same numbers."""
+    rng = np.random.default_rng(seed)
+    primitive = env.policy_space.sample(rng, 1)[0] * rng.uniform(0.5, 3.0)  # also outside the box
+    start = rng.uniform(env.reach_map.low, env.reach_map.high)
+    dmp, rm = env.dmp, env.reach_map
+    args = (dmp.response, dmp._packed_order, start, primitive, env.table_height + floor_shift)
+    box = (*env._map_box, rm.low, rm.spacing, rm._last_cell, rm._strides_flat, rm._cell_tips)
+    expected = rollout_tips_reference(*args, *box)
+    assert np.array_equal(rollout_tips(*args, *box), expected)
+    if floor_shift == 0.0:
+        assert np.array_equal(rm._rollout_in(dmp, start, primitive, env.table_height, env._map_box), expected)

@@ -103,12 +103,16 @@ class TipDMP:
         rhs[2:] = np.asarray(weights).T
         return einsum("sk,kd->sd", self.response, rhs)  # fixed order, no BLAS (same on every CPU)
 
+    def check_packed(self, primitive: np.ndarray) -> None:
+        """Refuse a primitive that is not ``(goal, w_x, w_y, w_z)``, ``(3 + 3 n_basis,)`` values."""
+        if primitive.shape != (3 + 3 * self.n_basis,):
+            raise ValueError(f"a primitive must have {3 + 3 * self.n_basis} values, got {primitive.shape}")
+
     def _rollout_packed(self, start: np.ndarray, primitive: np.ndarray) -> np.ndarray:
         """:meth:`rollout` from ``start`` of a primitive ``(goal, w_x, w_y, w_z)`` ``(3 + 3 n_basis,)``.
 
         The right-hand side is gathered in one indexing (fewer numpy calls, the same matrix).
         """
-        if primitive.shape != (3 + 3 * self.n_basis,):
-            raise ValueError(f"a primitive must have {3 + 3 * self.n_basis} values, got {primitive.shape}")
+        self.check_packed(primitive)
         packed = np.concatenate((start, primitive))[self._packed_order]
         return einsum("sk,kd->sd", self.response, packed.reshape(2 + self.n_basis, 3))

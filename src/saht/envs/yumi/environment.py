@@ -355,16 +355,16 @@ class YumiTable(Environment):
         The DMP path is kept in the workspace box and above the table, then tracked: the tip goes
         where the reach map (or sequential DLS IK) takes it, as far as the arm can go.
         """
-        path = self.dmp._rollout_packed(state.tip, primitive)
         if self.tracking == "map":
             reach_map = self.reach_map
             # clipped to the workspace, then to the map's box: done as one clip (the same numbers)
-            tips = reach_map._project_in(path, *self._map_box)
-            joints = None
-        else:
-            clip(path, *self._workspace, out=path)
-            joints = self.arm.track(path, state.joints)
-            tips = self.arm.forward_kinematics(joints)
+            return reach_map._rollout_in(
+                self.dmp, state.tip, primitive, self.table_height, self._map_box
+            ), None
+        path = self.dmp._rollout_packed(state.tip, primitive)
+        clip(path, *self._workspace, out=path)
+        joints = self.arm.track(path, state.joints)
+        tips = self.arm.forward_kinematics(joints)
         np.maximum(tips[:, 2], self.table_height, out=tips[:, 2])
         return tips, joints
 

@@ -16,7 +16,14 @@ import numpy as np
 from saht._numeric import clip, compiled, einsum
 from saht.envs.yumi.kinematics import ArmChain
 
-__all__ = ["ReachMap", "build_reach_map", "trilinear_reference"]
+__all__ = [
+    "ReachMap",
+    "build_reach_map",
+    "rollout_tips",
+    "rollout_tips_reference",
+    "trilinear",
+    "trilinear_reference",
+]
 
 
 def _trilinear(points, low, high, origin, spacing, last_cell, strides, cell_tips):
@@ -49,6 +56,43 @@ def _trilinear(points, low, high, origin, spacing, last_cell, strides, cell_tips
 
 
 trilinear = compiled(_trilinear)
+
+
+def _rollout_tips(
+    response, order, start, primitive, floor, low, high, origin, spacing, last_cell, strides, cell_tips
+):
+    """One primitive's tip path: the DMP path ``response · rhs`` (``rhs[k, d]`` the value
+    ``order[3 k + d]`` of ``(start, primitive)``, summed over ``k`` in order), sent through the
+    map by :data:`trilinear` and kept at or above the table height ``floor`` (compiled in
+    :data:`rollout_tips`; see :func:`rollout_tips_reference`)."""
+    n_steps, n_rows = response.shape
+    path = np.empty((n_steps, 3))
+    for s in range(n_steps):
+        acc = np.zeros(3)
+        for k in range(n_rows):
+            for d in range(3):
+                i = order[3 * k + d]
+                value = start[i] if i < 3 else primitive[i - 3]
+                acc[d] += response[s, k] * value
+        path[s] = acc
+    tips = trilinear(path, low, high, origin, spacing, last_cell, strides, cell_tips)
+    for s in range(n_steps):
+        tips[s, 2] = max(tips[s, 2], floor)
+    return tips
+
+
+rollout_tips = compiled(_rollout_tips)
+
+
+def rollout_tips_reference(response, order, start, primitive, floor, *box_and_map):
+    """Plain numpy form of :data:`rollout_tips` (the same arithmetic, one basis row at a time)."""
+    rhs = np.concatenate((start, primitive))[order].reshape(-1, 3)
+    path = np.zeros((len(response), 3))
+    for k in range(len(rhs)):
+        path += response[:, k : k + 1] * rhs[k]
+    tips = trilinear_reference(path, *box_and_map)
+    tips[:, 2] = np.maximum(tips[:, 2], floor)
+    return tips
 
 
 def trilinear_reference(points, low, high, origin, spacing, last_cell, strides, cell_tips):
@@ -145,6 +189,27 @@ class ReachMap:
         (``(3,)`` rows, inside the grid's box): one clip for what would otherwise take two."""
         return trilinear(
             points, low, high, self.low, self.spacing, self._last_cell, self._strides_flat, self._cell_tips
+        )
+
+    def _rollout_in(self, dmp, start: np.ndarray, primitive: np.ndarray, floor: float, box) -> np.ndarray:
+        """The tip path of a packed DMP primitive from ``start`` through the map, its path
+        clipped to ``box`` (``(low, high)`` rows, see :meth:`_clip_box`) and its tip kept at or
+        above ``floor``: :meth:`_project_in` of ``dmp``'s path, in one compiled pass."""
+        dmp.check_packed(primitive)
+        low, high = box
+        return rollout_tips(
+            dmp.response,
+            dmp._packed_order,
+            start,
+            primitive,
+            floor,
+            low,
+            high,
+            self.low,
+            self.spacing,
+            self._last_cell,
+            self._strides_flat,
+            self._cell_tips,
         )
 
     def _clip_box(self, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
