@@ -85,3 +85,11 @@ def test_every_learner_runs_on_the_noisy_and_distractor_worlds(learner, name, co
     first = saht.make(name).subspace_names[0]
     a, b, c = (r.memory.outcomes(first) for r in runs)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize(
+    ("name", "config"), [("playground", "noisy"), ("playground", "distractors"), ("yumi-table", "noisy")]
+)
+def test_the_noisy_and_distractor_worlds_pass_the_checks_every_run_makes(name, config):
+    # a noisy replay of a teacher's demonstration need not reach what the teacher saw
+    saht.check_environment(saht.make(name, config))

@@ -396,6 +396,8 @@ def _check_policy_demonstration(
     prefixes, failure = _rollout(env, seed, policy)
     if failure is not None:
         return [failure]
+    if not env.deterministic:  # under noise a replay need not reach what the teacher saw
+        return []
     reached = prefixes[-1].get(name)
     space = env.outcome_spaces[name]
     if reached is None or space.distance(claimed, np.asarray(reached, dtype=float)) > tolerance:
@@ -434,8 +436,9 @@ def check_environment(
     (``type(env)(**env.get_config())`` has the same configuration and gives the same outcomes
     for the same primitives after the same reset), and the optional parts when present: that
     ``observe()`` covers every outcome subspace, and that ``n_demonstrations`` of each teacher's
-    demonstrations are well formed and, for policy teachers, reach (within
-    ``demonstration_tolerance``, normalised) what they claim. Every exception the environment
+    demonstrations are well formed and, for policy teachers, replay without error and, on a
+    deterministic environment, reach (within ``demonstration_tolerance``, normalised) what they
+    claim. Every exception the environment
     raises becomes an EnvironmentFailure naming the call. An invalid outcome is refused at once;
     a call that raises only now and then is not (the rollout is tried again from another seed
     when its first call raised, up to :data:`ATTEMPTS` seeds, and a demonstration whose replay
