@@ -29,8 +29,6 @@ class NoSound(LampRoom):
 
 
 class LyingTeacher(LampRoom):
-    deterministic = True  # claims are compared with replays only on a deterministic world
-
     def policy_demonstrations(self, subspace, n, seed):
         return [
             (policy, outcome + 0.3) for policy, outcome in super().policy_demonstrations(subspace, n, seed)
@@ -123,17 +121,20 @@ def test_the_fast_outcome_check_agrees_with_the_full_one():
 
 
 def test_a_stochastic_worlds_demonstrations_are_replayed_but_their_claims_not_compared():
-    # under noise a replay need not reach what the teacher saw: only a deterministic world's
-    # claims can be checked by replaying them
+    # under noise a replay need not reach what the teacher saw: a world that declares itself
+    # not deterministic has its claims checked against their boxes only; one that leaves the
+    # contract's default (False) or says True has them replayed and compared
     class MirroredClaims(LampRoom):  # claims inside the box, far from what the replays reach
-        deterministic = False
-
         def policy_demonstrations(self, subspace, n, seed):
             return [(p, 1.0 - o) for p, o in super().policy_demonstrations(subspace, n, seed)]
 
-    class DeterministicMirroredClaims(MirroredClaims):
+    class DeclaredStochastic(MirroredClaims):
+        deterministic = False
+
+    class DeclaredDeterministic(MirroredClaims):
         deterministic = True
 
-    check_environment(MirroredClaims())
-    with pytest.raises(EnvironmentFailure, match="replayed from reset, reaches"):
-        check_environment(DeterministicMirroredClaims())
+    check_environment(DeclaredStochastic())
+    for world in (MirroredClaims, DeclaredDeterministic):
+        with pytest.raises(EnvironmentFailure, match="replayed from reset, reaches"):
+            check_environment(world())

@@ -396,7 +396,7 @@ def _check_policy_demonstration(
     prefixes, failure = _rollout(env, seed, policy)
     if failure is not None:
         return [failure]
-    if not env.deterministic:  # under noise a replay need not reach what the teacher saw
+    if _declared_stochastic(env):  # under noise a replay need not reach what the teacher saw
         return []
     reached = prefixes[-1].get(name)
     space = env.outcome_spaces[name]
@@ -406,6 +406,16 @@ def _check_policy_demonstration(
             f"from reset, reaches {None if reached is None else np.round(reached, 4).tolist()}"
         )
     return []
+
+
+def _declared_stochastic(env: Environment) -> bool:
+    """Whether the environment itself says it is not deterministic (``deterministic = False`` set
+    by its class or on the instance, e.g. a noisy configuration), rather than leaving the
+    contract's default unchanged."""
+    if env.deterministic:
+        return False
+    declared = [vars(cls) for cls in type(env).__mro__ if cls is not Environment] + [vars(env)]
+    return any("deterministic" in names for names in declared)
 
 
 def _check_procedure(env, name: str, procedure) -> None:
@@ -433,15 +443,15 @@ def check_environment(
     Checks the spaces, the test set (shapes, finiteness, stability, inside their boxes), that
     ``execute`` returns valid outcomes inside their boxes for random primitives run in sequence,
     that the same seed gives the same outcomes, that the configuration round-trips
-    (``type(env)(**env.get_config())`` has the same configuration and gives the same outcomes
-    for the same primitives after the same reset), and the optional parts when present: that
+    (``type(env)(**env.get_config())`` has the same configuration and gives the same outcomes for
+    the same primitives after the same reset), and the optional parts when present: that
     ``observe()`` covers every outcome subspace, and that ``n_demonstrations`` of each teacher's
-    demonstrations are well formed and, for policy teachers, replay without error and, on a
-    deterministic environment, reach (within ``demonstration_tolerance``, normalised) what they
-    claim. Every exception the environment
-    raises becomes an EnvironmentFailure naming the call. An invalid outcome is refused at once;
-    a call that raises only now and then is not (the rollout is tried again from another seed
-    when its first call raised, up to :data:`ATTEMPTS` seeds, and a demonstration whose replay
+    demonstrations are well formed and, for policy teachers, replay without error and reach (within
+    ``demonstration_tolerance``, normalised) what they claim, unless the environment declares itself
+    not deterministic (then a replay need not reach what the teacher saw). Every exception the
+    environment raises becomes an EnvironmentFailure naming the call. An invalid outcome is refused
+    at once; a call that raises only now and then is not (the rollout is tried again from another
+    seed when its first call raised, up to :data:`ATTEMPTS` seeds, and a demonstration whose replay
     raised is skipped), so that whether such an environment is accepted does not depend on which
     calls the check happens to make: its failures are counted during learning. The contract is
     described in ``docs/environments/your-own.md``.
