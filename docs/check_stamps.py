@@ -34,6 +34,8 @@ PAGES = (
 )
 STAMP = re.compile(r"^<!-- produced at (?P<commit>[0-9a-f]{7,40}) by: (?P<command>\S.*?) -->$")
 OLDER = "> **Older code.**"
+#: A table's delimiter row, ``|---|`` or ``| --- |`` (alignment colons allowed).
+DELIMITER = re.compile(r"^\|\s*:?-")
 
 
 @dataclass(frozen=True)
@@ -51,13 +53,13 @@ class Table:
 
 
 def tables(page: str) -> list[Table]:
-    """Every table of ``page`` (a header row followed by a ``|---`` row)."""
+    """Every table of ``page`` (a header row followed by a delimiter row, ``|---|`` or ``| --- |``)."""
     lines = (ROOT / page).read_text().split("\n")
     found = []
     for i, line in enumerate(lines[:-1]):
         if (
             line.startswith("|")
-            and lines[i + 1].startswith("|-")
+            and DELIMITER.match(lines[i + 1])
             and (i == 0 or not lines[i - 1].startswith("|"))
         ):
             before = next((text for text in reversed(lines[:i]) if text.strip()), "")

@@ -47,3 +47,13 @@ def test_tables_are_found_with_what_precedes_them(tmp_path, monkeypatch):
     assert first.stamp["command"] == "make t" and first.line == 5
     assert second.stamp is None
     assert check_stamps.malformed_stamps("docs/p.md") == [(9, "<!-- produced at nothex by: x -->")]
+
+
+def test_tables_with_spaced_delimiter_rows_are_found(tmp_path, monkeypatch):
+    """``saht report`` writes ``| --- |`` delimiter rows; such a table needs its stamp too."""
+    page = tmp_path / "docs" / "p.md"
+    page.parent.mkdir()
+    page.write_text("| a | b |\n| --- | :---: |\n| 1 | 2 |\n\nno table | here\n--- | ---\n")
+    monkeypatch.setattr(check_stamps, "ROOT", tmp_path)
+    (found,) = check_stamps.tables("docs/p.md")
+    assert found.line == 1 and found.stamp is None
