@@ -1,0 +1,101 @@
+"""One table of a study's variants against its reference, from a ``saht report`` directory.
+
+An ablation study (``saht``'s open choices, CHIME's priors switched off one at a time) is a
+reference setup and variants that each change one thing. ``saht report`` compares every pair;
+this script keeps the pairs that contain the reference and prints, per variant and test set,
+both means, the effect sizes and the Holm-corrected p-values exactly as the report computed them
+(Holm over every comparison of that report, so the correction is as strict as the report's)::
+
+    saht report sweeps/saht-ablations
+    python docs/make_ablation_table.py sweeps/saht-ablations/report --reference saht
+
+The reference is a group name of the report (``saht``, ``chime priors=all``, ...); the measure
+is ``final_error`` unless told otherwise (``--measure mean_error`` for the mean over the run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+COLUMNS = (
+    "variant",
+    "test set",
+    "n (ref, variant)",
+    "reference",
+    "variant mean",
+    "Hedges' g",
+    "Cliff's δ",
+    "Welch p, Holm",
+    "difference (Welch, Holm)",
+    "non-inferiority (Holm p)",
+)
+
+
+def _number(value: float) -> str:
+    return "–" if pd.isna(value) else f"{value:.3g}"
+
+
+def _oriented(row: pd.Series, reference: str) -> dict:
+    """The pair's numbers with the variant as *a* (effect sizes positive when it errs more)."""
+    flip = row["learner_a"] == reference
+    sign = -1 if flip else 1
+    return {
+        "variant": row["learner_b"] if flip else row["learner_a"],
+        "ref_mean": row["mean_a"] if flip else row["mean_b"],
+        "mean": row["mean_b"] if flip else row["mean_a"],
+        "n": (row["n_a"], row["n_b"]) if flip else (row["n_b"], row["n_a"]),
+        "g": sign * row["hedges_g"],
+        "delta": sign * row["cliffs_delta"],
+    }
+
+
+def ablation_rows(report: Path, reference: str, measure: str) -> list[list[str]]:
+    """The table's rows: every comparison of ``measure`` that has ``reference`` on one side."""
+    table = pd.read_csv(report / "comparisons.csv")
+    table = table[(table["measure"] == measure) & (table["episode"] == table["episode"].max())]
+    pairs = table[(table["learner_a"] == reference) | (table["learner_b"] == reference)]
+    if pairs.empty:
+        groups = sorted(set(table["learner_a"]) | set(table["learner_b"]))
+        sys.exit(f"no comparison of {measure} with {reference!r} in {report}; groups: {groups}")
+    rows = []
+    for _, row in pairs.iterrows():
+        side = _oriented(row, reference)
+        verdict = row["noninferiority"]
+        rows.append(
+            [
+                side["variant"],
+                row["subspace"],
+                f"{side['n'][0]}, {side['n'][1]}",
+                _number(side["ref_mean"]),
+                _number(side["mean"]),
+                _number(side["g"]),
+                _number(side["delta"]),
+                _number(row["welch_p_holm"]),
+                row["difference"],
+                f"{row['tested']}: {verdict} ({_number(row['noninferiority_p_holm'])})",
+            ]
+        )
+    return sorted(rows, key=lambda r: (r[0], r[1]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("report", type=Path, help="a saht report directory (with comparisons.csv)")
+    parser.add_argument("--reference", required=True, help="the reference group, e.g. saht")
+    parser.add_argument("--measure", default="final_error", help="final_error (default), mean_error, ...")
+    args = parser.parse_args()
+    if not (args.report / "comparisons.csv").is_file():
+        sys.exit(f"{args.report} has no comparisons.csv: pass the report directory of saht report")
+    rows = ablation_rows(args.report, args.reference, args.measure)
+    print("| " + " | ".join(COLUMNS) + " |")
+    print("|" + "---|" * len(COLUMNS))
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,46 @@
+"""docs/make_ablation_table.py keeps the pairs with the reference and orients them variant-first."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location(
+    "make_ablation_table", ROOT / "docs" / "make_ablation_table.py"
+)
+table = sys.modules["make_ablation_table"] = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(table)
+
+
+def _pair(a, b, mean_a, mean_b, g, episode=100, measure="final_error"):
+    return {
+        "env": "w", "measure": measure, "episode": episode, "subspace": "s",
+        "learner_a": a, "learner_b": b, "n_a": 5, "n_b": 4, "mean_a": mean_a, "mean_b": mean_b,
+        "hedges_g": g, "cliffs_delta": 0.5 if g > 0 else -0.5, "welch_p_holm": 0.01,
+        "difference": "x", "tested": "t", "noninferiority": "inconclusive", "noninferiority_p_holm": 0.3,
+    }  # fmt: skip
+
+
+def test_variants_against_the_reference_with_effects_signed_for_the_variant(tmp_path):
+    rows = [
+        _pair("ref", "v1", 0.1, 0.3, -2.0),  # reference on side a: flipped
+        _pair("v2", "ref", 0.05, 0.1, -1.0),  # reference on side b: kept
+        _pair("v1", "v2", 0.3, 0.05, 3.0),  # no reference: left out
+        _pair("ref", "v1", 0.9, 0.9, 0.0, episode=50),  # an earlier evaluation: left out
+        _pair("ref", "v1", 0.2, 0.4, -1.0, measure="mean_error"),  # another measure: left out
+    ]
+    pd.DataFrame(rows).to_csv(tmp_path / "comparisons.csv", index=False)
+    got = table.ablation_rows(tmp_path, "ref", "final_error")
+    assert [r[0] for r in got] == ["v1", "v2"]
+    v1, v2 = got
+    assert v1[2:6] == ["5, 4", "0.1", "0.3", "2"] and v1[6] == "0.5"
+    assert v2[2:6] == ["4, 5", "0.1", "0.05", "-1"] and v2[6] == "-0.5"
+
+
+def test_an_unknown_reference_names_the_groups(tmp_path):
+    pd.DataFrame([_pair("ref", "v1", 0.1, 0.3, -2.0)]).to_csv(tmp_path / "comparisons.csv", index=False)
+    with pytest.raises(SystemExit, match="groups: \\['ref', 'v1'\\]"):
+        table.ablation_rows(tmp_path, "nope", "final_error")
