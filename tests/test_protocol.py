@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import saht
@@ -213,3 +214,23 @@ def test_the_cli_runs_the_protocol_options(tmp_path, capsys):
     assert (run["primitives"], run["episodes"], run["eval_budget"]) == (120, None, 1)
     assert main(["run", *args[1:], "--episodes", "5", "--out", str(tmp_path / "s")]) == 2
     assert "give episodes or primitives, not both" in capsys.readouterr().err
+
+
+def test_a_report_compares_runs_budgeted_in_primitives_at_the_same_points(tmp_path):
+    """Seeds of a primitive budget end (and are evaluated) at different episodes; the report
+    still pools them per learner, at k·M primitives and at the budget."""
+    sweep = tmp_path / "sweep" / "runs"
+    budget = dict(primitives=300, eval_every_primitives=100, eval_budget=2)
+    for seed in (0, 1, 2):
+        _run(sweep, f"i{seed}", learner="im-pb", seed=seed, **budget)
+        _run(sweep, f"s{seed}", learner="sagg-riac", seed=seed, **budget)
+    ran = {read_finished_run(sweep / f"i{seed}").final_episode for seed in (0, 1, 2)}
+    assert len(ran) > 1  # im-pb's seeds spend the budget in different numbers of episodes
+    report = write_report(tmp_path / "sweep", figures=False)
+    groups = pd.read_csv(report.parent / "group_statistics.csv")
+    final = groups[groups["measure"] == "final_error"]
+    assert set(final["episode"]) == {300} and set(final["n"]) == {3}
+    tidy = pd.read_csv(report.parent / "evaluation.csv")
+    assert sorted(set(tidy["episode"])) == [0, 100, 200, 300] and set(tidy["x_unit"]) == {"primitives"}
+    assert set(tidy.loc[tidy["learner"] == "im-pb", "run_episode"]) >= ran
+    assert "Final error (300 primitives; episodes" in report.read_text()

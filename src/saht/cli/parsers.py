@@ -284,7 +284,8 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
         type=_episode_list,
         default=(),
         metavar="EPISODES",
-        help="also compare the learners at these evaluation episodes, e.g. 1000,5000",
+        help="also compare the learners at these evaluation episodes, e.g. 1000,5000 (for runs "
+        "budgeted in primitives: at these scheduled primitive counts, multiples of the evaluation period)",
     )
     report.add_argument("--no-figures", action="store_true", help="tables and report.md only (faster)")
     _add_unequal_argument(report)

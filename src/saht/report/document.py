@@ -165,12 +165,15 @@ def _length_table(summary: pd.DataFrame) -> list[str]:
 def _env_section(env: str, tables: dict[str, pd.DataFrame], figures: bool = True) -> list[str]:
     final = tables["final"][tables["final"]["env"] == env]
     subspaces = list(dict.fromkeys(final["subspace"]))
-    episodes = sorted(final["episode"].unique())
+    points = ", ".join(map(str, sorted(final["episode"].unique())))
+    if set(final["x_unit"]) == {"primitives"}:
+        ran = final["run_episode"]
+        point = f"{points} primitives; episodes {ran.min()}-{ran.max()}"
+    else:
+        point = f"episode {points}"
     lines = [f"## {env}", "", *([f"![{env}]({env}.png)", ""] if figures else [])]
     of_env = {key: tables[key][tables[key]["env"] == env] for key in ("groups", "comparisons")}
-    lines += _value_tables(
-        f"Final error (episode {', '.join(map(str, episodes))})", of_env, "final_error", subspaces
-    )
+    lines += _value_tables(f"Final error ({point})", of_env, "final_error", subspaces)
     lines += _value_tables(
         "Mean error over all evaluations (area under the curve ÷ its length)",
         of_env,
@@ -178,7 +181,8 @@ def _env_section(env: str, tables: dict[str, pd.DataFrame], figures: bool = True
         subspaces,
     )
     lines += _value_tables("Mean log10 error over all evaluations", of_env, "run_mean_log10_error", subspaces)
-    lines += _value_tables("Error at episode", of_env, "error_at", subspaces, by_episode=True)
+    at_title = "Error at primitives" if set(final["x_unit"]) == {"primitives"} else "Error at episode"
+    lines += _value_tables(at_title, of_env, "error_at", subspaces, by_episode=True)
     lengths = tables["lengths"][tables["lengths"]["env"] == env]
     if len(lengths):
         lines += [
@@ -254,7 +258,9 @@ def _markdown(
             f"({BOOTSTRAP_RESAMPLES} resamples of the seeds, percentiles 2.5-97.5, clipped to "
             "[0, 1]); a logarithmic error axis where errors span a decade. "
             "The mean error over all evaluations is each run's area under its error curve "
-            "(trapezoid rule) divided by the curve's length in episodes."
+            "(trapezoid rule) divided by the curve's length, in episodes or, for runs budgeted in "
+            "primitives, in primitives (their k-th evaluation placed at k times the evaluation "
+            "period, the last at the budget)."
         ),
         "",
         _method(tables["comparisons"], margin),
@@ -288,7 +294,9 @@ def write_report(
     Args:
         sweep_dir: the sweep directory (with ``runs/ENV__LEARNER__SEED/``).
         out: the report directory; ``SWEEP_DIR/report`` if None.
-        at: evaluation episodes at which to compare the learners too (e.g. ``(1000, 5000)``).
+        at: evaluation episodes at which to compare the learners too (e.g. ``(1000, 5000)``);
+            for runs budgeted in primitives, scheduled primitive counts (multiples of the
+            evaluation period).
         figures: draw the figures (without, only the tables and ``report.md``: faster).
         margin: the non-inferiority margin, relative to the better mean of each pair
             (:func:`saht.report.statistics.comparisons`); > 0.

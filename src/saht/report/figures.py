@@ -1,5 +1,5 @@
-"""The figures of a sweep report: per environment, mean error per test set vs episodes, one line
-per setup with its band over seeds."""
+"""The figures of a sweep report: per environment, mean error per test set vs episodes (or
+primitives, for runs budgeted in primitives), one line per setup with its band over seeds."""
 
 from __future__ import annotations
 
@@ -51,7 +51,9 @@ def plot_environment(table: pd.DataFrame, env: str, path: str | Path, band: str 
             for name, group in rows[rows["subspace"] == subspace].groupby("group", sort=False)
         ]
         ax.set_title(f"{env}: {subspace}")
-        ax.set_xlabel("episodes")
+        units = set(rows["x_unit"])
+        ax.set_xlabel("primitives executed by learning" if units == {"primitives"} else "episodes")
+        ax.locator_params(axis="x", nbins=5)
         if drawn and spans_decades(np.concatenate(drawn)):
             ax.set_yscale("log")
         ax.grid(alpha=0.3)

@@ -23,6 +23,7 @@ __all__ = [
     "RUN_KEYS",
     "TIDY_COLUMNS",
     "behaviour_summary",
+    "budget_positions",
     "checked_runs",
     "chosen_length_summary",
     "errors_at",
@@ -35,7 +36,21 @@ __all__ = [
 ]
 
 
-TIDY_COLUMNS = ("env", "learner", "seed", "episode", "subspace", "mean_error", "mean_raw_error", "group")
+#: ``episode`` is an evaluation's position in its run's budget unit (``x_unit``): its episode, or
+#: for a run budgeted in primitives its scheduled primitive count (see :func:`budget_positions`);
+#: ``run_episode`` is the episode at which it ran.
+TIDY_COLUMNS = (
+    "env",
+    "learner",
+    "seed",
+    "episode",
+    "subspace",
+    "mean_error",
+    "mean_raw_error",
+    "run_episode",
+    "x_unit",
+    "group",
+)
 RUN_KEYS = ["env", "learner", "group", "seed"]
 BEHAVIOUR_COLUMNS = [
     "env",
@@ -107,16 +122,51 @@ def run_groups(runs: list[rundir.FinishedRun]) -> dict[Path, str]:
     return groups
 
 
+def budget_positions(run: rundir.FinishedRun) -> list[int]:
+    """Per row of the run's ``evaluation.csv``, where the evaluation lies in the run's budget:
+    its episode for a budget in episodes; for a budget of N primitives, evaluated every M, the
+    k-th evaluation (k = 0 before learning) at k·M and the last at N, whatever episode the
+    evaluation fell on (a run stops at the first episode boundary at or after each point, so
+    seeds evaluate at different episodes and slightly different counts). Runs of one budget are
+    thus compared at the same points; without M, the k-th of n + 1 evaluations is at k·N/n."""
+    episodes = [row[0] for row in run.rows]
+    unit, total = run.budget
+    if unit == "episodes":
+        return episodes
+    index = {episode: k for k, episode in enumerate(dict.fromkeys(episodes))}
+    last = len(index) - 1
+    every = run.config["run"].get("eval_every_primitives")
+
+    def position(k: int) -> int:
+        if k == last:
+            return int(total)
+        return int(k * every) if every else round(total * k / last)
+
+    return [position(index[episode]) for episode in episodes]
+
+
 def _evaluations(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
     groups = run_groups(runs)
     parts = [
         pd.DataFrame(list(run.rows), columns=list(EVALUATION_ROW)).assign(
-            env=run.env, learner=run.learner, seed=run.seed, group=groups[run.path]
+            env=run.env,
+            learner=run.learner,
+            seed=run.seed,
+            group=groups[run.path],
+            run_episode=lambda rows: rows["episode"],
+            x_unit=run.budget[0],
+            episode=budget_positions(run),
         )
         for run in runs
     ]
     table = pd.concat(parts, ignore_index=True)[list(TIDY_COLUMNS)].astype(
-        {"episode": "int64", "seed": "int64", "mean_error": "float64", "mean_raw_error": "float64"}
+        {
+            "episode": "int64",
+            "run_episode": "int64",
+            "seed": "int64",
+            "mean_error": "float64",
+            "mean_raw_error": "float64",
+        }
     )
     return table.sort_values([*RUN_KEYS, "episode"], kind="stable", ignore_index=True)
 
