@@ -321,3 +321,13 @@ def test_labels_name_only_the_parameters_that_differ_between_the_runs_compared(t
     names = [p.name for p in (tmp_path / "report").iterdir()]
     assert "simple-arm__chime__lengths.png" in names
     assert max(len(n) for n in names) <= 60
+
+
+def test_a_group_named_by_many_parameters_gets_a_plain_figure_name():
+    from saht.files import safe_name
+    from saht.report.document import _lengths_figure
+
+    long = "saht competence=sgim eval_choice=competence plan_effort=1.0 planning_cost=1.0 procedure_space="
+    names = {_lengths_figure("playground", long + space) for space in ("hierarchy", "all")}
+    assert len(names) == 2 and all(safe_name(n) and n.endswith("__lengths.png") for n in names)
+    assert _lengths_figure("arm", "sagg-riac gamma=2") == "arm__sagg-riac_gamma_2__lengths.png"

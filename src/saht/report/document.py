@@ -3,6 +3,7 @@ Parquet), the figures, and the Markdown page that shows them."""
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
@@ -356,8 +357,13 @@ def _budget_notes(runs, allow: bool) -> list[str]:
 
 
 def _lengths_figure(env: str, group: str) -> str:
-    """``ENV__GROUP__lengths.png``, the group's spaces and signs made file-name safe."""
-    return f"{env}__{re.sub(r'[^A-Za-z0-9_.:+-]+', '_', group)}__lengths.png"
+    """``ENV__GROUP__lengths.png``, the group's spaces and signs made file-name safe; a group
+    named by many parameters is cut and told apart by a hash of its name (a file name of at most
+    100 characters, :func:`saht.files.safe_name`)."""
+    name = f"{env}__{re.sub(r'[^A-Za-z0-9_.:+-]+', '_', group)}"
+    if len(name) > 80:
+        name = f"{name[:70]}_{hashlib.sha256(group.encode()).hexdigest()[:8]}"
+    return f"{name}__lengths.png"
 
 
 def _inside(out: Path, name: str) -> Path:
