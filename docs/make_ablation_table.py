@@ -4,13 +4,18 @@ An ablation study (``saht``'s open choices, CHIME's priors switched off one at a
 reference setup and variants that each change one thing. ``saht report`` compares every pair;
 this script keeps the pairs that contain the reference and prints, per variant and test set,
 both means, the effect sizes and the Holm-corrected p-values exactly as the report computed them
-(Holm over every comparison of that report, so the correction is as strict as the report's)::
+(Holm over every comparison of that report, so the correction is as strict as the report's).
+A variant is named by the parameters it changes (the words of its group name that the
+reference's lacks); the non-inferiority column names the group tested, the one with the higher
+mean::
 
     saht report sweeps/saht-ablations
     python docs/make_ablation_table.py sweeps/saht-ablations/report --reference saht
 
 The reference is a group name of the report (``saht``, ``chime priors=all``, ...); the measure
-is ``final_error`` unless told otherwise (``--measure mean_error`` for the mean over the run).
+is ``final_error`` unless told otherwise (``--measure run_mean_error`` for the mean over the
+run). ``--hierarchy`` prints the report's hierarchy table instead, one row per variant: precision,
+recall and, per true edge, "k/n @ E": k of n seeds found it, at median first episode E.
 """
 
 from __future__ import annotations
@@ -37,6 +42,23 @@ COLUMNS = (
 
 def _number(value: float) -> str:
     return "–" if pd.isna(value) else f"{value:.3g}"
+
+
+def short_name(group: str, reference: str) -> str:
+    """A group named by what it changes: its ``key=value`` words that the reference's name does
+    not hold (``saht planning_cost=10.0 ...`` → ``planning_cost=10.0``); "reference" for the
+    reference itself; the whole name when nothing is left."""
+    if group == reference:
+        return "reference"
+    words = set(reference.split())
+    changed = [word for word in group.split() if word not in words]
+    return " ".join(changed) or group
+
+
+def _difference(said: str, reference: str) -> str:
+    """The report's ``difference`` with the lower group named by :func:`short_name`."""
+    lower = said.removesuffix(" lower")
+    return f"{short_name(lower, reference)} lower" if lower != said else said
 
 
 def _oriented(row: pd.Series, reference: str) -> dict:
@@ -67,7 +89,7 @@ def ablation_rows(report: Path, reference: str, measure: str) -> list[list[str]]
         verdict = row["noninferiority"]
         rows.append(
             [
-                side["variant"],
+                short_name(side["variant"], reference),
                 row["subspace"],
                 f"{side['n'][0]}, {side['n'][1]}",
                 _number(side["ref_mean"]),
@@ -75,11 +97,44 @@ def ablation_rows(report: Path, reference: str, measure: str) -> list[list[str]]
                 _number(side["g"]),
                 _number(side["delta"]),
                 _number(row["welch_p_holm"]),
-                row["difference"],
-                f"{row['tested']}: {verdict} ({_number(row['noninferiority_p_holm'])})",
+                _difference(row["difference"], reference),
+                f"{short_name(row['tested'], reference)}: {verdict} "
+                f"({_number(row['noninferiority_p_holm'])})",
             ]
         )
     return sorted(rows, key=lambda r: (r[0], r[1]))
+
+
+def hierarchy_rows(report: Path, reference: str) -> tuple[list[str], list[list[str]]]:
+    """The report's hierarchy table (``hierarchy.csv``) one row per group, reference first:
+    precision and recall (mean ± sd), then per true edge "k/n" seeds that found it and the
+    median first episode ("k/n @ E")."""
+    table = pd.read_csv(report / "hierarchy.csv", dtype=str)
+    if table.empty:
+        sys.exit(f"{report}/hierarchy.csv is empty: no run of this report scores its hierarchy")
+    quantities = list(dict.fromkeys(table["quantity"]))
+    header = ["variant", *(q.removeprefix("found ") for q in quantities)]
+    groups = sorted(dict.fromkeys(table["group"]), key=lambda g: (g != reference, short_name(g, reference)))
+    rows = []
+    for group in groups:
+        cells = table[table["group"] == group].set_index("quantity")
+        row = [short_name(group, reference)]
+        for quantity in quantities:
+            value, seeds = cells.loc[quantity, "value"], cells.loc[quantity, "seeds"]
+            if quantity.startswith("found "):
+                episode = value.removeprefix("episode ").split(",")[0] if value != "never" else ""
+                row.append(f"{seeds} @ {episode}" if episode else f"{seeds}")
+            else:
+                row.append(value)
+        rows.append(row)
+    return header, rows
+
+
+def _print(header: list[str], rows: list[list[str]]) -> None:
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
 
 
 def main() -> None:
@@ -87,14 +142,16 @@ def main() -> None:
     parser.add_argument("report", type=Path, help="a saht report directory (with comparisons.csv)")
     parser.add_argument("--reference", required=True, help="the reference group, e.g. saht")
     parser.add_argument("--measure", default="final_error", help="final_error (default), mean_error, ...")
+    parser.add_argument(
+        "--hierarchy", action="store_true", help="the hierarchy table instead, one row per variant"
+    )
     args = parser.parse_args()
     if not (args.report / "comparisons.csv").is_file():
         sys.exit(f"{args.report} has no comparisons.csv: pass the report directory of saht report")
-    rows = ablation_rows(args.report, args.reference, args.measure)
-    print("| " + " | ".join(COLUMNS) + " |")
-    print("|" + "---|" * len(COLUMNS))
-    for row in rows:
-        print("| " + " | ".join(row) + " |")
+    if args.hierarchy:
+        _print(*hierarchy_rows(args.report, args.reference))
+    else:
+        _print(list(COLUMNS), ablation_rows(args.report, args.reference, args.measure))
 
 
 if __name__ == "__main__":

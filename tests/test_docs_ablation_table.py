@@ -44,3 +44,24 @@ def test_an_unknown_reference_names_the_groups(tmp_path):
     pd.DataFrame([_pair("ref", "v1", 0.1, 0.3, -2.0)]).to_csv(tmp_path / "comparisons.csv", index=False)
     with pytest.raises(SystemExit, match="groups: \\['ref', 'v1'\\]"):
         table.ablation_rows(tmp_path, "nope", "final_error")
+
+
+def test_a_variant_is_named_by_what_it_changes():
+    reference = "saht competence=sgim planning_cost=1.0"
+    assert table.short_name("saht competence=chime planning_cost=1.0", reference) == "competence=chime"
+    assert table.short_name(reference, reference) == "reference"
+    assert table.short_name("chime", "saht") == "chime"
+
+
+def test_the_hierarchy_table_has_a_row_per_variant_reference_first(tmp_path):
+    rows = [
+        ["w", "s p=2", "precision", "1 ± 0", "2/2"],
+        ["w", "s p=2", "found a->b", "never", "0/2"],
+        ["w", "s p=1", "precision", "0.5 ± 0.1", "2/2"],
+        ["w", "s p=1", "found a->b", "episode 35, 40 primitives (median)", "2/2"],
+    ]
+    columns = ["env", "group", "quantity", "value", "seeds"]
+    pd.DataFrame(rows, columns=columns).to_csv(tmp_path / "hierarchy.csv", index=False)
+    header, got = table.hierarchy_rows(tmp_path, "s p=1")
+    assert header == ["variant", "precision", "a->b"]
+    assert got == [["reference", "0.5 ± 0.1", "2/2 @ 35"], ["p=2", "1 ± 0", "0/2"]]
