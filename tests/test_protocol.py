@@ -234,3 +234,18 @@ def test_a_report_compares_runs_budgeted_in_primitives_at_the_same_points(tmp_pa
     assert sorted(set(tidy["episode"])) == [0, 100, 200, 300] and set(tidy["x_unit"]) == {"primitives"}
     assert set(tidy.loc[tidy["learner"] == "im-pb", "run_episode"]) >= ran
     assert "Final error (300 primitives; episodes" in report.read_text()
+
+
+def test_each_evaluation_is_placed_at_the_multiple_it_was_made_for():
+    from types import SimpleNamespace
+
+    from saht.report import tables
+
+    def run(primitives, every):
+        rows = tuple((e, "s", 0.5, 0.5) for e in (0, 40, 90, 140))
+        config = {"run": {"eval_every_primitives": every}}
+        return SimpleNamespace(rows=rows, budget=("primitives", 350), config=config, primitives=primitives)
+
+    # an episode crossed 200 and 300 at once (one evaluation, made for 300); the last is at the budget
+    assert tables.budget_positions(run((0, 104, 301, 352), 100)) == [0, 100, 300, 350]
+    assert tables.budget_positions(run((0, 104, 301, 352), None)) == [0, 117, 233, 350]

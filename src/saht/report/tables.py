@@ -124,25 +124,24 @@ def run_groups(runs: list[rundir.FinishedRun]) -> dict[Path, str]:
 
 def budget_positions(run: rundir.FinishedRun) -> list[int]:
     """Per row of the run's ``evaluation.csv``, where the evaluation lies in the run's budget:
-    its episode for a budget in episodes; for a budget of N primitives, evaluated every M, the
-    k-th evaluation (k = 0 before learning) at k·M and the last at N, whatever episode the
-    evaluation fell on (a run stops at the first episode boundary at or after each point, so
-    seeds evaluate at different episodes and slightly different counts). Runs of one budget are
-    thus compared at the same points; without M, the k-th of n + 1 evaluations is at k·N/n."""
+    its episode for a budget in episodes. For a budget of N primitives evaluated every M, an
+    evaluation runs at the first episode boundary at or after a multiple of M, so seeds evaluate
+    at different episodes and slightly different counts: each is placed at the multiple of M it
+    was made for (its primitive count rounded down to one), the last at N, so runs of one budget
+    are compared at the same points. Without M (or primitive counts), the k-th of n + 1
+    evaluations is placed at k·N/n."""
     episodes = [row[0] for row in run.rows]
     unit, total = run.budget
     if unit == "episodes":
         return episodes
-    index = {episode: k for k, episode in enumerate(dict.fromkeys(episodes))}
-    last = len(index) - 1
+    final = episodes[-1]
     every = run.config["run"].get("eval_every_primitives")
-
-    def position(k: int) -> int:
-        if k == last:
-            return int(total)
-        return int(k * every) if every else round(total * k / last)
-
-    return [position(index[episode]) for episode in episodes]
+    if every and run.primitives and None not in run.primitives:
+        made_for = [int(p // every * every) for p in run.primitives]
+        return [int(total) if e == final else at for e, at in zip(episodes, made_for, strict=True)]
+    index = {episode: k for k, episode in enumerate(dict.fromkeys(episodes))}
+    last = max(len(index) - 1, 1)
+    return [int(total) if e == final else round(total * index[e] / last) for e in episodes]
 
 
 def _evaluations(runs: list[rundir.FinishedRun]) -> pd.DataFrame:
