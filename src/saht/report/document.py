@@ -260,8 +260,8 @@ def _markdown(
             "[0, 1]); a logarithmic error axis where errors span a decade. "
             "The mean error over all evaluations is each run's area under its error curve "
             "(trapezoid rule) divided by the curve's length, in episodes or, for runs budgeted in "
-            "primitives, in primitives (their k-th evaluation placed at k times the evaluation "
-            "period, the last at the budget)."
+            "primitives, in primitives (each evaluation placed at the multiple of the evaluation "
+            "period it was made for, the last at the budget)."
         ),
         "",
         _method(tables["comparisons"], margin),
