@@ -107,8 +107,9 @@ def ablation_rows(report: Path, reference: str, measure: str) -> list[list[str]]
 
 def hierarchy_rows(report: Path, reference: str) -> tuple[list[str], list[list[str]]]:
     """The report's hierarchy table (``hierarchy.csv``) one row per group, reference first:
-    precision and recall (mean ± sd), then per true edge "k/n" seeds that found it and the
-    median first episode ("k/n @ E")."""
+    precision and recall (mean ± sd, and over how many seeds when some have none: precision is
+    undefined while H is empty), then per true edge "k/n" seeds that found it and the median
+    first episode ("k/n @ E")."""
     table = pd.read_csv(report / "hierarchy.csv", dtype=str)
     if table.empty:
         sys.exit(f"{report}/hierarchy.csv is empty: no run of this report scores its hierarchy")
@@ -125,7 +126,8 @@ def hierarchy_rows(report: Path, reference: str) -> tuple[list[str], list[list[s
                 episode = value.removeprefix("episode ").split(",")[0] if value != "never" else ""
                 row.append(f"{seeds} @ {episode}" if episode else f"{seeds}")
             else:
-                row.append(value)
+                k, n = seeds.split("/")
+                row.append(value if k == n else f"{value} ({seeds} seeds)")
         rows.append(row)
     return header, rows
 
