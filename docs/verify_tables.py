@@ -1,0 +1,113 @@
+"""Regenerate every stamped table of the docs from its sweeps and check that it is unchanged.
+
+A stamp ``<!-- produced at COMMIT by: COMMAND -->`` names the command that regenerates the table
+below it from its sweep directory (``docs/check_stamps.py`` checks the commit). This script runs
+each command, in a directory that holds those sweeps (``--in``, where ``sweeps/NAME`` are the
+``--out`` directories of the sweeps of ``docs/reproduce.md``), and checks that the table appears,
+line for line, in what the command produced: the output of a ``python ...`` command, or the
+``report.md`` that ``saht report DIR`` writes into ``DIR/report``::
+
+    python docs/verify_tables.py --in ~/runs                 # every stamped table
+    python docs/verify_tables.py --in ~/runs --only sweeps/yumi-matched
+
+Exit status 1 when a table is not found (it lists them), 0 when every one checked is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from check_stamps import PAGES, ROOT, STAMP
+
+
+@dataclass(frozen=True)
+class StampedTable:
+    """A table of a docs page with the command its stamp names."""
+
+    page: str
+    line: int
+    command: str
+    rows: tuple[str, ...]
+
+
+def stamped_tables(pages: tuple[str, ...] = PAGES) -> list[StampedTable]:
+    """Every table directly preceded (blank lines aside) by a stamp, with its rows."""
+    found = []
+    for page in pages:
+        lines = (ROOT / page).read_text().split("\n")
+        for i, text in enumerate(lines):
+            stamp = STAMP.match(text.strip())
+            if not stamp:
+                continue
+            start = next((j for j in range(i + 1, len(lines)) if lines[j].strip()), None)
+            if start is None or not lines[start].startswith("|"):
+                continue
+            end = next((j for j in range(start, len(lines)) if not lines[j].startswith("|")), len(lines))
+            found.append(StampedTable(page, start + 1, stamp["command"], tuple(lines[start:end])))
+    return found
+
+
+def _expanded(argv: list[str], workdir: Path) -> list[str]:
+    """``argv`` with its glob patterns expanded in ``workdir``, as the shell would."""
+    out = []
+    for arg in argv:
+        matches = (
+            sorted(str(p.relative_to(workdir)) for p in workdir.glob(arg)) if "?" in arg or "*" in arg else []
+        )
+        out += matches or [arg]
+    return out
+
+
+def _runnable(argv: list[str]) -> list[str]:
+    """``saht ...`` and ``python ...`` under this interpreter; the docs' scripts from this checkout."""
+    if argv[0] == "saht":
+        return [sys.executable, "-m", "saht.cli", *argv[1:]]
+    if argv[0] == "python":
+        return [sys.executable, *(str(ROOT / a) if a.startswith("docs/") else a for a in argv[1:])]
+    return argv
+
+
+def produced_text(command: str, workdir: Path, cache: dict[str, str]) -> str:
+    """What ``command`` produces, run in ``workdir`` (each command once; docs scripts from here)."""
+    if command not in cache:
+        argv = _expanded(shlex.split(command), workdir)
+        done = subprocess.run(_runnable(argv), cwd=workdir, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise SystemExit(f"{command!r} failed in {workdir}:\n{done.stderr.strip()}")
+        text = done.stdout
+        if argv[:2] == ["saht", "report"]:
+            text = (workdir / argv[2] / "report" / "report.md").read_text()
+        cache[command] = text
+    return cache[command]
+
+
+def contains_block(text: str, rows: tuple[str, ...]) -> bool:
+    """Whether ``rows`` appear in ``text`` as consecutive lines."""
+    lines = text.split("\n")
+    n = len(rows)
+    return any(tuple(lines[i : i + n]) == rows for i in range(len(lines) - n + 1))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--in", dest="workdir", type=Path, required=True, help="holds sweeps/NAME")
+    parser.add_argument("--only", help="check only the stamps whose command contains this text")
+    args = parser.parse_args(argv)
+    cache: dict[str, str] = {}
+    missing = 0
+    for table in stamped_tables():
+        if args.only and args.only not in table.command:
+            continue
+        found = contains_block(produced_text(table.command, args.workdir, cache), table.rows)
+        missing += not found
+        print(f"{table.page}:{table.line}: {'same' if found else 'NOT FOUND'} ({table.command})")
+    return 1 if missing else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
