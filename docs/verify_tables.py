@@ -10,7 +10,9 @@ line for line, in what the command produced: the output of a ``python ...`` comm
     python docs/verify_tables.py --in ~/runs                 # every stamped table
     python docs/verify_tables.py --in ~/runs --only sweeps/yumi-matched
 
-Exit status 1 when a table is not found (it lists them), 0 when every one checked is.
+Tables stamped with a benchmark (``python benchmarks/...``) are timings, which differ from run to
+run: they are listed and not rerun. Exit status 1 when a table is not found (it lists them), 0
+when every one checked is.
 """
 
 from __future__ import annotations
@@ -23,6 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from check_stamps import PAGES, ROOT, STAMP
+
+#: Commands that time the code (CPU seconds differ from run to run): listed, never rerun.
+TIMING = "benchmarks/"
 
 
 @dataclass(frozen=True)
@@ -102,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     missing = 0
     for table in stamped_tables():
         if args.only and args.only not in table.command:
+            continue
+        if TIMING in table.command:
+            print(f"{table.page}:{table.line}: a timing, not rerun ({table.command})")
             continue
         found = contains_block(produced_text(table.command, args.workdir, cache), table.rows)
         missing += not found
