@@ -108,6 +108,8 @@ def test_run_directory_and_report(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "reward" in printed and (tmp_path / "spots.png").is_file()
     assert "first robot model: episodes 35-35 (1 of 1 runs)" in printed
+    row = next(line for line in printed.split("\n") if "robot→wheels" in line)
+    assert "robot→wheels\\|heading (35)" in row and row.replace("\\|", "").count("|") == 5
     with pytest.raises(SystemExit) as exit_info:  # an unfinished run: a one-line error, status 2
         main([str(tmp_path)])
     assert exit_info.value.code == 2 and "no models.json" in capsys.readouterr().err

@@ -54,7 +54,9 @@ def discovery(run_dir: Path) -> dict:
 
 
 def _label(m: dict) -> str:
-    context = f"|{','.join(m['context_space'])}" if m["context_space"] else ""
+    """A model as a table cell: ``outcome→feature\\|contexts (created–disabled)``, the bar before
+    the contexts escaped so that Markdown keeps it inside the cell."""
+    context = f"\\|{','.join(m['context_space'])}" if m["context_space"] else ""
     end = f"–{m['disabled_episode']}" if m["disabled_episode"] is not None else ""
     return f"{m['outcome_space']}→{m['input_space']}{context} ({m['created_episode']}{end})"
 
