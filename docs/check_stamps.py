@@ -30,6 +30,8 @@ PAGES = (
     "docs/results.md",
     "docs/chime.md",
     "docs/saht.md",
+    "docs/paper-claims.md",
+    "docs/reproduce.md",
     *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs" / "environments").glob("*.md")),
 )
 STAMP = re.compile(r"^<!-- produced at (?P<commit>[0-9a-f]{7,40}) by: (?P<command>\S.*?) -->$")
