@@ -50,6 +50,8 @@ nav:
   - The protocol of a fair comparison: protocol.md
   - Design choices: design.md
   - Measured results: results.md
+  - The paper's claims, tested: paper-claims.md
+  - Reproducing the results: reproduce.md
   - API reference:
       - Running: reference/runs.md
       - Learners: reference/learners.md
