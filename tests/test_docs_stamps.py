@@ -18,9 +18,20 @@ def test_every_stamp_in_the_docs_has_the_stamp_form():
     assert [(page, bad) for page in pages for bad in check_stamps.malformed_stamps(page)] == []
 
 
-def test_every_table_of_the_results_page_is_stamped_or_marked_as_older_code():
+def test_every_table_of_the_results_page_is_stamped():
     found = check_stamps.tables("docs/results.md")
-    assert found and all(t.stamp or t.before.startswith(check_stamps.OLDER) for t in found)
+    assert found and [t.line for t in found if not t.stamp] == []
+
+
+def test_no_measured_page_keeps_a_table_from_older_code():
+    pages = check_stamps.PAGES
+    older = [
+        (t.page, t.line)
+        for p in pages
+        for t in check_stamps.tables(p)
+        if t.before.startswith(check_stamps.OLDER)
+    ]
+    assert older == []
 
 
 def test_the_form_is_a_commit_and_a_command():
