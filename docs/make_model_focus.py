@@ -8,7 +8,7 @@ models chooses a model more often while it is new. Per run: the models, how many
 more while new, and the median of both shares; then one line over all runs with a Wilcoxon
 signed-rank test of the paired shares (one pair per model)::
 
-    python docs/make_model_focus.py sweeps/priors/runs/playground__chime__?__* --window 1000
+    python docs/make_model_focus.py sweeps/priors/runs/playground__chime__? --window 1000
 
 A model created less than ``2 × window`` episodes before the end is left out (no "later" to
 compare with). Each run's final state is loaded with ``saht.load``.

@@ -24,7 +24,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from check_stamps import PAGES, ROOT, STAMP
+import check_stamps
+from check_stamps import PAGES, ROOT
 
 #: Commands that time the code (CPU seconds differ from run to run): listed, never rerun.
 TIMING = "benchmarks/"
@@ -41,19 +42,15 @@ class StampedTable:
 
 
 def stamped_tables(pages: tuple[str, ...] = PAGES) -> list[StampedTable]:
-    """Every table directly preceded (blank lines aside) by a stamp, with its rows."""
+    """Every table of ``pages`` that a stamp precedes (:func:`check_stamps.tables`), with its rows."""
     found = []
     for page in pages:
-        lines = (ROOT / page).read_text().split("\n")
-        for i, text in enumerate(lines):
-            stamp = STAMP.match(text.strip())
-            if not stamp:
-                continue
-            start = next((j for j in range(i + 1, len(lines)) if lines[j].strip()), None)
-            if start is None or not lines[start].startswith("|"):
-                continue
-            end = next((j for j in range(start, len(lines)) if not lines[j].startswith("|")), len(lines))
-            found.append(StampedTable(page, start + 1, stamp["command"], tuple(lines[start:end])))
+        lines = (check_stamps.ROOT / page).read_text().split("\n")
+        for table in check_stamps.tables(page):
+            if table.stamp:
+                start = table.line - 1
+                end = next((j for j in range(start, len(lines)) if not lines[j].startswith("|")), len(lines))
+                found.append(StampedTable(page, table.line, table.stamp["command"], tuple(lines[start:end])))
     return found
 
 

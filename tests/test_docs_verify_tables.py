@@ -29,7 +29,7 @@ Text between.
 def test_only_tables_under_a_stamp_are_collected_with_their_rows(tmp_path, monkeypatch):
     (tmp_path / "docs").mkdir()
     (tmp_path / "docs" / "page.md").write_text(PAGE)
-    monkeypatch.setattr(verify, "ROOT", tmp_path)
+    monkeypatch.setattr(verify.check_stamps, "ROOT", tmp_path)
     (table,) = verify.stamped_tables(("docs/page.md",))
     assert table.command == "python docs/make_x.py sweeps/a/runs/r_?"
     assert table.line == 5
