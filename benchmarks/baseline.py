@@ -85,8 +85,9 @@ class Measured:
     extra: dict = field(default_factory=dict)
 
 
-def child_usage(argv: list[str], cwd: Path | None = None) -> Measured:
-    """Run ``argv`` to the end; its own CPU time and peak RSS from ``os.wait4``.
+def child_usage(argv: list[str], cwd: Path | None = None, env: dict[str, str] | None = None) -> Measured:
+    """Run ``argv`` to the end (in ``env``, this process's environment if None); its own CPU
+    time (and that of the processes it waited for) and peak RSS from ``os.wait4``.
 
     A last stdout line that is a JSON object is parsed into :attr:`Measured.extra` (how a
     benchmark's worker reports its in-process figures).
@@ -94,7 +95,7 @@ def child_usage(argv: list[str], cwd: Path | None = None) -> Measured:
     Raises:
         RuntimeError: the command failed (with its stderr's tail).
     """
-    env = {**os.environ, **ONE_CORE}
+    env = {**(os.environ if env is None else env), **ONE_CORE}
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=out, stderr=err)
         _, status, usage = os.wait4(proc.pid, 0)

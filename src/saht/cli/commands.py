@@ -113,6 +113,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         eval_workers=args.eval_workers,
         eval_servers=tuple(args.eval_servers),
+        figures=not args.no_figures,
     )
     errors = ", ".join(f"{k} {v:.4f}" for k, v in summary["final_error"].items())
     print(
@@ -197,6 +198,7 @@ def _cmd_resume(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         eval_workers=args.eval_workers,
         eval_servers=tuple(args.eval_servers),
+        figures=not args.no_figures,
     )
     print(
         f"{args.run_dir}: {already}finished at {summary['episodes']} episodes; "
@@ -320,6 +322,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         progress=not args.no_progress,
+        figures=not args.no_figures,
     )
     counts = ", ".join(f"{n} {s}" for s, n in sorted(record["counts"].items()))
     print(

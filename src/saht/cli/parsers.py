@@ -152,6 +152,16 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         '(needs pip install "saht[log]")',
     )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_no_figures_argument(parser, "the run")
+
+
+def _add_no_figures_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument(
+        "--no-figures",
+        action="store_true",
+        help=f"draw no figures at the end of {what} (no RUN_DIR/figures/, no matplotlib: faster; "
+        "every other file is the same, and saht report or saht plot draw from them later)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -170,6 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     resume.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     _add_import_argument(resume)
     resume.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_no_figures_argument(resume, "the run")
     plot = sub.add_parser(
         "plot",
         help="plot mean error vs episodes for several runs, or one run's coverage or interest maps",
@@ -369,6 +380,7 @@ def _add_sweep_parsers(sub: argparse._SubParsersAction) -> None:
         help="address or scheduler file of an existing Dask cluster",
     )
     sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_no_figures_argument(sweep, "each run")
     sweep.add_argument(
         "--allow-unequal-budgets",
         action="store_true",

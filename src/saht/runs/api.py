@@ -48,6 +48,7 @@ def run(
     overwrite: bool = False,
     progress: bool = True,
     callbacks: list[Any] | None = None,
+    figures: bool = True,
     **options: Any,
 ) -> dict[str, Any]:
     """Run one learning experiment from Python, with ``saht run``'s defaults; return its summary
@@ -59,6 +60,7 @@ def run(
         overwrite: replace the run the directory already holds (removed whole first).
         progress: show a progress bar.
         callbacks: more callbacks of the episode loop (:class:`saht.learners.base.Callback`).
+        figures: draw the run's figures at the end (False: none, as ``saht run --no-figures``).
         **options: any other field of :class:`saht.runs.config.RunConfig` (``episodes``,
             ``seed``, ``eval_every``, ``env_params``, ``learner_params``, ``out``, ``log``...);
             unset ones take ``saht run``'s defaults (:data:`RUN_DEFAULTS`), then RunConfig's.
@@ -86,7 +88,9 @@ def run(
             f"{out} already holds a run ({rundir.describe(out)}); pass overwrite=True to replace it, "
             "saht.runs.experiment.resume_experiment to continue it, or another out"
         )
-    summary = run_experiment(resolved, progress=progress, extra_callbacks=callbacks, overwrite=overwrite)
+    summary = run_experiment(
+        resolved, progress=progress, extra_callbacks=callbacks, overwrite=overwrite, figures=figures
+    )
     return {**summary, "run_dir": str(out)}
 
 

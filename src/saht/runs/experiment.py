@@ -4,8 +4,9 @@ callbacks, resuming it from a checkpoint, and writing its final outputs.
 A run directory holds ``config.json`` (everything needed to rerun), ``test_goals.npz``,
 ``evaluation.csv`` (``episode, subspace, mean_error, mean_raw_error``), ``episodes.csv`` (one row
 per episode), ``chosen_lengths.csv`` (the length of the policy chosen for every test goal at the
-end, the paper's Fig. 7 measure), ``summary.json``, ``figures/`` and ``final/`` (the learner's
-final state, read by :func:`saht.load`).
+end, the paper's Fig. 7 measure), ``summary.json``, ``figures/`` (unless the run is asked for
+none: ``figures=False``, ``saht run --no-figures``) and ``final/`` (the learner's final state,
+read by :func:`saht.load`).
 
 ``evaluation.csv`` and ``episodes.csv`` grow as the run goes: at every evaluation, its rows and
 those of every episode since are appended and flushed, so a killed run keeps every row up to its
@@ -91,6 +92,7 @@ class _Run:
     eval_env: Any
     learner: Learner
     bounds: tuple[OutcomeBounds, OutcomeBounds]
+    figures: bool = True
 
     @property
     def config(self) -> RunConfig:
@@ -116,6 +118,7 @@ def run_experiment(
     overwrite: bool = False,
     eval_workers: int = 1,
     eval_servers: tuple[str, ...] = (),
+    figures: bool = True,
 ) -> dict[str, Any]:
     """Run one learning experiment and write its run directory; return the summary.
 
@@ -132,6 +135,9 @@ def run_experiment(
             at once (:class:`~saht.runs.eval_pool.EvaluationPool`; the same results).
         eval_servers: on a remote world, servers of the same world the workers use (one worker
             per server at least).
+        figures: draw the run's figures into ``figures/`` at the end; False skips them (and
+            matplotlib's import): every other file is the same, and ``saht report`` or
+            ``saht plot`` draw from those files later.
 
     Raises:
         ConfigError: the configuration is invalid (checked before anything is written).
@@ -143,7 +149,7 @@ def run_experiment(
     resolved = config if isinstance(config, ResolvedRun) else config.resolve()
     out = resolved.run_dir
     rundir.refuse_unless_overwrite(out, overwrite)
-    run = _build(resolved, out, None)
+    run = dataclasses.replace(_build(resolved, out, None), figures=figures)
     remote.check_eval_servers(run.env, eval_servers)
     with _writing(out):
         if overwrite:
@@ -161,11 +167,13 @@ def resume_experiment(
     extra_callbacks: list[Callback] | None = None,
     eval_workers: int = 1,
     eval_servers: tuple[str, ...] = (),
+    figures: bool = True,
 ) -> dict[str, Any]:
     """Continue a run from its newest checkpoint (or from scratch if it has none).
 
     The outputs equal those of an uninterrupted run with the same configuration. A finished run
-    is left as it is (its summary is returned).
+    is left as it is (its summary is returned). ``figures=False``: no ``figures/`` at the end
+    (:func:`run_experiment`).
 
     Raises:
         ConfigError: ``run_dir`` holds no readable config.json.
@@ -180,7 +188,7 @@ def resume_experiment(
         return dict(rundir.read_finished_run(run_dir).summary)
     except RunDirectoryError:
         pass  # not finished (or its final outputs are damaged): resume
-    run = _build(resolved, run_dir, written)
+    run = dataclasses.replace(_build(resolved, run_dir, written), figures=figures)
     remote.check_eval_servers(run.env, eval_servers)
     restored = _restore(run, latest_checkpoint(run_dir / "checkpoints"))
     with _writing(run_dir):
@@ -543,9 +551,8 @@ def _finish(
     interest: InterestSnapshots,
     compile_seconds: float = 0.0,
 ) -> dict[str, Any]:
-    """Write the final outputs beside the run, then move them into place (summary.json last)."""
-    from saht.runs.figures import write_run_figures  # matplotlib only when the figures are drawn
-
+    """Write the final outputs beside the run, then move them into place (summary.json last);
+    the figures unless the run is asked for none."""
     config, env, learner, out = run.config, run.env, run.learner, run.out
     wall, cpu = clock.elapsed()
     stage = rundir.staging(out)
@@ -564,7 +571,10 @@ def _finish(
         **(learner.summary_extra() if hasattr(learner, "summary_extra") else {}),
     }
     summary = summarise(config, learner, evaluation.results, wall, cpu, extra, compile_seconds)
-    write_run_figures(stage, learner, evaluation.results, remote.world_name(env, config.env), lengths)
+    if run.figures:
+        from saht.runs.figures import write_run_figures  # matplotlib only when the figures are drawn
+
+        write_run_figures(stage, learner, evaluation.results, remote.world_name(env, config.env), lengths)
     if any(snapshot["maps"] for snapshot in interest.snapshots):
         write_compact_json(stage / "interest.json", interest.snapshots)
     save_final_state(stage / FINAL_STATE, run, evaluation, (wall, cpu))

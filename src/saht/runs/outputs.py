@@ -352,10 +352,11 @@ class CompileTimer:
 
     @contextmanager
     def measure(self) -> Iterator[CompileTimer]:
-        """Count numba's compilations (outermost ones: nested compiles are inside them)."""
-        from numba.core.event import install_timer
+        """Count numba's compilations (outermost ones: nested compiles are inside them); numba
+        is not imported for it (a run that calls no kernel never imports numba)."""
+        from saht.core._numeric import compilation_seconds
 
-        with install_timer("numba:compile", self._add):
+        with compilation_seconds(self._add):
             yield self
 
 

@@ -111,20 +111,22 @@ def _fail(config: RunConfig, error: dict[str, str], record: dict[str, Any]) -> d
     return {**record, "status": "failed", "error": _one_line(error)}
 
 
-def _execute(config: RunConfig) -> None:
-    """Run ``config``, resuming from its newest checkpoint if an earlier attempt left one."""
+def _execute(config: RunConfig, figures: bool = True) -> None:
+    """Run ``config``, resuming from its newest checkpoint if an earlier attempt left one (its
+    figures drawn at the end unless ``figures`` is False)."""
     from saht.runs.checkpoint import latest_checkpoint
     from saht.runs.experiment import resume_experiment
 
     out = config.run_dir
     if config.checkpoint_every and _same_run(config) and latest_checkpoint(out / "checkpoints") is not None:
-        resume_experiment(out, progress=False)
+        resume_experiment(out, progress=False, figures=figures)
     else:  # the sweep owns its run directories: what an earlier attempt left is replaced
-        run_experiment(config, progress=False, overwrite=True)
+        run_experiment(config, progress=False, overwrite=True, figures=figures)
 
 
-def run_task(run: dict[str, Any], imports: list[str]) -> dict[str, Any]:
-    """Run one configuration in a worker: skip it if finished, else run it; never raises.
+def run_task(run: dict[str, Any], imports: list[str], figures: bool = True) -> dict[str, Any]:
+    """Run one configuration in a worker: skip it if finished, else run it (its figures drawn
+    unless ``figures`` is False); never raises.
 
     Returns:
         ``{"status": "done" | "skipped" | "failed", "wall_seconds", "error", "worker"}``; a
@@ -137,7 +139,7 @@ def run_task(run: dict[str, Any], imports: list[str]) -> dict[str, Any]:
         import_modules(imports)
         if is_finished(config):
             return {**record, "status": "skipped", "wall_seconds": 0.0}
-        _execute(config)
+        _execute(config, figures)
     except (Exception, SystemExit) as err:  # a failing run is recorded, the others go on
         return _fail(config, _error(err), {**record, "wall_seconds": time.perf_counter() - start})
     (config.run_dir / "error.json").unlink(missing_ok=True)
@@ -320,6 +322,7 @@ def run_sweep(
     scheduler: str | None = None,
     client: Any = None,
     progress: bool = True,
+    figures: bool = True,
 ) -> dict[str, Any]:
     """Run every combination of ``spec`` on Dask, skipping finished runs; write ``sweep.json``.
 
@@ -330,6 +333,9 @@ def run_sweep(
         scheduler: address (``tcp://host:8786``) or scheduler file of an existing Dask cluster.
         client: an existing :class:`distributed.Client` to use instead.
         progress: show a progress bar over finished runs.
+        figures: each run draws its figures at the end; False skips them (``saht sweep
+            --no-figures``: the fixed cost of short runs), every other file is the same and
+            ``saht report`` draws the sweep's figures from them.
 
     Returns:
         The content of ``sweep.json``: ``runs`` lists each run's name, env, learner, seed,
@@ -348,20 +354,20 @@ def run_sweep(
     rundir.check_output_path(out)
     try:
         with rundir.locked(out):
-            return _sweep(spec, out, workers, scheduler, client, progress)
+            return _sweep(spec, out, (workers, scheduler, client), progress, figures)
     except OSError as err:
         raise rundir.system_error(err, "write the sweep") from err
 
 
-def _sweep(spec: SweepSpec, out: Path, workers, scheduler, client, progress: bool) -> dict[str, Any]:
+def _sweep(spec: SweepSpec, out: Path, cluster: tuple, progress: bool, figures: bool) -> dict[str, Any]:
     configs = spec.run_configs(out)
     status = _Status(spec, out, configs)
     todo = [c for c in configs if not _skip(c, status)]
     status.write()
     if todo:
-        with _connect(workers, scheduler, client) as dask_client:
+        with _connect(*cluster) as dask_client:
             status.data["cluster"] = _cluster_info(dask_client)
-            _run_all(dask_client, todo, spec.imports, status, progress, len(configs))
+            _run_all(dask_client, todo, (spec.imports, figures), status, progress, len(configs))
     status.write(finished=True)
     return status.data
 
@@ -376,12 +382,13 @@ def _skip(config: RunConfig, status: _Status) -> bool:
 def _run_all(
     client: Any,
     todo: list[RunConfig],
-    imports: list[str],
+    task: tuple[list[str], bool],
     status: _Status,
     progress: bool,
     total: int,
 ) -> None:
-    """Submit the runs, record each as it finishes, with a progress bar over finished runs."""
+    """Submit the runs (``task``: the modules each imports, whether it draws figures), record
+    each as it finishes, with a progress bar over finished runs."""
     from distributed import as_completed
     from tqdm.auto import tqdm
 
@@ -389,7 +396,7 @@ def _run_all(
         client.submit(
             run_task,
             c.to_dict(),
-            imports,
+            *task,
             pure=False,
             key=f"saht-run-{run_name(c)}-{os.urandom(4).hex()}",
         ): c
