@@ -56,19 +56,20 @@ class Side:
         return child_usage([str(self.python), *args], env=self.env()).cpu
 
 
-def _cases(args: argparse.Namespace, scratch: Path) -> dict[str, object]:
-    """Case name -> function of (side label, repeat) giving the command's arguments."""
+def _cases(args: argparse.Namespace, scratch: Path, sides: dict[str, Side]) -> dict[str, object]:
+    """Case name -> function of (side label, repeat) giving the command's arguments (a side
+    whose ``saht sweep`` has no ``--no-figures`` runs that case with its figures)."""
+    _knows = {label: _knows_no_figures(side) for label, side in sides.items()}
     cases: dict[str, object] = {name: (lambda label, i, a=a: a) for name, a in IMPORTS.items()}
     if not args.skip_sweep:
 
-        def sweep(label: str, i: int, extra: tuple[str, ...] = ()) -> list[str]:
-            kind = "nofig" if extra else "fig"
+        def sweep(label: str, i: int, kind: str = "figures") -> list[str]:
+            """A sweep into a new directory (none of its runs skipped)."""
+            extra = ["--no-figures"] if kind == "no-figures" and _knows[label] else []
             return [*sweep_args(args.runs, args.episodes, scratch / f"{label}-{kind}-{i}"), *extra]
 
         cases[f"sweep of {args.runs} runs"] = sweep
-        cases[f"sweep of {args.runs} runs, --no-figures"] = lambda label, i: sweep(
-            label, i, () if label == "baseline" and args.baseline_no_figures_unknown else ("--no-figures",)
-        )
+        cases[f"sweep of {args.runs} runs, --no-figures"] = lambda label, i: sweep(label, i, "no-figures")
     return cases
 
 
@@ -86,12 +87,11 @@ def main() -> None:
         sides = {"baseline": Side(python), **sides}
     elif args.baseline_src:
         sides = {"baseline": Side(Path(sys.executable), args.baseline_src.resolve()), **sides}
-    args.baseline_no_figures_unknown = "baseline" in sides and not _knows_no_figures(sides["baseline"])
     scratch = scratch_dir()
     labels = list(sides)
     print("| command | " + " | ".join(f"{k} CPU-s" for k in labels) + " | current / baseline | per run |")
     print("|---|" + "---:|" * len(labels) + "---:|---:|")
-    for name, argv_of in _cases(args, scratch).items():
+    for name, argv_of in _cases(args, scratch, sides).items():
         times: dict[str, list[float]] = {label: [] for label in labels}
         for i in range(args.repeats):
             for label, side in sides.items():
