@@ -35,11 +35,17 @@ neighbour in (context, goal) of Forestier et al.'s contextual goal exploration; 
 cost-weighted choice ‖·‖·γ^n as without context. ``w`` (``context_weight``, default 1) weighs a
 context mismatch across its whole box like an outcome error across its whole box.
 :func:`saht.core.memory_reference.contextual_best_point` computes the same by brute force.
+
+With ``context_frames`` (the learner parameter ``context=relative``), the subspaces a world marks
+relative are looked up in the frame of their start context: a stored ω reached from c counts as
+``f(ω, c)`` and a goal ω_g from the current c_now as ``f(ω_g, c_now)`` (the playground: positions
+in the robot's start frame, so that a move learnt from one start serves every start), normalised
+in the frame's box; the context term is unchanged.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -47,6 +53,9 @@ from saht.core.memory_checkpoint import load_memory_state, memory_state
 from saht.core.memory_index import ContextualOutcomeIndex, NearestNeighbourIndex, OutcomeIndex, PolicyIndex
 from saht.core.memory_storage import ChunkedRows, ContextStore, GrowingArray, PolicyStore
 from saht.core.spaces import Box
+
+#: A subspace's map to the frame of a start context: ``f(outcomes, contexts) -> relative outcomes``.
+Frame = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 # The memory's parts are importable from here too (their homes: memory_storage, memory_index).
 __all__ = ["EpisodicMemory", "ChunkedRows", "GrowingArray", "NearestNeighbourIndex", "PolicyIndex"]
@@ -61,6 +70,10 @@ class EpisodicMemory:
         max_policy_length: n_max, the longest complex policy that will be stored.
         context_space: the world's context (None: a plain memory, no context kept).
         context_weight: w, the weight of the context in the joint distance (see the module).
+        context_frames: for subspaces looked up relative to their start context (the learner
+            parameter ``context=relative``), ``(box, f)``: the box of the relative outcomes and
+            ``f(outcomes, contexts)`` mapping raw outcomes to the context's frame (the world's
+            :meth:`~saht.envs.base.Environment.relative_outcome`); other subspaces as they are.
     """
 
     def __init__(
@@ -70,6 +83,7 @@ class EpisodicMemory:
         max_policy_length: int,
         context_space: Box | None = None,
         context_weight: float = 1.0,
+        context_frames: Mapping[str, tuple[Box, Frame]] | None = None,
     ):
         self.policy_space = policy_space
         self.outcome_spaces = dict(outcome_spaces)
@@ -80,8 +94,15 @@ class EpisodicMemory:
         self.procedures: dict[str, list[tuple[int, object]]] = {}
         self.context_space, self.context_weight = context_space, float(context_weight)
         self.contexts = None if context_space is None else ContextStore(context_space.dim)
+        frames = dict(context_frames or {})
+        if frames and context_space is None:
+            raise ValueError("relative outcomes (context_frames) need a contextual memory (context_space)")
+        unknown = sorted(set(frames) - set(outcome_spaces))
+        if unknown:
+            raise ValueError(f"context_frames name unknown outcome subspaces: {', '.join(unknown)}")
+        self.relative_subspaces = tuple(name for name in outcome_spaces if name in frames)
         self._joint = {
-            name: ContextualOutcomeIndex(box, context_space, self.context_weight)
+            name: ContextualOutcomeIndex(box, context_space, self.context_weight, frames.get(name))
             for name, box in (outcome_spaces.items() if context_space is not None else ())
         }
 

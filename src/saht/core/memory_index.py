@@ -10,6 +10,7 @@ normalised outcomes and the data point each came from. :class:`PolicyIndex` inde
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -215,22 +216,41 @@ class ContextualOutcomeIndex:
     distance (÷√d), and each unit of w weighs a context mismatch across the context box like an
     outcome error across the outcome box.
 
+    With a ``frame`` (the learner parameter ``context=relative``), outcomes and goals are first
+    expressed in the frame of the context they start from (the world's
+    :meth:`~saht.envs.base.Environment.relative_outcome`) and normalised in the frame's box: a
+    stored ω from c becomes ``f(ω, c)``, a query ω_g from c_now becomes ``f(ω_g, c_now)``.
+
     Args:
         space: the outcome subspace Ω_i.
         context_space: the world's context space.
         weight: w, the weight of the context in the joint distance.
+        frame: ``(box, f)``: the box of the relative outcomes and ``f(outcomes, contexts)``,
+            mapping raw outcomes ``(..., d_ω)`` from raw contexts ``(..., d_c)`` to the frame
+            (None: outcomes as they are).
     """
 
-    def __init__(self, space: Box, context_space: Box, weight: float) -> None:
+    def __init__(
+        self,
+        space: Box,
+        context_space: Box,
+        weight: float,
+        frame: tuple[Box, Callable[[np.ndarray, np.ndarray], np.ndarray]] | None = None,
+    ) -> None:
         self.index = NearestNeighbourIndex(space.dim + context_space.dim)
-        self.low, self.range, self.sqrt_dim = space.low, space.range, math.sqrt(space.dim)
+        box = space if frame is None else frame[0]
+        self.to_frame = None if frame is None else frame[1]
+        self.low, self.range, self.sqrt_dim = box.low, box.range, math.sqrt(space.dim)
         self.context_low, self.context_range = context_space.low, context_space.range
         self.context_scale = weight / math.sqrt(context_space.dim)
 
     def joint(self, outcome: np.ndarray, context: np.ndarray) -> np.ndarray:
         """The joint coordinates of ``outcome`` (raw, ``(..., d_ω)``) from ``context`` (raw)."""
-        outcome_part = (np.asarray(outcome, dtype=float) - self.low) / self.range / self.sqrt_dim
-        context_part = (np.asarray(context, dtype=float) - self.context_low) / self.context_range
+        outcome, context = np.asarray(outcome, dtype=float), np.asarray(context, dtype=float)
+        if self.to_frame is not None:
+            outcome = np.asarray(self.to_frame(outcome, context), dtype=float)
+        outcome_part = (outcome - self.low) / self.range / self.sqrt_dim
+        context_part = (context - self.context_low) / self.context_range
         context_part = self.context_scale * context_part
         if outcome_part.ndim > context_part.ndim:
             context_part = np.broadcast_to(context_part, (*outcome_part.shape[:-1], context_part.shape[-1]))

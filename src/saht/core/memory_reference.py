@@ -57,6 +57,7 @@ def contextual_best_point(
     gamma: float = 1.0,
     k: int = 10,
     max_length: int | None = None,
+    frame=None,
 ) -> tuple[int, float] | None:
     """The contextual memory's inverse look-up by brute force (docs/design.md, "Contextual memory").
 
@@ -68,6 +69,9 @@ def contextual_best_point(
         goal, context: the query (raw).
         weight: w, the context's weight.
         gamma, k, max_length: the cost-weighted choice, as :meth:`EpisodicMemory.choose_point`.
+        frame: ``(relative low, relative high, f)`` for a subspace looked up relative to its
+            start context: outcomes and goal are mapped by ``f(outcome, context)`` one at a time
+            and normalised in the relative box (None: as they are).
 
     Returns:
         (index of the chosen outcome, its cost-weighted joint distance), or None when empty.
@@ -76,6 +80,10 @@ def contextual_best_point(
         return None
     low, high, context_low, context_high = (np.asarray(b, dtype=float) for b in boxes)
     d_outcome, d_context = outcomes.shape[1], contexts.shape[1]
+    if frame is not None:
+        low, high, to_frame = np.asarray(frame[0], dtype=float), np.asarray(frame[1], dtype=float), frame[2]
+        outcomes = np.array([to_frame(o, c) for o, c in zip(outcomes, contexts, strict=True)], dtype=float)
+        goal = to_frame(np.asarray(goal, dtype=float), np.asarray(context, dtype=float))
 
     def joint(points: np.ndarray, starts: np.ndarray) -> np.ndarray:
         part = (points - low) / (high - low) / np.sqrt(d_outcome)

@@ -70,6 +70,11 @@ class Environment(ABC):
             heading and both objects' positions), read by :meth:`context`. Learners with
             ``context`` on store each prefix with the context its episode started from and look
             up policies near the current one (:mod:`saht.core.memory`).
+        relative_outcome_spaces: optional (None: none): the outcome subspaces this world can
+            express in the frame of a context (:meth:`relative_outcome`), each with the Box of
+            its relative values (playground: robot and object positions in the robot's start
+            frame). Learners with ``context=relative`` look these subspaces up relative to the
+            start context, so that what was learnt from one start serves another.
     """
 
     policy_space: Box
@@ -79,6 +84,7 @@ class Environment(ABC):
     deterministic: bool = False
     dependencies: dict[str, tuple[str, ...]] | None = None
     context_space: Box | None = None
+    relative_outcome_spaces: dict[str, Box] | None = None
 
     @abstractmethod
     def reset(self, seed: int | None = None) -> None:
@@ -128,6 +134,17 @@ class Environment(ABC):
         must not draw from the world's random generator (reading it changes nothing).
         """
         raise NotImplementedError(f"{type(self).__name__} declares no context")
+
+    def relative_outcome(self, subspace: str, outcome: np.ndarray, context: np.ndarray) -> np.ndarray:
+        """``outcome`` of ``subspace`` expressed in the frame of ``context`` (declared in
+        :attr:`relative_outcome_spaces` only), e.g. a position relative to where the robot started,
+        in the robot's heading.
+
+        A pure function of its arguments (it reads nothing of the world's state): ``outcome`` is
+        ``(..., d)`` raw outcomes and ``context`` ``(..., d_c)`` raw contexts, broadcast against
+        each other; it returns ``(..., d)``.
+        """
+        raise NotImplementedError(f"{type(self).__name__} declares no relative outcomes")
 
     def draw(self, ax, subspace: str, goal: np.ndarray) -> None:
         """Draw the world's current state on the matplotlib axes ``ax`` (``saht render``, optional).
@@ -195,6 +212,7 @@ CAPABILITIES: dict[str, tuple[str, ...]] = {
     "teachers": ("teacher_subspaces", "policy_demonstrations", "procedure_demonstrations"),
     "observe": ("observe",),
     "context": ("context_space", "context"),
+    "relative": ("context_space", "context", "relative_outcome_spaces", "relative_outcome"),
     "draw": ("draw",),
 }
 """What each capability a learner may require consists of: members the environment must have."""
@@ -209,10 +227,10 @@ def missing_members(env: Environment, capability: str) -> list[str]:
     members = CAPABILITIES.get(capability, (capability,))
     missing = []
     for member in members:
-        if member in ("observe", "context", "draw"):
+        if member in ("observe", "context", "draw", "relative_outcome"):
             if getattr(type(env), member, None) is getattr(Environment, member):
                 missing.append(member)
-        elif member == "context_space":
+        elif member in ("context_space", "relative_outcome_spaces"):
             if getattr(env, member, None) is None:
                 missing.append(member)
         elif not hasattr(type(env), member) and not hasattr(env, member):

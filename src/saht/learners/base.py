@@ -126,7 +126,10 @@ class LearnerParams:
             a policy is recalled whatever the state it will start from) or ``"start"`` (every
             stored prefix keeps the world's context at its episode's start, and every recall is
             conditioned on the current context; a procedure's second part on the context its
-            first part left; needs a world that declares a context), docs/design.md.
+            first part left; needs a world that declares a context), or ``"relative"`` (as
+            ``"start"``, and the subspaces the world can express relative to the start
+            (:attr:`~saht.envs.base.Environment.relative_outcome_spaces`; the playground's
+            positions, in the robot's start frame) are looked up in that frame), docs/design.md.
         context_weight: w, the weight of the context in the contextual memory's joint distance.
     """
 
@@ -196,7 +199,7 @@ class LearnerParams:
             "eval_choice": self.eval_choice in ("competence", "plan", "recall", "predicted"),
             "procedure_space": self.procedure_space in ("hierarchy", "all"),
             "competence": self.competence in ("sgim", "chime"),
-            "context": self.context in ("none", "start"),
+            "context": self.context in ("none", "start", "relative"),
             "context_weight": 0 <= self.context_weight <= 1000,
         }
         for key, ok in checks.items():
@@ -212,6 +215,27 @@ class LearnerParams:
         """The interest map's configuration taken from these parameters."""
         names = {f.name for f in dataclasses.fields(InterestConfig)}
         return InterestConfig(**{k: v for k, v in dataclasses.asdict(self).items() if k in names})
+
+
+def _relative_frames(env: Environment) -> dict:
+    """The contextual memory's frames for ``context=relative``: each subspace the world declares
+    in :attr:`~saht.envs.base.Environment.relative_outcome_spaces`, with its box and the world's
+    :meth:`~saht.envs.base.Environment.relative_outcome`."""
+    spaces = getattr(env, "relative_outcome_spaces", None)
+    if not spaces or type(env).relative_outcome is Environment.relative_outcome:
+        raise ConfigError(
+            f"learner parameter context='relative' needs a world that declares relative outcomes "
+            f"(relative_outcome_spaces and relative_outcome); {type(env).__name__} declares none "
+            "(docs/environments/your-own.md); context=start needs only a context"
+        )
+    return {name: (box, _frame_of(env, name)) for name, box in spaces.items()}
+
+
+def _frame_of(env: Environment, subspace: str):
+    def to_frame(outcome: np.ndarray, context: np.ndarray) -> np.ndarray:
+        return env.relative_outcome(subspace, outcome, context)
+
+    return to_frame
 
 
 class GoalSource(Protocol):
@@ -325,7 +349,10 @@ class Learner:
                 f"learner parameter context={self.params.context!r} needs a world that declares a context "
                 f"(context_space); {type(env).__name__} declares none (docs/environments/your-own.md)"
             )
-        return {"context_space": space, "context_weight": self.params.context_weight}
+        found = {"context_space": space, "context_weight": self.params.context_weight}
+        if self.params.context == "relative":
+            found["context_frames"] = _relative_frames(env)
+        return found
 
     @property
     def contextual(self) -> bool:

@@ -133,6 +133,8 @@ class Playground(Environment):
 
     Attributes:
         context_space: the context (:meth:`context`): robot (x, y), heading (cos, sin), objects' (x, y).
+        relative_outcome_spaces: robot, object1 and object2 in the robot's start frame
+            (:meth:`relative_outcome`, for learners with ``context=relative``).
         robot_heading: the robot's current heading (radians, in [−π, π)); not an outcome, but
             a primitive's effect on ``robot`` depends on it.
         spot_radius, robot_radius, object_radius: the geometry constants of this module.
@@ -217,6 +219,10 @@ class Playground(Environment):
             "reward": ("object1", "object2"),
         }
         self.context_space = Box("context", [-1.0] * 8, [1.0] * 8, _CONTEXT_NAMES)
+        self.relative_outcome_spaces = {
+            name: Box(name, [-2.0, -2.0], [2.0, 2.0], ("ahead", "left"))
+            for name in ("robot", "object1", "object2")
+        }
         for name in _DISTRACTOR_STARTS if distractors else ():
             self.outcome_spaces[name] = Box(name, [-1.0, -1.0], [1.0, 1.0], ("x", "y"))
             self.dependencies[name] = ()
@@ -452,6 +458,20 @@ class Playground(Environment):
         robot, (first, second) = self._position(self._robot), (self._position(b) for b in self._objects)
         heading = self.robot_heading
         return np.array([*robot, math.cos(heading), math.sin(heading), *first, *second])
+
+    def relative_outcome(self, subspace: str, outcome: np.ndarray, context: np.ndarray) -> np.ndarray:
+        """A position of ``subspace`` (robot, object1 or object2) in the robot's start frame of
+        ``context``: (ahead, left) of where the robot stood, along and across its heading (the
+        frame moves with the robot, so a move learnt from one start serves every start the
+        walls and the obstacle leave it). Broadcasts ``(..., 2)`` against ``(..., 8)``; the
+        :attr:`relative_outcome_spaces` box [−2, 2]² spans a displacement across the arena
+        (a diagonal one turned by the heading may lie outside: the box only normalises)."""
+        if subspace not in self.relative_outcome_spaces:
+            raise KeyError(f"the playground's {subspace!r} has no relative form")
+        outcome, context = np.asarray(outcome, dtype=float), np.asarray(context, dtype=float)
+        dx, dy = outcome[..., 0] - context[..., 0], outcome[..., 1] - context[..., 1]
+        cos, sin = context[..., 2], context[..., 3]
+        return np.stack([cos * dx + sin * dy, cos * dy - sin * dx], axis=-1)
 
     def _sensed(self, values: Outcomes) -> Outcomes:
         """``values`` as sensed: each (x, y) position with Gaussian ``sensing_noise``, clipped
