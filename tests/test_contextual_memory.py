@@ -13,10 +13,25 @@ from saht.core.spaces import Box
 POLICY = Box("wheels", [-1.0, -1.0], [1.0, 1.0])
 OUTCOMES = {"robot": Box("robot", [-1.0, -1.0], [1.0, 1.0]), "reward": Box("reward", [0.0], [1.0])}
 CONTEXT = Box("context", [-1.0, -1.0, -2.0], [1.0, 1.0, 2.0])
+RELATIVE = Box("robot", [-2.0, -2.0], [2.0, 2.0])
 
 
-def _memory(rng, episodes, n_max, weight, grid=0.0):
-    memory = EpisodicMemory(POLICY, OUTCOMES, n_max, context_space=CONTEXT, context_weight=weight)
+def _ahead_left(outcome, context):
+    """A robot's position in the frame of its start (x, y, heading angle), broadcasting."""
+    outcome, context = np.asarray(outcome, dtype=float), np.asarray(context, dtype=float)
+    dx, dy = outcome[..., 0] - context[..., 0], outcome[..., 1] - context[..., 1]
+    cos, sin = np.cos(context[..., 2]), np.sin(context[..., 2])
+    return np.stack([cos * dx + sin * dy, cos * dy - sin * dx], axis=-1)
+
+
+FRAMES = {"robot": (RELATIVE, _ahead_left)}
+
+
+def _memory(rng, episodes, n_max, weight, grid=0.0, relative=False):
+    frames = FRAMES if relative else None
+    memory = EpisodicMemory(
+        POLICY, OUTCOMES, n_max, context_space=CONTEXT, context_weight=weight, context_frames=frames
+    )
     memory.raw = {name: [] for name in OUTCOMES}  # the raw outcomes, in insertion order
     for _ in range(episodes):
         n = int(rng.integers(1, n_max + 1))
@@ -44,6 +59,9 @@ def _reference(memory, subspace, goal, context, gamma, k, max_length):
     outcomes = np.array(memory.raw[subspace]).reshape(len(points), sub.space.dim)
     starts = np.array([memory.point_start_context(p) for p in points]).reshape(len(points), CONTEXT.dim)
     boxes = (sub.space.low, sub.space.high, CONTEXT.low, CONTEXT.high)
+    frame = None
+    if subspace in memory.relative_subspaces:
+        frame = (RELATIVE.low, RELATIVE.high, _ahead_left)
     found = contextual_best_point(
         outcomes,
         starts,
@@ -55,6 +73,7 @@ def _reference(memory, subspace, goal, context, gamma, k, max_length):
         gamma,
         k,
         max_length,
+        frame,
     )
     return None if found is None else (int(points[found[0]]), found[1])
 
@@ -67,10 +86,11 @@ def _reference(memory, subspace, goal, context, gamma, k, max_length):
     gamma=st.sampled_from([1.0, 1.2]),
     max_length=st.sampled_from([None, 1, 3]),
     grid=st.sampled_from([0.0, 0.5]),
+    relative=st.booleans(),
 )
-def test_fast_lookup_agrees_with_reference(seed, episodes, weight, gamma, max_length, grid):
+def test_fast_lookup_agrees_with_reference(seed, episodes, weight, gamma, max_length, grid, relative):
     rng = np.random.default_rng(seed)
-    memory = _memory(rng, episodes, 4, weight, grid)
+    memory = _memory(rng, episodes, 4, weight, grid, relative)
     for _ in range(5):
         subspace = "robot" if rng.random() < 0.7 else "reward"
         goal = OUTCOMES[subspace].sample(rng)
@@ -98,6 +118,36 @@ def test_outcomes_from_the_current_context_win_over_nearer_outcomes_from_elsewhe
     zero.add(np.array([[0.1, 0.1]]), [{"robot": np.array([0.5, 0.5])}], here, [here])
     zero.add(np.array([[0.2, 0.2]]), [{"robot": np.array([0.45, 0.45])}], there, [there])
     assert np.array_equal(zero.best_policy("robot", goal, context=here), [[0.2, 0.2]])  # w = 0: no context
+
+
+def test_a_relative_memory_recalls_a_move_learnt_from_another_start():
+    """context=relative: a move stored from one start is the recall for the same move (in the
+    start's frame) from another start, where the plain contextual rule recalls the policy whose
+    absolute outcome is nearest."""
+    here, there = np.array([0.0, 0.0, 0.0]), np.array([-0.5, 0.5, np.pi / 2])
+    stored = [
+        (np.array([[0.1, 0.1]]), np.array([0.3, 0.0]), here),  # 0.3 ahead of `here`
+        (np.array([[0.2, 0.2]]), np.array([0.0, 0.75]), here),  # absolutely nearest the goal below
+    ]
+    goal = there[:2] + np.array([0.0, 0.3])  # 0.3 ahead of `there` (facing +y)
+    relative = EpisodicMemory(POLICY, OUTCOMES, 1, context_space=CONTEXT, context_frames=FRAMES)
+    absolute = EpisodicMemory(POLICY, OUTCOMES, 1, context_space=CONTEXT)
+    for memory in (relative, absolute):
+        for policy, outcome, start in stored:
+            memory.add(policy, [{"robot": outcome}], start, [start])
+    assert relative.relative_subspaces == ("robot",) and absolute.relative_subspaces == ()
+    assert np.array_equal(relative.best_policy("robot", goal, context=there), [[0.1, 0.1]])
+    assert np.array_equal(absolute.best_policy("robot", goal, context=there), [[0.2, 0.2]])
+    copy = EpisodicMemory(POLICY, OUTCOMES, 1, context_space=CONTEXT, context_frames=FRAMES)
+    copy.load_state(relative.state())
+    assert np.array_equal(copy.best_policy("robot", goal, context=there), [[0.1, 0.1]])
+
+
+def test_relative_frames_need_a_context_and_known_subspaces():
+    with pytest.raises(ValueError, match="need a contextual memory"):
+        EpisodicMemory(POLICY, OUTCOMES, 1, context_frames=FRAMES)
+    with pytest.raises(ValueError, match="unknown outcome subspaces: ghost"):
+        EpisodicMemory(POLICY, OUTCOMES, 1, context_space=CONTEXT, context_frames={"ghost": FRAMES["robot"]})
 
 
 def test_each_prefix_keeps_its_start_and_end_context():

@@ -160,3 +160,43 @@ def test_the_unified_learner_recalls_from_the_context_it_stands_in(monkeypatch):
     assert seen, "saht never recalled a policy"
     assert all(context is not None for context, _ in seen)
     assert any(np.array_equal(context, now) for context, now in seen)
+
+
+def test_context_relative_looks_the_playground_up_in_the_robots_start_frame():
+    params = {"context": "relative", "max_policy_length": 3}
+    learner, results = _learned("playground", "sagg-riac", 24, params, seed=1)
+    assert learner.memory.relative_subspaces == ("robot", "object1", "object2")
+    assert all(0.0 <= r.mean_error <= 1.0 for r in results)
+    start = make_learner("sagg-riac", saht.make("playground"), seed=1, params={**params, "context": "start"})
+    start.learn(24)
+    assert start.memory.relative_subspaces == ()
+    goal, context = np.array([0.2, 0.1]), learner.memory.point_start_context(5)
+    joint_relative = learner.memory._joint["robot"].joint(goal, context)
+    joint_start = start.memory._joint["robot"].joint(goal, context)
+    assert not np.array_equal(joint_relative, joint_start)  # the look-up keys differ: the frame is used
+
+
+def test_context_relative_needs_a_world_that_declares_relative_outcomes():
+    with pytest.raises(ConfigError, match="needs a world that declares relative outcomes"):
+        make_learner("sagg-riac", saht.make("yumi-table"), params={"context": "relative"})
+    with pytest.raises(ConfigError, match="declares none"):
+        make_learner("sagg-riac", saht.make("simple-arm"), params={"context": "relative"})
+
+
+class _BadRelative(_BadContext):
+    def __init__(self, broadcast: bool) -> None:
+        super().__init__(2)
+        self.broadcast = broadcast
+        self.relative_outcome_spaces = {"o": Box("o", [-1.0], [1.0])}
+
+    def relative_outcome(self, subspace, outcome, context):
+        outcome = np.asarray(outcome, dtype=float)
+        if self.broadcast:
+            return outcome - np.asarray(context)[..., :1]
+        return outcome.reshape(-1)[:1] - 0.5  # a batch loses its rows
+
+
+def test_check_environment_checks_declared_relative_outcomes():
+    check_environment(_BadRelative(broadcast=True))
+    with pytest.raises(EnvironmentFailure, match=r"relative_outcome\(.o., \.\.\.\) must return 1 finite"):
+        check_environment(_BadRelative(broadcast=False))

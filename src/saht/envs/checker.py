@@ -428,6 +428,49 @@ def _check_context(env: Environment, primitives: np.ndarray) -> None:
         _check_in_box(space, first[None, :], "context()", OUTCOME_TOLERANCE)
 
 
+def _check_relative(env: Environment, primitives: np.ndarray) -> None:
+    """Relative outcomes, if declared: a Box per known outcome subspace of its dimension, a
+    context to be relative to, and ``relative_outcome`` giving finite points of that dimension,
+    row by row the same as for a batch (it broadcasts and is a pure function)."""
+    spaces = getattr(env, "relative_outcome_spaces", None)
+    if spaces is None:
+        return
+    if (
+        getattr(env, "context_space", None) is None
+        or type(env).relative_outcome is Environment.relative_outcome
+    ):
+        raise EnvironmentFailure(
+            "relative outcomes need relative_outcome_spaces, a relative_outcome() method and a context"
+        )
+    if not isinstance(spaces, dict):
+        raise EnvironmentFailure("relative_outcome_spaces must be a dict of subspace name -> Box")
+    for name, box in spaces.items():
+        space = env.outcome_spaces.get(name)
+        if space is None or not isinstance(box, Box) or box.dim != space.dim:
+            raise EnvironmentFailure(
+                f"relative_outcome_spaces[{name!r}] must be a Box of a known outcome subspace's dimension"
+            )
+    _call(env, "reset(seed=0)", env.reset, 0)
+    _call(env, "begin_episode()", env.begin_episode)
+    start = np.asarray(_call(env, "context()", env.context), dtype=float)
+    for name, box in spaces.items():
+        outcomes = env.outcome_spaces[name].sample(np.random.default_rng(0), 3)
+        batch = np.asarray(_call(env, "relative_outcome()", env.relative_outcome, name, outcomes, start))
+        rows = [
+            np.asarray(_call(env, "relative_outcome()", env.relative_outcome, name, o, start))
+            for o in outcomes
+        ]
+        if batch.shape != outcomes.shape or not np.isfinite(batch).all():
+            raise EnvironmentFailure(
+                f"relative_outcome({name!r}, ...) must return {box.dim} finite numbers per outcome, "
+                f"got {batch!r}"
+            )
+        if not all(np.array_equal(row, b) for row, b in zip(rows, batch, strict=True)):
+            raise EnvironmentFailure(
+                f"relative_outcome({name!r}, ...) gave another value for a row of a batch: it must broadcast"
+            )
+
+
 def _check_teachers(env: Environment, n: int, seed: int, tolerance: float) -> None:
     """Each teacher's demonstrations, if any, reach what they claim (policies, replayed from the
     reset state) or name known subspaces (procedures); claimed outcomes lie in their box."""
@@ -523,7 +566,9 @@ def check_environment(
     (``type(env)(**env.get_config())`` has the same configuration and gives the same outcomes for
     the same primitives after the same reset), and the optional parts when present: that
     ``observe()`` covers every outcome subspace, that a declared context (``context_space`` and
-    ``context()``) gives a finite point of its box after a reset and after each primitive, and that
+    ``context()``) gives a finite point of its box after a reset and after each primitive, that
+    declared relative outcomes (``relative_outcome_spaces``, ``relative_outcome``) are finite and
+    broadcast, and that
     ``n_demonstrations`` of each teacher's
     demonstrations are well formed and, for policy teachers, replay without error and reach (within
     ``demonstration_tolerance``, normalised) what they claim, unless the environment declares itself
@@ -560,4 +605,5 @@ def _check_all(env: Environment, n_primitives: int, seed: int, n_demos: int, tol
     _check_config_round_trip(env, seed, primitives)
     _check_observe(env)
     _check_context(env, primitives)
+    _check_relative(env, primitives)
     _check_teachers(env, n_demos, seed, tolerance)
