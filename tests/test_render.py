@@ -70,9 +70,11 @@ def _inside_arena(points) -> bool:
     return bool(np.all(np.abs(np.asarray(points)) <= 1.0))
 
 
-def _check_plan_frames(frames, subspace: str, goal) -> None:
+def _check_plan_frames(frames, subspace: str, goal, tolerance: float = 1e-9) -> None:
     """Every primitive was driven by a plan in ``subspace`` (depth 0) whose waypoints lie in the
-    arena and start where the thing planned for was when the plan was made."""
+    arena and start where the thing planned for was when the plan was made; a plan that reached
+    ends at the goal (a chain of macro-actions within ``tolerance``, raw units: its last waypoint
+    is where its last stored sequence is expected to end)."""
     start = {"robot": lambda w: w["robot"], "object1": lambda w: w["objects"][0]}
     assert all(f.plan for f in frames)
     for frame in frames:
@@ -86,7 +88,7 @@ def _check_plan_frames(frames, subspace: str, goal) -> None:
             assert np.allclose(chain.waypoints[0], where, atol=1e-9)  # raw units, not normalised
     last = frames[-1].plan[0]
     if last.status == "reached":
-        assert np.allclose(last.waypoints[-1], goal, atol=1e-9)
+        assert np.linalg.norm(last.waypoints[-1] - goal) <= tolerance
 
 
 def test_playground_frames_show_the_plan_waypoints(runs, tmp_path):
@@ -132,16 +134,16 @@ def test_the_plan_goes_down_the_hierarchy_to_the_robot(runs):
 
 
 def test_saht_draws_its_plans_and_none_when_it_recalls(monkeypatch):
-    # CHIME's planning alone (the unified learner's recall-first and macro-actions off): every
-    # primitive is then driven by a drawn plan. With macro-actions on, the first waypoint of a
-    # macro chain does not match where the robot stood when it was planned (0.267 against 0.274
-    # on this seed), a fault of the drawing of macro plans left open
-    params = {"eval_choice": "plan", "macro_actions": "off", "recall": "off"}
-    learner = make_learner("saht", saht.make("playground"), seed=1, params=params)
+    # saht's own planning (macro-actions first, then CHIME's tree): every primitive is driven by
+    # a drawn plan; a macro chain ends within the goal tolerance (normalised 0.02: 0.04 in the
+    # arena's units), where its last stored sequence is expected to end
+    learner = make_learner("saht", saht.make("playground"), seed=1, params={"eval_choice": "plan"})
     learner.learn(300)
     goal = saht.make("playground").test_goals()["robot"][0]
     frames, _ = record(learner, saht.make("playground"), "robot", goal)
-    _check_plan_frames(frames, "robot", goal)
+    arena = learner.observer.spaces["robot"]
+    tolerance = learner.chime.execution.goal_tolerance * float(arena.range[0]) + 1e-9
+    _check_plan_frames(frames, "robot", goal, tolerance)
     monkeypatch.setattr(learner, "params", dataclasses.replace(learner.params, eval_choice="recall"))
     frames, _ = record(learner, saht.make("playground"), "robot", goal)
     assert len(frames) >= 2 and learner.last_plan == [] and not any(f.plan for f in frames)

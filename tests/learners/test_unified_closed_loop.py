@@ -228,7 +228,46 @@ def test_macro_actions_shorten_plans_and_count_their_primitives(trained):
     assert tight is None or len(tight.primitives) <= 2  # K counts the macros' primitives
     executor.reach("robot", goal, record)  # closed loop: the chain first, then repaired
     assert executor.plans[0].macros >= 1
+    chain = executor.trace[0]  # drawn from where the robot stood, through the macros' ends
+    assert chain.first == 0 and np.array_equal(chain.waypoints[0], start)
+    assert np.array_equal(chain.waypoints, executor.plans[0].waypoints)
     assert np.linalg.norm(executor.state["robot"] - goal) < 0.05
+
+
+def test_macro_chains_keep_off_the_learned_obstacles(trained):
+    """A stored sequence replayed elsewhere knows nothing of the walls there: a macro whose path,
+    moved to the node, runs into a learned obstacle point is no edge (a chain planned across the
+    inner wall ran the robot into it)."""
+    from saht.learners.planning import ObstacleMap
+
+    learner = trained
+    record = learner.hierarchy.controllers("robot")[0]
+    state = _attempt_tools(learner, None).state
+    start = state["robot"]
+    goal = np.clip(start + np.array([0.25, 0.1]), 0, 1)
+    free = learner.macros.plan(record, state, goal, budget=12)
+    assert free is not None
+    wall = ObstacleMap(learner.chime.planner.obstacle_radius)
+    for t in np.linspace(0.2, 0.8, 7):  # a wall across the free chain's first edge
+        middle = start + t * (free.waypoints[1] - start)
+        direction = free.waypoints[1] - start
+        across = np.array([-direction[1], direction[0]]) / np.linalg.norm(direction)
+        for offset in np.linspace(-0.1, 0.1, 9):
+            wall.add(middle + offset * across)
+    assert wall.blocked(start, free.waypoints[1])
+    found = learner.macros.plan(record, state, goal, budget=12, obstacles=wall)
+    assert found is not None and not np.allclose(found.waypoints[1], free.waypoints[1])  # around it
+    assert np.linalg.norm(found.waypoints[-1] - goal) <= learner.chime.execution.goal_tolerance
+    macros = learner.macros.macros(record)
+    position = start
+    for end in found.waypoints[1:]:  # each edge is a stored path clear of the wall
+        segments = [
+            learner.macros._path(macros, m, position)
+            for m in range(len(macros))
+            if np.allclose(np.clip(position + macros.effect[m], 0, 1), end)
+        ]
+        assert any(not wall.blocked_many(*s).any() for s in segments)
+        position = end
 
 
 def test_macros_are_continuous_prefixes_of_episodes(trained):

@@ -285,7 +285,8 @@ class UnifiedLearner(ChimeLearner):
         return Learner.competence(self, selection, outcomes, length)
 
     def _run_closed_loop(self, strategy, sequence: FeatureSequence) -> None:
-        """Reach the planned episode's goal (:meth:`reach_goal`) and record its planning work."""
+        """Reach the planned episode's goal (:meth:`reach_goal`) and record its planning work
+        (with the macro-action searches that found no chain, which leave no plan)."""
         record = sequence.info["model"]
         executor = strategy.executor(
             self._act,
@@ -295,11 +296,13 @@ class UnifiedLearner(ChimeLearner):
             self.plan_budget(),
             self.params.exploration_noise,
         )
+        searched = self.macros.unfound.copy() if self.macros is not None else np.zeros(2, dtype=np.int64)
         recalled, repaired = self.reach_goal(
             executor, record.spec.outcome, sequence.info["goal"], record, self.context_of(self.env)
         )
         sequence.info["plans"] = executor.plans
-        self.work.add(self.episode, executor, recalled, repaired)
+        unfound = self.macros.unfound - searched if self.macros is not None else searched
+        self.work.add(self.episode, executor, recalled, repaired, unfound)
 
     # -- recall as the planner's first proposal ------------------------------------------------
     def recall_policy(

@@ -98,8 +98,9 @@ PLANNING_COLUMNS = ("episode", "plans", "nodes", "model_queries", "recalled", "r
 
 
 class PlanningWork:
-    """What planning cost in each learning episode: plans built, tree nodes expanded, model
-    queries (the planner's move tests and the executor's inverse look-ups), primitives run
+    """What planning cost in each learning episode: plans built, tree nodes expanded (those of
+    macro-action searches that found no chain included), model queries (the planner's move
+    tests, the executor's inverse look-ups, the macros tested), primitives run
     from a recalled policy, whether a recalled policy was repaired, and the macro-action
     edges of its plans; the process time
     spent planning is kept apart (a measurement, not in checkpoints)."""
@@ -114,13 +115,14 @@ class PlanningWork:
     def __len__(self) -> int:
         return len(self.episode)
 
-    def add(self, episode: int, executor, recalled: int, repaired: bool) -> None:
-        """Record one episode's executor (its plans and queries)."""
+    def add(self, episode: int, executor, recalled: int, repaired: bool, unfound=(0, 0)) -> None:
+        """Record one episode's executor (its plans and queries) and the ``unfound`` (nodes,
+        queries) of its macro-action searches that found no chain."""
         plans = executor.plans
         self.episode.append(episode)
         self.plans.append(len(plans))
-        self.nodes.append(sum(p.nodes for p in plans))
-        self.queries.append(sum(p.queries for p in plans) + executor.inverse_queries)
+        self.nodes.append(sum(p.nodes for p in plans) + int(unfound[0]))
+        self.queries.append(sum(p.queries for p in plans) + executor.inverse_queries + int(unfound[1]))
         self.recalled.append(recalled)
         self.repaired.append(int(repaired))
         self.macros.append(sum(p.macros for p in plans))

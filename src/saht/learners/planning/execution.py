@@ -289,7 +289,7 @@ class Executor:
         if chosen.spec.feature == space or self.exhausted or self._discs.get(space):
             return
         clock = time.process_time()
-        found = self.macros.plan(chosen, self.state, goal, self.budget - self.used)
+        found = self.macros.plan(chosen, self.state, goal, self.budget - self.used, self.obstacle_map(space))
         self.planning_seconds += time.process_time() - clock
         if found is None:
             return

@@ -28,6 +28,7 @@ import numpy as np
 from saht.learners.models.hierarchy import ModelRecord
 from saht.learners.models.model import _epoch
 from saht.learners.models.observation import TransitionLog
+from saht.learners.planning.obstacles import ObstacleMap
 
 __all__ = ["MacroLibrary", "MacroPlan"]
 
@@ -60,7 +61,7 @@ class _Macros:
         self.effect = after[spec.outcome].data[ends] - before[spec.outcome].data[starts]
         self.start_context = _contexts(model, before, starts)
         self.end_context = _contexts(model, after, ends)
-        self.starts, self.lengths = starts, lengths
+        self.starts, self.lengths, self.outcome = starts, lengths, spec.outcome
         keep = np.linalg.norm(self.effect, axis=1) > 1e-9  # a macro that moves nothing is no edge
         for name in ("effect", "start_context", "end_context", "starts", "lengths"):
             setattr(self, name, getattr(self, name)[keep])
@@ -140,6 +141,9 @@ class MacroLibrary:
         self.branching = branching
         self.primitive_only = primitive_only
         self._built: dict[str, tuple[int, _Macros]] = {}
+        #: Nodes expanded and macros tested by the searches that found no chain (work no plan
+        #: records), summed since the library was made: the learner counts each episode's share.
+        self.unfound = np.zeros(2, dtype=np.int64)
 
     def macros(self, record: ModelRecord) -> _Macros:
         """The model's macros over the log's current epoch of transitions (cached per epoch)."""
@@ -152,13 +156,21 @@ class MacroLibrary:
         return built[1]
 
     def plan(
-        self, record: ModelRecord, state: dict[str, np.ndarray], goal: np.ndarray, budget: int
+        self,
+        record: ModelRecord,
+        state: dict[str, np.ndarray],
+        goal: np.ndarray,
+        budget: int,
+        obstacles: ObstacleMap | None = None,
     ) -> MacroPlan | None:
         """A chain of macros bringing the model's Ω_i from ``state`` to within
         ``goal_tolerance`` of the normalised ``goal`` in at most ``budget`` primitives, found
         with the fewest edges A* finds within ``max_nodes`` expansions; None when none is found
         (or the model is not relative: an absolute outcome has no effect to chain; or, with
-        ``primitive_only``, the model does not take primitives)."""
+        ``primitive_only``, the model does not take primitives). With ``obstacles`` (the learned
+        obstacle map of Ω_i), a macro whose stored path, moved to the node, runs into an
+        obstacle point is no edge there (a stored sequence knows nothing of the walls where
+        it is replayed)."""
         if not record.spec.relative or budget < 1:
             return None
         if self.primitive_only and not record.model.feature_is_primitive:
@@ -185,14 +197,40 @@ class MacroLibrary:
                 continue
             ends = np.clip(position + macros.effect[found], 0.0, 1.0)
             gaps = np.linalg.norm(ends - goal, axis=1)
-            for j in np.argsort(gaps, kind="stable")[: self.branching]:
+            for j in self._free(macros, found, position, np.argsort(gaps, kind="stable"), obstacles):
                 m = int(found[j])
                 nodes.append(
                     (ends[j], macros.end_context[m], used + int(macros.lengths[m]), index, m, edges + 1)
                 )
                 estimate = edges + 1 + float(gaps[j]) / reach  # A*: edges so far + fewest left
                 heapq.heappush(frontier, (estimate, nodes[-1][2], len(nodes) - 1))
+        self.unfound += (expanded, queries)
         return None
+
+    def _free(
+        self, macros: _Macros, found: np.ndarray, position: np.ndarray, order: np.ndarray, obstacles
+    ) -> list[int]:
+        """The first ``branching`` of ``order`` (indices into ``found``) whose stored path of
+        Ω_i, moved to start at ``position``, runs into no point of ``obstacles``."""
+        if obstacles is None or not len(obstacles):
+            return [int(j) for j in order[: self.branching]]
+        kept = []
+        for j in order:
+            if not obstacles.blocked_many(*self._path(macros, int(found[j]), position)).any():
+                kept.append(int(j))
+                if len(kept) == self.branching:
+                    break
+        return kept
+
+    def _path(self, macros: _Macros, m: int, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The segments (starts, ends) of macro ``m``'s stored path of Ω_i (one per primitive),
+        moved to start at ``position`` (clipped to the space, as the ends are)."""
+        first, n = int(macros.starts[m]), int(macros.lengths[m])
+        column = self.log.after[macros.outcome].data
+        origin = self.log.before[macros.outcome].data[first]
+        points = np.vstack([origin, column[first : first + n]]) - origin + position
+        points = np.clip(points, 0.0, 1.0)
+        return points[:-1], points[1:]
 
     def _chain(self, macros: _Macros, nodes: list, index: int, expanded: int, queries: int) -> MacroPlan:
         """The plan of the tree path to node ``index``: its macros' primitives (raw, from the
