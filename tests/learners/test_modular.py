@@ -169,3 +169,102 @@ def test_fc_killed_in_a_checkpoint_resumes_bit_identically_from_the_cli(tmp_path
     assert subprocess.run(resume, capture_output=True).returncode == 0
     for name in ("evaluation.csv", "episodes.csv"):
         assert (tmp_path / "killed" / name).read_bytes() == (tmp_path / "ref" / name).read_bytes(), name
+
+
+# -- the learner parameter ``context`` -----------------------------------------------------------
+def _digest(learner, results) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+
+    def feed(value):
+        if isinstance(value, dict):
+            for key in sorted(value):
+                h.update(str(key).encode())
+                feed(value[key])
+        elif isinstance(value, (list, tuple)):
+            for item in value:
+                feed(item)
+        elif isinstance(value, np.ndarray):
+            h.update(value.tobytes())
+            h.update(str(value.dtype).encode())
+        else:
+            h.update(repr(value).encode())
+
+    feed(learner.memory.state())
+    feed(learner.log.state())
+    feed([(r.test_set, r.mean_error) for r in results])
+    return h.hexdigest()
+
+
+#: Memory, log and evaluation of 60 episodes (seed 3) as the modular learners gave them before
+#: they had a ``context`` parameter (commit c6f65aa): ``context="none"`` must give the same bits.
+BEFORE_CONTEXT = {
+    ("playground", "amb"): "24e6c05c968ddb3b368e8e918677fceabbe25bc844b835e0f3438c6eb610b148",
+    ("playground", "rmb"): "082940ee38911215d9518a7726c9345682f3df5f1d8170fc67a688ee2e975792",
+    ("playground", "frgb"): "3de0351b4c553a54cd7b5295c519118240565c358fc10dd5092a8a3027c02c81",
+    ("playground", "sgs"): "da59c3bcdc490c3cba476b4eb4cadc592523a5b108db07626207324388c45fdf",
+    ("playground", "fc"): "a6e3787efa63748f8875aa4ed8a8dfb25452a3e5e7dcb2e8c2064eb3c3a27e04",
+    ("arm-tools", "amb"): "b20f3099ccb821c08e3f70679e9fbf802602268bae2270d8e460c0b221bcf452",
+    ("arm-tools", "frgb"): "49169b325a1acdf4aab105f96da59c96aa0b83894eb89d1d61eb9607eaf2eb8e",
+}
+
+
+@pytest.mark.parametrize("env_name, name", sorted(BEFORE_CONTEXT))
+def test_context_none_gives_the_results_of_before(env_name, name):
+    kwargs = {"test_pool": 20000, "n_test_goals": 20} if env_name == "arm-tools" else {}
+    params = {"bootstrap": 20, "context": "none"}
+    if env_name == "playground":
+        params["max_policy_length"] = 3
+    env = saht.make(env_name, **kwargs)
+    learner = make_learner(name, env, seed=3, params=params)
+    learner.learn(60)
+    results = Evaluator(saht.make(env_name, **kwargs), env.test_goals(), seed=5, budget=4).evaluate(learner)
+    assert _digest(learner, results) == BEFORE_CONTEXT[env_name, name]
+
+
+def _robot_error(name, context, seed=0):
+    """The playground's robot error (30 test goals) after 10 and after 1000 episodes."""
+    env = saht.make("playground")
+    goals = {"robot": env.test_goals()["robot"][:30]}
+    params = {"bootstrap": 10, "context": context, **({"goal_space": "robot"} if name == "sgs" else {})}
+    learner = make_learner(name, env, seed=seed, params=params)
+    evaluate = Evaluator(saht.make("playground"), goals, seed=1).evaluate
+    learner.learn(10)
+    before = evaluate(learner)[0].mean_error
+    learner.learn(1000)
+    return learner, before, evaluate(learner)[0].mean_error
+
+
+@pytest.mark.parametrize("name", MODULAR)
+def test_with_context_the_robot_error_falls_where_without_it_does_not(name):
+    """On the playground nine episodes in ten start where the last left the robot: with
+    ``context=start`` each inverse model recalls from where the robot stands, stores each
+    episode's start context, and the error falls; without context it does not fall as far."""
+    learner, before, after = _robot_error(name, "start")
+    memory = learner.memory
+    assert learner.contextual and len(memory.contexts.start) == 1000
+    reset = saht.make("playground").context()
+    at_reset = [np.array_equal(start, reset) for start in memory.contexts.start.data]
+    assert all(at_reset[::10]) and not all(at_reset)
+    assert after < 0.9 * before, (before, after)
+    _, _, without = _robot_error(name, "none")
+    assert after < without, (after, without)
+
+
+@pytest.mark.parametrize("name", ("amb", "frgb"))
+def test_a_contextual_checkpoint_resumes_bit_identically(name):
+    params = {"bootstrap": 10, "context": "start", "max_policy_length": 2}
+    straight = make_learner(name, saht.make("playground"), seed=2, params=params).learn(45)
+    first = make_learner(name, saht.make("playground"), seed=2, params=params).learn(20)  # at a reset
+    resumed = make_learner(name, saht.make("playground"), seed=2, params=params)
+    resumed.load_state(first.state())
+    resumed.learn(45)
+    assert _digest(straight, []) == _digest(resumed, [])
+
+
+def test_context_start_needs_a_world_with_a_context():
+    with pytest.raises(ConfigError, match="declares none"):
+        make_learner("amb", arm_tools(), params={"context": "start"})
+    with pytest.raises(ConfigError, match="declares none"):
+        make_learner("frgb", saht.make("simple-arm"), params={"context": "start"})

@@ -17,7 +17,10 @@ chosen:
   subspace, the inverse model a nearest neighbour in that concatenated space.
 
 Every one of them starts with ``bootstrap`` random movements and makes a random movement instead
-of a goal-directed one with probability ``motor_babbling``.
+of a goal-directed one with probability ``motor_babbling``. With the loop's ``context="start"``
+every inverse model is a nearest neighbour in the joint (outcome, start context) space from the
+context the episode starts from (docs/design.md, "Contextual memory"); the modules' progress
+stays one of goals only.
 """
 
 from __future__ import annotations
@@ -50,7 +53,7 @@ __all__ = [
     "curriculum_modules",
 ]
 
-MODULAR_PARAMETERS = ("max_policy_length", "exploration_noise")
+MODULAR_PARAMETERS = ("max_policy_length", "exploration_noise", "context", "context_weight")
 CHOICES = ("active", "random", "single", "curriculum")
 
 
@@ -233,7 +236,8 @@ class InverseModelExploration(Strategy):
     """A module's goal-directed exploration: the policy of the outcome nearest the goal in the
     module's subspace (its nearest-neighbour inverse model), with Gaussian noise of σ =
     ``exploration_noise`` of each primitive dimension's range; random when the module has no
-    outcome yet."""
+    outcome yet. With the learner's ``context`` on, nearest in the joint (outcome, start
+    context) space from the context the episode starts from."""
 
     name = "inverse"
 
@@ -241,7 +245,7 @@ class InverseModelExploration(Strategy):
         """The perturbed policy of the nearest known outcome."""
         learner = self.learner
         memory = learner.memory
-        _, idx = memory.nearest(subspace, goal, 1)
+        _, idx = memory.nearest(subspace, goal, 1, learner.start_context)
         if len(idx) == 0:
             return FeatureSequence(random_policy(learner, learner.params.max_policy_length))
         policy = memory.point_policy(memory.nearest_point(subspace, int(idx[0])))
@@ -305,14 +309,15 @@ class FlatGoals:
 
 class FlatInverseModelExploration(Strategy):
     """The nearest neighbour of the flat goal among the concatenated normalised outcomes, its
-    policy perturbed as a module's."""
+    policy perturbed as a module's (with the learner's ``context`` on, nearest in the joint
+    (concatenated outcome, start context) space from the context the episode starts from)."""
 
     name = "flat"
 
     def build(self, subspace: str | None, goal: np.ndarray | None) -> FeatureSequence:
         """The perturbed policy of the nearest concatenated outcome."""
         learner = self.learner
-        _, idx = learner.flat_index.query(learner.goals.current, 1)
+        _, idx = learner.flat_index.query(learner.flat_query(learner.goals.current), 1)
         if len(idx) == 0:
             return FeatureSequence(random_policy(learner, learner.params.max_policy_length))
         point = int(learner.flat_points.data[int(idx[0])])
@@ -321,12 +326,15 @@ class FlatInverseModelExploration(Strategy):
 
 class FlatLearner(Learner):
     """``frgb``: the episode loop with a nearest-neighbour index over the concatenation of every
-    subspace's normalised outcome (an outcome that did not happen counts as its subspace's centre)."""
+    subspace's normalised outcome (an outcome that did not happen counts as its subspace's centre).
+
+    With ``context="start"`` the index is over the joint coordinates ``(ω_n/√D, w·c_n/√d_c)`` of
+    the concatenated outcome ω_n (dimension D) and the normalised start context c_n: the joint
+    distance of the contextual memory (docs/design.md), over the concatenated space."""
 
     def __init__(self, env: Environment, options: ModularParams, params: LearnerParams, seed: int) -> None:
         spaces = env.outcome_spaces
-        self.flat_index = NearestNeighbourIndex(sum(space.dim for space in spaces.values()))
-        self.flat_points = GrowingArray((), dtype=np.int64)
+        self.flat_dim = sum(space.dim for space in spaces.values())
         super().__init__(
             env,
             [FlatInverseModelExploration(), RandomPolicyExploration()],
@@ -335,6 +343,23 @@ class FlatLearner(Learner):
             seed,
             name="frgb",
         )
+        context_dim = self.memory.context_space.dim if self.contextual else 0
+        self.flat_index = NearestNeighbourIndex(self.flat_dim + context_dim)
+        self.flat_points = GrowingArray((), dtype=np.int64)
+
+    def _joint(self, flat: np.ndarray) -> np.ndarray:
+        """The joint (concatenated outcome, start context) coordinates of ``flat`` (normalised)
+        from the episode's start context; ``flat`` itself without context."""
+        if not self.contextual:
+            return flat
+        space = self.memory.context_space
+        context = (self.start_context - space.low) / space.range
+        scale = self.params.context_weight / math.sqrt(space.dim)
+        return np.concatenate([flat / math.sqrt(self.flat_dim), scale * context])
+
+    def flat_query(self, goal: np.ndarray) -> np.ndarray:
+        """The index coordinates of a flat goal (normalised) from the current start context."""
+        return self._joint(goal)
 
     def flatten(self, outcomes: Outcomes) -> np.ndarray:
         """The concatenated normalised outcome (absent subspaces at their centre)."""
@@ -350,7 +375,7 @@ class FlatLearner(Learner):
         """Index the concatenated outcome of every prefix just stored."""
         first = self.memory.n_points - len(prefix_outcomes)
         for k, outcomes in enumerate(prefix_outcomes):
-            self.flat_index.add(self.flatten(outcomes))
+            self.flat_index.add(self._joint(self.flatten(outcomes)))
             self.flat_points.append(first + k)
 
     def state(self) -> dict:
