@@ -89,3 +89,20 @@ def test_same_seed_same_files(tmp_path):
         runs.append(out)
     for name in ("evaluation.csv", "episodes.csv", "test_goals.npz"):
         assert (runs[0] / name).read_bytes() == (runs[1] / name).read_bytes(), name
+
+
+def test_a_run_leaves_nothing_in_the_temporary_directory(tmp_path, monkeypatch):
+    """SB3's default logger made a directory /tmp/SB3-<time> per run; the learner's writes none
+    (the run directory holds everything the run writes)."""
+    pytest.importorskip("stable_baselines3")
+    import tempfile
+
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temporary))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    out = tmp_path / "run"
+    argv = ["run", "--learner", "sac-her", *ARM, "--episodes", "30", "--eval-every", "30"]
+    assert main([*argv, "--learner-param", "learning_starts=10", "--out", str(out)]) == 0
+    assert list(temporary.iterdir()) == []
+    assert (out / "evaluation.csv").exists()

@@ -219,7 +219,7 @@ class SacHerLearner(Learner):
         torch.set_num_threads(1)
         torch.manual_seed(self.seed)
         from stable_baselines3 import SAC, HerReplayBuffer
-        from stable_baselines3.common.logger import configure
+        from stable_baselines3.common.logger import Logger
 
         self.model = SAC(
             "MultiInputPolicy",
@@ -240,7 +240,9 @@ class SacHerLearner(Learner):
             device="cpu",
             verbose=0,
         )
-        self.model.set_logger(configure(None, []))
+        # SB3's configure() makes a directory /tmp/SB3-<time> even with no output: a logger of no
+        # output and no folder keeps SB3's training values in memory only (the run writes its own).
+        self.model.set_logger(Logger(folder=None, output_formats=[]))
         self.steps = 0
         self.complete_episodes = 0
 
