@@ -268,3 +268,27 @@ def test_context_start_needs_a_world_with_a_context():
         make_learner("amb", arm_tools(), params={"context": "start"})
     with pytest.raises(ConfigError, match="declares none"):
         make_learner("frgb", saht.make("simple-arm"), params={"context": "start"})
+
+
+@pytest.mark.parametrize("name", ("amb", "frgb"))
+def test_context_relative_looks_positions_up_in_the_start_frame(name):
+    """With ``context=relative`` the modules' inverse models (the memory's) and frgb's flat one
+    take the playground's positions in the robot's start frame: the same displacement from two
+    starts has the same flat coordinates; the learners run and store contexts."""
+    params = {"bootstrap": 10, "context": "relative", "max_policy_length": 2}
+    learner = make_learner(name, saht.make("playground"), seed=1, params=params).learn(40)
+    assert learner.contextual and len(learner.memory.contexts.start) == 40
+    assert learner.memory.relative_subspaces == ("robot", "object1", "object2")
+    if name == "frgb":
+        env = learner.env
+        start = saht.make("playground").context()
+        moved = start.copy()
+        moved[:2] += 0.1  # the robot stood 0.1, 0.1 away, same heading
+        outcome = {"robot": start[:2] + [0.2, -0.1]}
+        learner.start_context = start
+        here = learner.flatten(outcome)
+        learner.start_context = moved
+        there = learner.flatten({"robot": moved[:2] + [0.2, -0.1]})
+        robot = slice(0, env.outcome_spaces["robot"].dim)
+        assert np.allclose(here[robot], there[robot])
+        assert not np.allclose(here[robot], env.outcome_spaces["robot"].normalize(outcome["robot"]))

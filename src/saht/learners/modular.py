@@ -19,8 +19,9 @@ chosen:
 Every one of them starts with ``bootstrap`` random movements and makes a random movement instead
 of a goal-directed one with probability ``motor_babbling``. With the loop's ``context="start"``
 every inverse model is a nearest neighbour in the joint (outcome, start context) space from the
-context the episode starts from (docs/design.md, "Contextual memory"); the modules' progress
-stays one of goals only.
+context the episode starts from (docs/design.md, "Contextual memory"), the world's relative
+subspaces in the start's frame with ``context="relative"``; the modules' progress stays one of
+goals only.
 """
 
 from __future__ import annotations
@@ -330,7 +331,9 @@ class FlatLearner(Learner):
 
     With ``context="start"`` the index is over the joint coordinates ``(ω_n/√D, w·c_n/√d_c)`` of
     the concatenated outcome ω_n (dimension D) and the normalised start context c_n: the joint
-    distance of the contextual memory (docs/design.md), over the concatenated space."""
+    distance of the contextual memory (docs/design.md), over the concatenated space; with
+    ``context="relative"`` the world's relative subspaces enter ω_n (and the goal) in the frame of
+    the start context, normalised in their relative boxes."""
 
     def __init__(self, env: Environment, options: ModularParams, params: LearnerParams, seed: int) -> None:
         spaces = env.outcome_spaces
@@ -357,14 +360,38 @@ class FlatLearner(Learner):
         scale = self.params.context_weight / math.sqrt(space.dim)
         return np.concatenate([flat / math.sqrt(self.flat_dim), scale * context])
 
+    def _relative(self) -> dict:
+        """The subspaces looked up in the start's frame (``context=relative``): their boxes."""
+        if self.params.context != "relative":
+            return {}
+        return dict(self.env.relative_outcome_spaces)
+
+    def _in_frame(self, name: str, outcome: np.ndarray) -> np.ndarray:
+        """``outcome`` of ``name`` (raw) in the start context's frame, normalised in its box."""
+        box = self.env.relative_outcome_spaces[name]
+        return box.normalize(self.env.relative_outcome(name, outcome, self.start_context))
+
     def flat_query(self, goal: np.ndarray) -> np.ndarray:
-        """The index coordinates of a flat goal (normalised) from the current start context."""
+        """The index coordinates of a flat goal (normalised) from the current start context
+        (with ``context=relative``, its relative subspaces' parts in the start's frame)."""
+        relative = self._relative()
+        if relative:
+            parts, at = [], 0
+            for name, space in self.env.outcome_spaces.items():
+                part = goal[at : at + space.dim]
+                parts.append(self._in_frame(name, space.denormalize(part)) if name in relative else part)
+                at += space.dim
+            goal = np.concatenate(parts)
         return self._joint(goal)
 
     def flatten(self, outcomes: Outcomes) -> np.ndarray:
-        """The concatenated normalised outcome (absent subspaces at their centre)."""
+        """The concatenated normalised outcome (absent subspaces at their centre; with
+        ``context=relative``, the relative subspaces in the start's frame)."""
+        relative = self._relative()
         parts = [
-            space.normalize(outcomes[name]) if name in outcomes else np.full(space.dim, 0.5)
+            (self._in_frame(name, outcomes[name]) if name in relative else space.normalize(outcomes[name]))
+            if name in outcomes
+            else np.full(space.dim, 0.5)
             for name, space in self.env.outcome_spaces.items()
         ]
         return np.concatenate(parts)
