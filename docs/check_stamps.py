@@ -34,6 +34,8 @@ PAGES = (
     "docs/saht.md",
     "docs/paper-claims.md",
     "docs/reproduce.md",
+    "docs/modular.md",
+    "docs/sac-her.md",
     *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs" / "environments").glob("*.md")),
 )
 STAMP = re.compile(r"^<!-- produced at (?P<commit>[0-9a-f]{7,40}) by: (?P<command>\S.*?) -->$")
