@@ -33,7 +33,6 @@ import numpy as np
 from saht.core._numeric import norm
 from saht.core.memory import GrowingArray, NearestNeighbourIndex
 from saht.learners.models.index import OccupancyGrid
-from saht.learners.models.knn import ModelIndex
 from saht.learners.models.observation import TransitionLog
 from saht.learners.models.fit_kernels import (
     fit_neighbourhoods,
@@ -357,11 +356,6 @@ class Model:
         # A local linear map of dz inputs has dz + 1 unknowns: never fit it on fewer points
         # (k = 10 suits the playground's 2-D wheels, not the YuMi's 12-D DMPs).
         k = max(self.params.forward_neighbours, self.dx + self.dc + 2) + (1 if exclude_self else 0)
-        fused = self._z.query_fit(z, k, exclude_self, self._y.points, self.params.ridge, residual)
-        if fused is not None:  # the same numbers in one compiled call
-            far, b, a, r = fused
-            fits = LocalFit(z, b, a, r)
-            return (fits, far) if radius else fits
         dist, idx = self._z.query_batch(z, k)
         if exclude_self and idx.shape[1] > 1:
             dist, idx = dist[:, 1:], idx[:, 1:]
@@ -574,6 +568,5 @@ class Model:
 
 
 def _model_index(dim: int) -> NearestNeighbourIndex:
-    """A model's k-NN index: a shorter brute-force buffer than memory's, as its queries come in
-    batches; a k-d tree for 3 or more dimensions (:mod:`saht.learners.models.knn`)."""
-    return ModelIndex(dim, min_buffer=64, max_buffer=2048, rebuild_factor=2.0)
+    """A model's k-NN index: a shorter brute-force buffer than memory's, as its queries come in batches."""
+    return NearestNeighbourIndex(dim, min_buffer=64, max_buffer=2048, rebuild_factor=2.0)
