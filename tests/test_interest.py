@@ -104,8 +104,9 @@ def test_clip_unit_equals_np_clip_bit_for_bit():
     cases = [rng.random(3) * 1.4 - 0.2 for _ in range(200)]
     cases += [np.array([-0.0, 0.5]), np.array([0.0, 1.0]), np.array([np.nan, 0.2]), np.array([0.2, np.nan])]
     for goal in cases:
-        clipped = _clip_unit(goal)
-        assert clipped.tobytes() == np.clip(goal, 0.0, 1.0).tobytes() and clipped is not goal
+        clipped, values = _clip_unit(goal)
+        assert clipped.tobytes() == np.clip(goal, 0.0, 1.0).tobytes()
+        assert np.array(values).tobytes() == clipped.tobytes()
 
 
 def test_interesting_pick_follows_the_reference_draw():

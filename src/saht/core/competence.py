@@ -30,5 +30,27 @@ def competence(
     """
     if reached is None:
         return 0.0
-    d = float(space.distance(goal, reached))
+    d = _point_distance(space, goal, reached)
     return max(0.0, 1.0 - cost_weighted_distance(d, length, gamma)) if math.isfinite(d) else 0.0
+
+
+def _point_distance(space: Box, a: np.ndarray, b: np.ndarray) -> float:
+    """``float(space.distance(a, b))``: for two float64 points of fewer than 8 dimensions in
+    Python floats (the same operations: numpy sums fewer than 8 squares one after another
+    from 0), else through numpy."""
+    ranges = space._range.tolist()
+    if (
+        type(a) is np.ndarray
+        and type(b) is np.ndarray
+        and a.dtype == np.float64
+        and b.dtype == np.float64
+        and a.shape == b.shape == (len(ranges),)
+        and len(ranges) < 8
+        and min(ranges) > 0.0
+    ):
+        total = 0.0
+        for x, y, r in zip(a.tolist(), b.tolist(), ranges, strict=True):
+            diff = (x - y) / r
+            total += diff * diff
+        return math.sqrt(total) / space._sqrt_dim
+    return float(space.distance(a, b))

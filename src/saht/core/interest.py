@@ -62,13 +62,15 @@ class InterestConfig:
             )
 
 
-def _clip_unit(goal: np.ndarray) -> np.ndarray:
-    """``np.clip(goal, 0, 1)`` (a new array), without the call when ``goal`` is inside already."""
-    if isinstance(goal, np.ndarray) and goal.dtype == np.float64:
+def _clip_unit(goal: np.ndarray) -> tuple[np.ndarray, list[float]]:
+    """``np.clip(goal, 0, 1)`` (``goal`` itself when inside already: its values are the same)
+    and its values as a list of floats."""
+    if type(goal) is np.ndarray and goal.dtype == np.float64:
         values = goal.tolist()
         if min(values) >= 0.0 and max(values) <= 1.0:
-            return goal.copy()
-    return np.clip(goal, 0.0, 1.0)
+            return goal, values
+    clipped = np.clip(goal, 0.0, 1.0)
+    return clipped, clipped.tolist()
 
 
 def draw_order(interest: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -246,8 +248,8 @@ class InterestMap:
     def update(self, selection: Selection, competence: float, policy_length: int = 1) -> None:
         """Record an episode's competence for its goal and strategy; split the region if full."""
         strategy = self._strategy_index[selection.strategy]
-        goal = _clip_unit(selection.goal_normalized)
-        region = leaf_of(self.roots[selection.subspace], goal.tolist())
+        goal, values = _clip_unit(selection.goal_normalized)
+        region = leaf_of(self.roots[selection.subspace], values)
         region.add(goal, competence, strategy, policy_length)
         self._refresh_one(region, strategy)
         if len(region) > max(self.config.max_points, region.next_split):

@@ -226,6 +226,16 @@ class EpisodicMemory:
         dist, idx = sub.index.query(sub.normalize(goal), k)
         return dist / sub.sqrt_dim, idx
 
+    def nearest_with_mean(
+        self, subspace: str, goal: np.ndarray, k: int, n_mean: int
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """A plain memory's :meth:`nearest` and the mean of its first ``n_mean`` distances (NaN
+        when none is stored), in one compiled call where it can: the same numbers as
+        :meth:`nearest` then ``np.add.reduce(dist[:n_mean]) / len(dist[:n_mean])``."""
+        if self.contexts is not None:
+            raise ValueError("nearest_with_mean is a plain memory's look-up; a contextual one uses nearest")
+        return self._subspaces[subspace].nearest_with_mean(goal, k, n_mean)
+
     def _context(self, context) -> np.ndarray:
         if context is None:
             raise ValueError("a contextual memory's look-ups need the context they start from")

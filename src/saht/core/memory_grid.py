@@ -118,6 +118,30 @@ class PointGrid:
         _grid_query(q, k, *self._cells(), buffer, n_tree, dist, idx)
         return np.sqrt(dist), idx
 
+    def scaled_query(
+        self,
+        raw: np.ndarray,
+        origin: np.ndarray,
+        scale: np.ndarray,
+        divisor: float,
+        k: int,
+        n_mean: int,
+        buffer: np.ndarray,
+        n_tree: int,
+    ) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """:meth:`query` of ``(raw − origin) / scale`` in one compiled call, the distances
+        divided by ``divisor``, with the mean of the first ``n_mean`` of them (as
+        ``np.add.reduce(d[:n_mean]) / len(d[:n_mean])``); None when that query is not finite
+        or ``n_mean`` exceeds 128. ``raw``, ``origin`` and ``scale`` are float64 vectors."""
+        if n_mean > _MEAN_MAX:
+            return None
+        dist = np.empty(k)
+        idx = np.empty(k, dtype=np.int64)
+        mean = _scaled_query(
+            raw, origin, scale, divisor, n_mean, k, *self._cells(), buffer, n_tree, dist, idx
+        )
+        return None if mean != mean else (dist, idx, mean)
+
     def query_batch(
         self, queries: np.ndarray, k: int, buffer: np.ndarray, n_tree: int
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -327,6 +351,74 @@ def _grid_query(
 ):  # pragma: no cover - compiled
     """:func:`_search` for one query."""
     return _search(q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i)
+
+
+_MEAN_MAX = 128  # the longest mean _pairwise_sum sums in numpy's order
+
+
+@compiled
+def _scaled_query(
+    raw,
+    origin,
+    scale,
+    divisor,
+    n_mean,
+    k,
+    points,
+    ids,
+    starts,
+    empty_rings,
+    low,
+    size,
+    min_size,
+    buffer,
+    n_tree,
+    out_v,
+    out_i,
+):  # pragma: no cover - compiled
+    """:func:`_search` for the query ``(raw − origin) / scale``, its distances made
+    ``√d² / divisor`` and the mean of the first ``n_mean`` of them returned (summed in
+    ``np.add.reduce``'s order, :func:`_pairwise_sum`); NaN, and nothing searched, when the
+    query is not finite."""
+    q = (raw - origin) / scale
+    for j in range(q.shape[0]):
+        if not math.isfinite(q[j]):
+            return math.nan
+    _search(q, k, points, ids, starts, empty_rings, low, size, min_size, buffer, n_tree, out_v, out_i)
+    for i in range(k):
+        out_v[i] = math.sqrt(out_v[i]) / divisor
+    n = min(n_mean, k)
+    return _pairwise_sum(out_v, 0, n) / n
+
+
+@compiled
+def _pairwise_sum(values, start, n):  # pragma: no cover - compiled
+    """``np.add.reduce(values[start:start + n])`` of a contiguous float64 vector of at most 128
+    values, in numpy's order: a plain loop under 8 values, else 8 running sums (numpy halves
+    longer vectors first: :meth:`PointGrid.scaled_query` asks for no more than 128)."""
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += values[start + i]
+        return total
+    r0, r1, r2, r3 = values[start], values[start + 1], values[start + 2], values[start + 3]
+    r4, r5, r6, r7 = values[start + 4], values[start + 5], values[start + 6], values[start + 7]
+    i = 8
+    while i < n - n % 8:
+        r0 += values[start + i]
+        r1 += values[start + i + 1]
+        r2 += values[start + i + 2]
+        r3 += values[start + i + 3]
+        r4 += values[start + i + 4]
+        r5 += values[start + i + 5]
+        r6 += values[start + i + 6]
+        r7 += values[start + i + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        total += values[start + i]
+        i += 1
+    return total
 
 
 @compiled

@@ -133,6 +133,33 @@ class NearestNeighbourIndex:
         n_tree = self._n_tree
         return self._current_grid().query(q, k, self._points._data[n_tree:n], n_tree)
 
+    def scaled_query(
+        self, raw: np.ndarray, origin: np.ndarray, scale: np.ndarray, divisor: float, k: int, n_mean: int
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """:meth:`query` of ``(raw − origin) / scale`` with its distances divided by ``divisor``,
+        and the mean of the first ``n_mean`` of them, in one compiled call where it can (the
+        same numbers as those numpy steps one after another; the mean NaN with no point)."""
+        n = self._points._n
+        k = min(k, n)
+        if (
+            type(raw) is np.ndarray
+            and raw.dtype == np.float64
+            and raw.shape == (self.dim,)
+            and self._finite
+            and k
+        ):
+            n_tree = self._n_tree
+            grid = self._current_grid()
+            found = grid.scaled_query(
+                raw, origin, scale, divisor, k, n_mean, self._points._data[n_tree:n], n_tree
+            )
+            if found is not None:
+                return found
+        dist, idx = self.query((np.asarray(raw, dtype=float) - origin) / scale, k)
+        dist = dist / divisor
+        near = dist[:n_mean]
+        return dist, idx, float(np.add.reduce(near)) / len(near) if len(near) else math.nan
+
     def query_batch(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points of each query row, by (distance, insertion index), in one
         compiled pass.
@@ -198,6 +225,13 @@ class OutcomeIndex:
     def normalize(self, point: np.ndarray) -> np.ndarray:
         """``space.normalize(point)`` for one point (the same arithmetic, fewer calls)."""
         return (np.asarray(point, dtype=float) - self.low) / self.range
+
+    def nearest_with_mean(
+        self, goal: np.ndarray, k: int, n_mean: int
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """The ``k`` nearest outcomes to ``goal`` (raw units): (normalised distances ÷ √dim,
+        indices) and the mean of the first ``n_mean`` distances (NaN with none stored)."""
+        return self.index.scaled_query(goal, self.low, self.range, self.sqrt_dim, k, n_mean)
 
     def add(self, outcome: np.ndarray, point_id: int) -> None:
         """Index ``outcome`` (raw units) as reached by data point ``point_id``."""

@@ -186,6 +186,22 @@ def _observed_hand(angles, lengths, noise, key, draw):  # pragma: no cover - com
     return out
 
 
+@compiled
+def _observed_hands(policy, lengths, noise, key, draw, low, high):  # pragma: no cover - compiled
+    """:func:`_observed_hand` of every primitive (row) of ``policy``, the k-th from draws
+    ``draw + 2k`` and ``draw + 2k + 1``: ``(n, 2)``; and whether every hand lies within
+    [``low``, ``high``] (False for NaN)."""
+    out = np.empty((policy.shape[0], 2))
+    inside = True
+    for k in range(policy.shape[0]):
+        hand = _observed_hand(policy[k], lengths, noise, key, draw + 2 * k)
+        for j in range(2):
+            out[k, j] = hand[j]
+            if not (low[j] <= hand[j] <= high[j]):
+                inside = False
+    return out, inside
+
+
 def hand_reference(angles: np.ndarray, lengths: np.ndarray) -> tuple[float, float]:
     """The compiled forward kinematics in plain Python: the same sums in the same order."""
     c = x = y = 0.0
@@ -324,6 +340,29 @@ class SimpleArm(Environment):
         self._draw += 2
         self._hand = hand
         return {"hand": hand}
+
+    def policy_executor(self):
+        """The arm's batched :meth:`execute` of a whole complex policy, or None for a subclass
+        that overrides :meth:`execute` (the learner's episode loop calls each primitive then).
+
+        The executor takes a float64 ``(n, n_joints)`` policy and the bounds ``(low, high)`` an
+        outcome must lie in, runs the n primitives in one compiled call with the noise draws
+        that n :meth:`execute` calls would use, and returns the ``(n, 2)`` hands observed after
+        each and whether all lie within the bounds.
+        """
+        if type(self).execute is not SimpleArm.execute:
+            return None
+        return self._execute_policy
+
+    def _execute_policy(
+        self, policy: np.ndarray, low: np.ndarray, high: np.ndarray
+    ) -> tuple[np.ndarray, bool]:
+        hands, inside = _observed_hands(
+            policy, self.lengths, self.noise, self._noise_key, self._draw, low, high
+        )
+        self._draw += 2 * len(policy)
+        self._hand = hands[-1]
+        return hands, inside
 
     def observe(self) -> Outcomes:
         """Where the hand is (CHIME's planning root): as last sensed by :meth:`execute` (noise

@@ -63,6 +63,7 @@ class EpisodeLog:
         self.primitives = 0
         self._columns = [getattr(self, name) for name in self._COLUMNS]
         self._rows = [self.goal, *self.outcome.values()] if self.dims else []
+        self._committed = [*self._columns, *self._rows]
         self._buffers: list[np.ndarray] = []
         self._capacity = 0
 
@@ -139,10 +140,9 @@ class EpisodeLog:
         fail[n] = failed
         if rows:
             self._write_points(rows, n, selection.goal, outcomes or {})
-        for column in self._columns:
-            column.commit(n + 1)
-        for column in self._rows:
-            column.commit(n + 1)
+        n += 1
+        for column in self._committed:  # GrowingArray.commit(n + 1) of each, without the calls
+            column._n = n
 
     def _write_points(
         self, rows: list[np.ndarray], n: int, goal: np.ndarray | None, outcomes: Outcomes
@@ -152,6 +152,8 @@ class EpisodeLog:
         goal_rows, *outcome_rows = rows
         if goal is None:
             goal_rows[n] = np.nan
+        elif len(goal) == goal_rows.shape[1]:
+            goal_rows[n] = goal
         else:
             k = len(goal)
             goal_rows[n, :k] = goal

@@ -61,11 +61,17 @@ class AutonomousPolicyExploration(Strategy):
         weighted = params.gamma != 1.0
         n_random = params.random_neighbours
         n = params.candidates if weighted else 1
-        dist, idx = memory.nearest(subspace, goal, n_random if n_random > n else n, learner.start_context)
-        if len(dist) == 0:
-            return self._random()
-        near = dist[:n_random]
-        mean_distance = float(np.add.reduce(near)) / len(near)  # ndarray.mean(), fewer calls
+        k = n_random if n_random > n else n
+        if not memory.contextual and getattr(learner, "fast", False):  # the same numbers, one call
+            dist, idx, mean_distance = memory.nearest_with_mean(subspace, goal, k, n_random)
+            if len(dist) == 0:
+                return self._random()
+        else:
+            dist, idx = memory.nearest(subspace, goal, k, learner.start_context)
+            if len(dist) == 0:
+                return self._random()
+            near = dist[:n_random]
+            mean_distance = float(np.add.reduce(near)) / len(near)  # ndarray.mean(), fewer calls
         if learner.rng.random() < random_probability(mean_distance, params.random_error, params.random_scale):
             return self._random()
         if weighted:
