@@ -138,3 +138,19 @@ def test_the_loop_calls_a_periodic_callback_at_its_episodes_only():
     learner.learn(45, [periodic, every])  # resumed mid-period: the same episodes
     assert periodic.seen == [7, 14, 21, 28, 35, 42]
     assert every.calls == 45
+
+
+def test_the_compiled_cut_search_gives_the_reference_sides():
+    from saht.core.regions import _sides_progress, _sides_progress_reference
+
+    rng = np.random.default_rng(4)
+    for trial in range(300):
+        n, dim, window = int(rng.integers(1, 120)), int(rng.integers(1, 4)), int(rng.integers(2, 40))
+        goals = np.round(rng.random((n, dim)), 1 if trial % 3 == 0 else 6)  # ties at the cuts
+        comps = rng.random(n) * rng.choice([1.0, 1e-9, 1e9])
+        if trial % 7 == 0:
+            comps[rng.integers(n)] = np.nan
+        candidates = [(int(rng.integers(dim)), v) for v in np.unique(np.quantile(goals, [0.1, 0.5, 0.9]))]
+        got = _sides_progress(goals, comps, candidates, window)
+        want = _sides_progress_reference(goals, comps, candidates, window)
+        assert np.array(got).tobytes() == np.array(want).tobytes()

@@ -4,10 +4,12 @@ checkpoint form. :mod:`saht.core.interest` holds the map built on them."""
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
+from saht.core._numeric import compiled
 from saht.core.memory import GrowingArray
 
 __all__ = ["Region", "best_cut", "leaf_of", "load_tree", "progress", "split_region", "tree_state"]
@@ -80,6 +82,26 @@ class Region:
         comps.append(competence)
         lengths.append(length)
 
+    def fill(
+        self, goals: np.ndarray, competences: list[float], strategies: list[int], lengths: list[int]
+    ) -> None:
+        """:meth:`add` of every episode given (in their order) to an empty region, at once."""
+        self.goals.extend(goals)
+        self.competences, self.strategies, self.lengths = competences, strategies, lengths
+        for competence, strategy, length in zip(competences, strategies, lengths, strict=True):
+            comps, lens = self.per_strategy[strategy]
+            comps.append(competence)
+            lens.append(length)
+        lowest = -1
+        for i, competence in enumerate(competences):  # add's rule: the first NaN, else the first smallest
+            if lowest < 0:
+                lowest = 0
+            else:
+                current = competences[lowest]
+                if current == current and (competence < current or competence != competence):
+                    lowest = i
+        self.lowest = lowest
+
     def child_for(self, goal: np.ndarray) -> Region:
         """The child region containing ``goal`` (the region must be split)."""
         assert self.children is not None
@@ -102,22 +124,92 @@ def best_cut(region: Region, n_cuts: int, min_width: float, window: int) -> tupl
     goals = region.goals.data
     comps = np.array(region.competences)
     quantiles = np.linspace(0.0, 1.0, n_cuts + 2)[1:-1]
+    candidates = [
+        (dim, value)
+        for dim in range(goals.shape[1])
+        for value in np.unique(np.quantile(goals[:, dim], quantiles))
+        if not (value - region.low[dim] < min_width or region.high[dim] - value < min_width)
+    ]
+    sides = _sides_progress(goals, comps, candidates, window)
     best: tuple[float, float, int, float] | None = None
-    for dim in range(goals.shape[1]):
-        for value in np.unique(np.quantile(goals[:, dim], quantiles)):
-            if value - region.low[dim] < min_width or region.high[dim] - value < min_width:
-                continue
-            mask = goals[:, dim] < value
-            n_left = int(mask.sum())
-            if n_left == 0 or n_left == len(comps):
-                continue
-            pl = progress(comps[mask].tolist(), window)
-            pr = progress(comps[~mask].tolist(), window)
-            balance = n_left * (len(comps) - n_left)
-            key = ((pl - pr) ** 2 * balance, balance, dim, float(value))
-            if best is None or key[:2] > best[:2]:
-                best = key
+    for (dim, value), (n_left, pl, pr) in zip(candidates, sides, strict=True):
+        if n_left == 0 or n_left == len(comps):
+            continue
+        balance = n_left * (len(comps) - n_left)
+        key = ((pl - pr) ** 2 * balance, balance, dim, float(value))
+        if best is None or key[:2] > best[:2]:
+            best = key
     return None if best is None else (best[2], best[3])
+
+
+def _sides_progress(
+    goals: np.ndarray, comps: np.ndarray, candidates: list[tuple[int, float]], window: int
+) -> list[tuple[int, float, float]]:
+    """For every candidate cut (dim, value): the goals left of it and the :func:`progress` of the
+    competences on each side, in one compiled pass where Python sums floats one after another
+    from 0 as the kernel does (before 3.12, whose ``sum`` compensates); else as written."""
+    if not candidates:
+        return []
+    if sys.version_info < (3, 12):
+        dims = np.array([dim for dim, _ in candidates], dtype=np.int64)
+        values = np.array([value for _, value in candidates], dtype=float)
+        n_left = np.empty(len(candidates), dtype=np.int64)
+        left, right = np.empty(len(candidates)), np.empty(len(candidates))
+        scratch = np.empty(max(2, window))
+        _cut_progress(np.ascontiguousarray(goals), comps, dims, values, window, n_left, left, right, scratch)
+        return list(zip(n_left.tolist(), left.tolist(), right.tolist(), strict=True))
+    return _sides_progress_reference(goals, comps, candidates, window)
+
+
+def _sides_progress_reference(
+    goals: np.ndarray, comps: np.ndarray, candidates: list[tuple[int, float]], window: int
+) -> list[tuple[int, float, float]]:
+    """:func:`_sides_progress` with numpy masks and :func:`progress` (the plain version)."""
+    sides = []
+    for dim, value in candidates:
+        mask = goals[:, dim] < value
+        sides.append(
+            (int(mask.sum()), progress(comps[mask].tolist(), window), progress(comps[~mask].tolist(), window))
+        )
+    return sides
+
+
+@compiled
+def _cut_progress(goals, comps, dims, values, window, n_left, left, right, scratch):  # pragma: no cover
+    """``n_left[c]``: the goals with ``goals[:, dims[c]] < values[c]``; ``left[c]``, ``right[c]``:
+    :func:`progress` of the competences on each side, in time order (``scratch``: room for
+    ``window`` values)."""
+    for c in range(dims.shape[0]):
+        column, value = goals[:, dims[c]], values[c]
+        count = 0
+        for i in range(column.shape[0]):
+            if column[i] < value:
+                count += 1
+        n_left[c] = count
+        left[c] = _side_progress(comps, column, value, True, count, window, scratch)
+        right[c] = _side_progress(comps, column, value, False, column.shape[0] - count, window, scratch)
+
+
+@compiled
+def _side_progress(comps, column, value, is_left, count, window, scratch):  # pragma: no cover
+    """:func:`progress` of the competences of one side of a cut (their last ``2·(min(count,
+    window) // 2)``, summed one after another from 0 in time order, as Python's ``sum``)."""
+    n = min(count, window) // 2
+    if n == 0:
+        return 0.0
+    taken = 0
+    i = column.shape[0] - 1
+    while taken < 2 * n:  # the side's newest 2n competences, newest last in scratch[:2n]
+        if (column[i] < value) == is_left:
+            scratch[2 * n - 1 - taken] = comps[i]
+            taken += 1
+        i -= 1
+    older = 0.0
+    newer = 0.0
+    for j in range(n):
+        older += scratch[j]
+        newer += scratch[n + j]
+    return abs(newer - older) / n
 
 
 def split_region(region: Region, dim: int, value: float, n_strategies: int) -> tuple[Region, Region]:
@@ -128,10 +220,16 @@ def split_region(region: Region, dim: int, value: float, n_strategies: int) -> t
     right_low[dim] = value
     left = Region(region.low, left_high, n_strategies)
     right = Region(right_low, region.high, n_strategies)
-    for g, c, s, n in zip(
-        region.goals.data, region.competences, region.strategies, region.lengths, strict=True
-    ):
-        (left if g[dim] < value else right).add(g, c, s, n)
+    goals = region.goals.data
+    goes_left = (goals[:, dim] < value).tolist()
+    for child, side in ((left, True), (right, False)):
+        chosen = [i for i, is_left in enumerate(goes_left) if is_left is side]
+        child.fill(
+            goals[chosen],
+            [region.competences[i] for i in chosen],
+            [region.strategies[i] for i in chosen],
+            [region.lengths[i] for i in chosen],
+        )
     region.split_dim, region.split_value, region.children = dim, value, (left, right)
     region.goals = GrowingArray((region.low.size,), capacity=1)
     region.competences, region.strategies, region.lengths = [], [], []
