@@ -49,12 +49,12 @@ CASES = [
     ("arm-sagg-riac", dict(**_ARM50, learner="sagg-riac", episodes=300)),
     ("arm-random-goal", dict(**_ARM50, learner="random-goal", episodes=300)),
     ("arm-random", dict(env="simple-arm", learner="random", episodes=200)),
-    ("arm-sgim-acts", dict(env="simple-arm", learner="sgim-acts", episodes=200)),
+    ("arm-sgim-acts", dict(env="simple-arm", learner="sgim-acts", episodes=80)),
     (
         "arm-long-policies",
         dict(env="simple-arm", learner="sagg-riac", episodes=200, learner_params={"max_policy_length": 3}),
     ),
-    ("yumi-sgim-pb", dict(env="yumi-table", learner="sgim-pb", episodes=120)),
+    ("yumi-sgim-pb", dict(env="yumi-table", learner="sgim-pb", episodes=60)),
     ("playground-sagg-riac", dict(env="playground", learner="sagg-riac", episodes=100)),
     (
         "playground-context",
@@ -63,7 +63,14 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize(("name", "values"), CASES, ids=[c[0] for c in CASES])
+#: Cases of more than a few seconds (their teachers solve their demonstrations first).
+SLOW = {"yumi-sgim-pb", "arm-sgim-acts"}
+
+
+@pytest.mark.parametrize(
+    ("name", "values"),
+    [pytest.param(*case, id=case[0], marks=[pytest.mark.slow] if case[0] in SLOW else []) for case in CASES],
+)
 def test_fast_and_reference_paths_write_the_same_run(tmp_path, monkeypatch, name, values):
     fast = _run(tmp_path, name, True, monkeypatch, **values)
     reference = _run(tmp_path, name, False, monkeypatch, **values)

@@ -18,11 +18,12 @@ import numpy as np
 
 from saht.core.competence import competence
 from saht.envs.base import Environment, Outcomes
-from saht.envs.checker import OUTCOME_TOLERANCE, outcome_bounds, validate_outcomes
+from saht.envs.checker import validate_outcomes
 from saht.core.errors import ConfigError, EnvironmentFailure
 from saht.core.interest import InterestConfig, Selection
 from saht.learners.episode_log import EPISODE_COLUMNS, EpisodeLog
-from saht.learners.loop_callback import Callback
+from saht.learners.batched import execute_batched, policy_executor
+from saht.learners.loop_callback import Callback, call_due
 from saht.core.memory import EpisodicMemory
 from saht.learners.models.priors import parse_priors
 from saht.core.procedures import procedure_label
@@ -237,17 +238,6 @@ class NoGoals:
         """Nothing to learn without goals."""
 
 
-def _policy_executor(env: Environment) -> tuple | None:
-    """(executor, subspace, its box) of a world that runs a whole complex policy in one call
-    and has one outcome subspace (the simple arm's ``policy_executor``), or None."""
-    make = getattr(env, "policy_executor", None)
-    executor = make() if callable(make) else None
-    if executor is None or len(env.outcome_spaces) != 1:
-        return None
-    ((name, space),) = env.outcome_spaces.items()
-    return executor, name, space
-
-
 class Learner:
     """An SGIM-SAHT learner: the episode loop configured with strategies and a goal source.
 
@@ -310,7 +300,7 @@ class Learner:
         self.eval_budget: int | None = None
         self._noise_scale = self.params.exploration_noise * env.policy_space.range
         self._needs_reset = True
-        self._batched = _policy_executor(env)
+        self._batched = policy_executor(env)
 
     def _memory_context(self, env: Environment) -> dict:
         """The memory's context arguments for the parameter ``context`` (none when ``"none"``)."""
@@ -384,20 +374,10 @@ class Learner:
         while self.episode < n_episodes if primitives is None else self.primitives < primitives:
             step()
             if self.episode >= soonest:  # some callback is due: call those due, in their order
-                soonest = self._call_due(callbacks, calls)
+                soonest = call_due(self, callbacks, calls)
         for callback in callbacks:
             callback.on_end(self)
         return self
-
-    def _call_due(self, callbacks: list[Callback], calls: list[int]) -> float:
-        """Call :meth:`Callback.on_episode` of every callback due at this episode (``calls``:
-        the episode each waits for, updated); return the soonest episode any waits for now."""
-        episode = self.episode
-        for i, callback in enumerate(callbacks):
-            if episode >= calls[i]:
-                callback.on_episode(self)
-                calls[i] = callback.next_call(self)
-        return min(calls)
 
     def step(self) -> None:
         """One SGIM-SAHT episode: select, build, execute, store, update."""
@@ -450,30 +430,12 @@ class Learner:
             if self.memory.contextual:
                 return self._execute_reading_context(policy)
             if self._batched is not None and len(policy) and Learner.fast:
-                return self._execute_batched(policy)
+                return execute_batched(env, self._batched, policy)
             return [validate_outcomes(env, env.execute(primitive)) for primitive in policy]
         except EnvironmentFailure:
             raise
         except Exception as err:
             raise EnvironmentFailure(f"the environment raised {type(err).__name__}: {err}") from err
-
-    def _execute_batched(self, policy: np.ndarray) -> list[Outcomes]:
-        """:meth:`execute`'s primitives in one call of the world's batched executor
-        (:func:`_policy_executor`): the same outcomes, validated as one by one when one is not
-        plainly inside its box (then the same errors, or the same clipping)."""
-        executor, name, space = self._batched
-        bounds = outcome_bounds(self.env)
-        if bounds is not None and bounds.mode == "clip":
-            low, high = space.low, space.high
-        else:
-            low, high = space.padded_bounds(OUTCOME_TOLERANCE)
-        if type(policy) is not np.ndarray or policy.dtype != np.float64 or not policy.flags.c_contiguous:
-            policy = np.ascontiguousarray(policy, dtype=float)
-        hands, inside = executor(policy, low, high)
-        outcomes = [{name: hand} for hand in hands]
-        if inside:
-            return outcomes
-        return [validate_outcomes(self.env, outcome) for outcome in outcomes]
 
     def _execute_reading_context(self, policy: np.ndarray) -> list[Outcomes]:
         """:meth:`execute`'s primitives, reading the context each prefix leaves."""

@@ -10,7 +10,7 @@ from typing import Any
 #: this module).
 Learner = Any
 
-__all__ = ["Callback"]
+__all__ = ["Callback", "call_due"]
 
 
 class Callback:
@@ -66,3 +66,15 @@ class Callback:
 
     def on_end(self, learner: Learner) -> None:
         """Called once after the last episode."""
+
+
+def call_due(learner: Learner, callbacks: list[Callback], calls: list[int]) -> float:
+    """Call :meth:`Callback.on_episode` of every callback due at the learner's episode, in
+    their order (``calls``: the episode each waits for, updated); return the soonest episode
+    any waits for now."""
+    episode = learner.episode
+    for i, callback in enumerate(callbacks):
+        if episode >= calls[i]:
+            callback.on_episode(learner)
+            calls[i] = callback.next_call(learner)
+    return min(calls)
