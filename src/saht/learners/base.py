@@ -22,6 +22,8 @@ from saht.envs.checker import validate_outcomes
 from saht.core.errors import ConfigError, EnvironmentFailure
 from saht.core.interest import InterestConfig, Selection
 from saht.learners.episode_log import EPISODE_COLUMNS, EpisodeLog
+from saht.learners.batched import execute_batched, policy_executor
+from saht.learners.loop_callback import Callback, call_due
 from saht.core.memory import EpisodicMemory
 from saht.learners.models.priors import parse_priors
 from saht.core.procedures import procedure_label
@@ -38,50 +40,6 @@ __all__ = [
     "Learner",
     "EpisodeLog",
 ]
-
-
-class Callback:
-    """What the episode loop (:meth:`Learner.learn`) calls: ``on_start``, ``on_episode`` after
-    every episode (which calls :meth:`_on_episode` when due) and ``on_end``.
-
-    Due every ``every`` episodes, or, with ``every_primitives``, after the episode that crosses
-    a multiple of that many primitives executed by learning (:attr:`Learner.primitives`; one
-    call however many multiples the episode crosses). Neither keeps a state: a resumed run is
-    called at the same episodes.
-
-    Args:
-        every: call period in episodes.
-        every_primitives: call period in primitives instead.
-    """
-
-    def __init__(self, every: int = 1, every_primitives: int | None = None) -> None:
-        if every < 1 or (every_primitives is not None and every_primitives < 1):
-            raise ValueError(f"callback period must be >= 1, got {every_primitives or every}")
-        self.every = int(every)
-        self.every_primitives = every_primitives
-
-    def on_start(self, learner: Learner) -> None:
-        """Called once before the first episode of :meth:`Learner.learn`."""
-
-    def on_episode(self, learner: Learner) -> None:
-        """Called after every episode."""
-        if self.due(learner):
-            self._on_episode(learner)
-
-    def due(self, learner: Learner) -> bool:
-        """Whether the episode just done ends a period."""
-        period = self.every_primitives
-        if period is None:
-            return learner.episode % self.every == 0
-        after = learner.primitives
-        before = after - int(learner.log.policy_length.data[learner.episode - 1])
-        return after // period > before // period
-
-    def _on_episode(self, learner: Learner) -> None:
-        """Override: what to do every ``every`` episodes."""
-
-    def on_end(self, learner: Learner) -> None:
-        """Called once after the last episode."""
 
 
 @dataclass(frozen=True)
@@ -292,6 +250,10 @@ class Learner:
         name: the learner's registered name.
     """
 
+    #: Whether the episode step takes its fast paths (the world's batched executor, the fused
+    #: look-ups); False runs the plain reference path, which gives the same bits.
+    fast: ClassVar[bool] = True
+
     def __init__(
         self,
         env: Environment,
@@ -338,6 +300,7 @@ class Learner:
         self.eval_budget: int | None = None
         self._noise_scale = self.params.exploration_noise * env.policy_space.range
         self._needs_reset = True
+        self._batched = policy_executor(env)
 
     def _memory_context(self, env: Environment) -> dict:
         """The memory's context arguments for the parameter ``context`` (none when ``"none"``)."""
@@ -405,10 +368,13 @@ class Learner:
         callbacks = list(callbacks)
         for callback in callbacks:
             callback.on_start(self)
+        calls = [callback.next_call(self) for callback in callbacks]
+        soonest = min(calls, default=math.inf)
+        step = self.step
         while self.episode < n_episodes if primitives is None else self.primitives < primitives:
-            self.step()
-            for callback in callbacks:
-                callback.on_episode(self)
+            step()
+            if self.episode >= soonest:  # some callback is due: call those due, in their order
+                soonest = call_due(self, callbacks, calls)
         for callback in callbacks:
             callback.on_end(self)
         return self
@@ -463,6 +429,8 @@ class Learner:
             env.begin_episode()
             if self.memory.contextual:
                 return self._execute_reading_context(policy)
+            if self._batched is not None and len(policy) and Learner.fast:
+                return execute_batched(env, self._batched, policy)
             return [validate_outcomes(env, env.execute(primitive)) for primitive in policy]
         except EnvironmentFailure:
             raise
