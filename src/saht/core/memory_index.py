@@ -10,6 +10,7 @@ normalised outcomes and the data point each came from. :class:`PolicyIndex` inde
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -132,6 +133,33 @@ class NearestNeighbourIndex:
         n_tree = self._n_tree
         return self._current_grid().query(q, k, self._points._data[n_tree:n], n_tree)
 
+    def scaled_query(
+        self, raw: np.ndarray, origin: np.ndarray, scale: np.ndarray, divisor: float, k: int, n_mean: int
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """:meth:`query` of ``(raw − origin) / scale`` with its distances divided by ``divisor``,
+        and the mean of the first ``n_mean`` of them, in one compiled call where it can (the
+        same numbers as those numpy steps one after another; the mean NaN with no point)."""
+        n = self._points._n
+        k = min(k, n)
+        if (
+            type(raw) is np.ndarray
+            and raw.dtype == np.float64
+            and raw.shape == (self.dim,)
+            and self._finite
+            and k
+        ):
+            n_tree = self._n_tree
+            grid = self._current_grid()
+            found = grid.scaled_query(
+                raw, origin, scale, divisor, k, n_mean, self._points._data[n_tree:n], n_tree
+            )
+            if found is not None:
+                return found
+        dist, idx = self.query((np.asarray(raw, dtype=float) - origin) / scale, k)
+        dist = dist / divisor
+        near = dist[:n_mean]
+        return dist, idx, float(np.add.reduce(near)) / len(near) if len(near) else math.nan
+
     def query_batch(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points of each query row, by (distance, insertion index), in one
         compiled pass.
@@ -198,6 +226,13 @@ class OutcomeIndex:
         """``space.normalize(point)`` for one point (the same arithmetic, fewer calls)."""
         return (np.asarray(point, dtype=float) - self.low) / self.range
 
+    def nearest_with_mean(
+        self, goal: np.ndarray, k: int, n_mean: int
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """The ``k`` nearest outcomes to ``goal`` (raw units): (normalised distances ÷ √dim,
+        indices) and the mean of the first ``n_mean`` distances (NaN with none stored)."""
+        return self.index.scaled_query(goal, self.low, self.range, self.sqrt_dim, k, n_mean)
+
     def add(self, outcome: np.ndarray, point_id: int) -> None:
         """Index ``outcome`` (raw units) as reached by data point ``point_id``."""
         self.index.add(self.normalize(outcome))
@@ -215,22 +250,41 @@ class ContextualOutcomeIndex:
     distance (÷√d), and each unit of w weighs a context mismatch across the context box like an
     outcome error across the outcome box.
 
+    With a ``frame`` (the learner parameter ``context=relative``), outcomes and goals are first
+    expressed in the frame of the context they start from (the world's
+    :meth:`~saht.envs.base.Environment.relative_outcome`) and normalised in the frame's box: a
+    stored ω from c becomes ``f(ω, c)``, a query ω_g from c_now becomes ``f(ω_g, c_now)``.
+
     Args:
         space: the outcome subspace Ω_i.
         context_space: the world's context space.
         weight: w, the weight of the context in the joint distance.
+        frame: ``(box, f)``: the box of the relative outcomes and ``f(outcomes, contexts)``,
+            mapping raw outcomes ``(..., d_ω)`` from raw contexts ``(..., d_c)`` to the frame
+            (None: outcomes as they are).
     """
 
-    def __init__(self, space: Box, context_space: Box, weight: float) -> None:
+    def __init__(
+        self,
+        space: Box,
+        context_space: Box,
+        weight: float,
+        frame: tuple[Box, Callable[[np.ndarray, np.ndarray], np.ndarray]] | None = None,
+    ) -> None:
         self.index = NearestNeighbourIndex(space.dim + context_space.dim)
-        self.low, self.range, self.sqrt_dim = space.low, space.range, math.sqrt(space.dim)
+        box = space if frame is None else frame[0]
+        self.to_frame = None if frame is None else frame[1]
+        self.low, self.range, self.sqrt_dim = box.low, box.range, math.sqrt(space.dim)
         self.context_low, self.context_range = context_space.low, context_space.range
         self.context_scale = weight / math.sqrt(context_space.dim)
 
     def joint(self, outcome: np.ndarray, context: np.ndarray) -> np.ndarray:
         """The joint coordinates of ``outcome`` (raw, ``(..., d_ω)``) from ``context`` (raw)."""
-        outcome_part = (np.asarray(outcome, dtype=float) - self.low) / self.range / self.sqrt_dim
-        context_part = (np.asarray(context, dtype=float) - self.context_low) / self.context_range
+        outcome, context = np.asarray(outcome, dtype=float), np.asarray(context, dtype=float)
+        if self.to_frame is not None:
+            outcome = np.asarray(self.to_frame(outcome, context), dtype=float)
+        outcome_part = (outcome - self.low) / self.range / self.sqrt_dim
+        context_part = (context - self.context_low) / self.context_range
         context_part = self.context_scale * context_part
         if outcome_part.ndim > context_part.ndim:
             context_part = np.broadcast_to(context_part, (*outcome_part.shape[:-1], context_part.shape[-1]))

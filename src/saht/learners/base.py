@@ -22,6 +22,8 @@ from saht.envs.checker import validate_outcomes
 from saht.core.errors import ConfigError, EnvironmentFailure
 from saht.core.interest import InterestConfig, Selection
 from saht.learners.episode_log import EPISODE_COLUMNS, EpisodeLog
+from saht.learners.batched import execute_batched, policy_executor
+from saht.learners.loop_callback import Callback, call_due
 from saht.core.memory import EpisodicMemory
 from saht.learners.models.priors import parse_priors
 from saht.core.procedures import procedure_label
@@ -38,50 +40,6 @@ __all__ = [
     "Learner",
     "EpisodeLog",
 ]
-
-
-class Callback:
-    """What the episode loop (:meth:`Learner.learn`) calls: ``on_start``, ``on_episode`` after
-    every episode (which calls :meth:`_on_episode` when due) and ``on_end``.
-
-    Due every ``every`` episodes, or, with ``every_primitives``, after the episode that crosses
-    a multiple of that many primitives executed by learning (:attr:`Learner.primitives`; one
-    call however many multiples the episode crosses). Neither keeps a state: a resumed run is
-    called at the same episodes.
-
-    Args:
-        every: call period in episodes.
-        every_primitives: call period in primitives instead.
-    """
-
-    def __init__(self, every: int = 1, every_primitives: int | None = None) -> None:
-        if every < 1 or (every_primitives is not None and every_primitives < 1):
-            raise ValueError(f"callback period must be >= 1, got {every_primitives or every}")
-        self.every = int(every)
-        self.every_primitives = every_primitives
-
-    def on_start(self, learner: Learner) -> None:
-        """Called once before the first episode of :meth:`Learner.learn`."""
-
-    def on_episode(self, learner: Learner) -> None:
-        """Called after every episode."""
-        if self.due(learner):
-            self._on_episode(learner)
-
-    def due(self, learner: Learner) -> bool:
-        """Whether the episode just done ends a period."""
-        period = self.every_primitives
-        if period is None:
-            return learner.episode % self.every == 0
-        after = learner.primitives
-        before = after - int(learner.log.policy_length.data[learner.episode - 1])
-        return after // period > before // period
-
-    def _on_episode(self, learner: Learner) -> None:
-        """Override: what to do every ``every`` episodes."""
-
-    def on_end(self, learner: Learner) -> None:
-        """Called once after the last episode."""
 
 
 @dataclass(frozen=True)
@@ -126,7 +84,10 @@ class LearnerParams:
             a policy is recalled whatever the state it will start from) or ``"start"`` (every
             stored prefix keeps the world's context at its episode's start, and every recall is
             conditioned on the current context; a procedure's second part on the context its
-            first part left; needs a world that declares a context), docs/design.md.
+            first part left; needs a world that declares a context), or ``"relative"`` (as
+            ``"start"``, and the subspaces the world can express relative to the start
+            (:attr:`~saht.envs.base.Environment.relative_outcome_spaces`; the playground's
+            positions, in the robot's start frame) are looked up in that frame), docs/design.md.
         context_weight: w, the weight of the context in the contextual memory's joint distance.
     """
 
@@ -196,7 +157,7 @@ class LearnerParams:
             "eval_choice": self.eval_choice in ("competence", "plan", "recall", "predicted"),
             "procedure_space": self.procedure_space in ("hierarchy", "all"),
             "competence": self.competence in ("sgim", "chime"),
-            "context": self.context in ("none", "start"),
+            "context": self.context in ("none", "start", "relative"),
             "context_weight": 0 <= self.context_weight <= 1000,
         }
         for key, ok in checks.items():
@@ -212,6 +173,27 @@ class LearnerParams:
         """The interest map's configuration taken from these parameters."""
         names = {f.name for f in dataclasses.fields(InterestConfig)}
         return InterestConfig(**{k: v for k, v in dataclasses.asdict(self).items() if k in names})
+
+
+def _relative_frames(env: Environment) -> dict:
+    """The contextual memory's frames for ``context=relative``: each subspace the world declares
+    in :attr:`~saht.envs.base.Environment.relative_outcome_spaces`, with its box and the world's
+    :meth:`~saht.envs.base.Environment.relative_outcome`."""
+    spaces = getattr(env, "relative_outcome_spaces", None)
+    if not spaces or type(env).relative_outcome is Environment.relative_outcome:
+        raise ConfigError(
+            f"learner parameter context='relative' needs a world that declares relative outcomes "
+            f"(relative_outcome_spaces and relative_outcome); {type(env).__name__} declares none "
+            "(docs/environments/your-own.md); context=start needs only a context"
+        )
+    return {name: (box, _frame_of(env, name)) for name, box in spaces.items()}
+
+
+def _frame_of(env: Environment, subspace: str):
+    def to_frame(outcome: np.ndarray, context: np.ndarray) -> np.ndarray:
+        return env.relative_outcome(subspace, outcome, context)
+
+    return to_frame
 
 
 class GoalSource(Protocol):
@@ -268,6 +250,10 @@ class Learner:
         name: the learner's registered name.
     """
 
+    #: Whether the episode step takes its fast paths (the world's batched executor, the fused
+    #: look-ups); False runs the plain reference path, which gives the same bits.
+    fast: ClassVar[bool] = True
+
     def __init__(
         self,
         env: Environment,
@@ -314,6 +300,7 @@ class Learner:
         self.eval_budget: int | None = None
         self._noise_scale = self.params.exploration_noise * env.policy_space.range
         self._needs_reset = True
+        self._batched = policy_executor(env)
 
     def _memory_context(self, env: Environment) -> dict:
         """The memory's context arguments for the parameter ``context`` (none when ``"none"``)."""
@@ -325,7 +312,10 @@ class Learner:
                 f"learner parameter context={self.params.context!r} needs a world that declares a context "
                 f"(context_space); {type(env).__name__} declares none (docs/environments/your-own.md)"
             )
-        return {"context_space": space, "context_weight": self.params.context_weight}
+        found = {"context_space": space, "context_weight": self.params.context_weight}
+        if self.params.context == "relative":
+            found["context_frames"] = _relative_frames(env)
+        return found
 
     @property
     def contextual(self) -> bool:
@@ -378,10 +368,13 @@ class Learner:
         callbacks = list(callbacks)
         for callback in callbacks:
             callback.on_start(self)
+        calls = [callback.next_call(self) for callback in callbacks]
+        soonest = min(calls, default=math.inf)
+        step = self.step
         while self.episode < n_episodes if primitives is None else self.primitives < primitives:
-            self.step()
-            for callback in callbacks:
-                callback.on_episode(self)
+            step()
+            if self.episode >= soonest:  # some callback is due: call those due, in their order
+                soonest = call_due(self, callbacks, calls)
         for callback in callbacks:
             callback.on_end(self)
         return self
@@ -436,6 +429,8 @@ class Learner:
             env.begin_episode()
             if self.memory.contextual:
                 return self._execute_reading_context(policy)
+            if self._batched is not None and len(policy) and Learner.fast:
+                return execute_batched(env, self._batched, policy)
             return [validate_outcomes(env, env.execute(primitive)) for primitive in policy]
         except EnvironmentFailure:
             raise
