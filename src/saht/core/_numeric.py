@@ -162,8 +162,8 @@ class _Kernel:
             scope = self.py_func.__globals__
             for name in _global_names(self.py_func.__code__):
                 callee = scope.get(name)
-                if isinstance(callee, _Kernel):
-                    callee.dispatcher()
+                if isinstance(callee, _Kernel):  # also one imported from another module
+                    scope[name] = callee.dispatcher()
             self._dispatcher = _njit(self.py_func)
             for name in [n for n, value in scope.items() if value is self]:
                 scope[name] = self._dispatcher
