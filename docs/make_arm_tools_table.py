@@ -129,6 +129,10 @@ def main(argv: list[str]) -> int:
     if not argv:
         print(__doc__.strip().splitlines()[-1].strip(), file=sys.stderr)
         return 2
+    missing = [a for a in argv if not (Path(a) / "runs").is_dir()]
+    if missing:
+        print(f"not a sweep directory (no runs/): {missing[0]}; run its saht sweep first", file=sys.stderr)
+        return 2
     print(tables(run_rows([Path(a) for a in argv])))
     return 0
 
