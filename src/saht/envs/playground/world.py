@@ -38,7 +38,6 @@ robot moves, pushes and spot coverings within the learners' n_max (``max_policy_
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -63,6 +62,11 @@ from saht.envs.playground.geometry import (
     wrap_angle,
 )
 from saht.envs.playground import starts
+from saht.envs.playground.arguments import integer as _integer
+from saht.envs.playground.arguments import nonnegative as _nonnegative
+from saht.envs.playground.arguments import number as _number
+from saht.envs.playground.arguments import pair as _pair
+from saht.envs.playground.arguments import positive as _positive
 from saht.envs.playground.solver import PlaygroundSolver, Procedure
 from saht.core.seeding import derive_seed
 from saht.core.spaces import Box
@@ -634,37 +638,3 @@ class Playground(Environment):
             policies.append(policy)
             position = point
         return np.concatenate(policies)
-
-
-def _pair(name: str, value: Sequence[float]) -> tuple[float, float]:
-    try:
-        x, y = (float(v) for v in value)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name} must be an (x, y) pair of numbers, got {value!r}") from err
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return (x, y)
-
-
-def _integer(name: str, value: int, low: float = 1) -> int:
-    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
-    if not ok or value < low:
-        bound = f" >= {low}" if math.isfinite(low) else ""
-        raise ValueError(f"{name} must be an integer{bound}, got {value!r}")
-    return int(value)
-
-
-def _number(name: str, value: float, low: float, strict: bool) -> float:
-    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or value < low or (strict and value == low):
-        sign = ">" if strict else ">="
-        raise ValueError(f"{name} must be a finite number {sign} {low}, got {value!r}")
-    return float(value)
-
-
-def _positive(name: str, value: float) -> float:
-    return _number(name, value, 0.0, strict=True)
-
-
-def _nonnegative(name: str, value: float) -> float:
-    return _number(name, value, 0.0, strict=False)
