@@ -9,6 +9,7 @@ logging and checkpoints are callbacks (:mod:`saht.runs.callbacks`), not part of 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -186,14 +187,7 @@ def _relative_frames(env: Environment) -> dict:
             f"(relative_outcome_spaces and relative_outcome); {type(env).__name__} declares none "
             "(docs/environments/your-own.md); context=start needs only a context"
         )
-    return {name: (box, _frame_of(env, name)) for name, box in spaces.items()}
-
-
-def _frame_of(env: Environment, subspace: str):
-    def to_frame(outcome: np.ndarray, context: np.ndarray) -> np.ndarray:
-        return env.relative_outcome(subspace, outcome, context)
-
-    return to_frame
+    return {name: (box, functools.partial(env.relative_outcome, name)) for name, box in spaces.items()}
 
 
 class GoalSource(Protocol):
