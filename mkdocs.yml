@@ -53,6 +53,7 @@ nav:
       - Goal-conditioned RL (sac-her): sac-her.md
   - Sweeps and reports: sweeps.md
   - The protocol of a fair comparison: protocol.md
+  - Declared hypotheses: hypotheses.md
   - Design choices: design.md
   - Measured results: results.md
   - The paper's claims, tested: paper-claims.md

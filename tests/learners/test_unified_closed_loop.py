@@ -345,3 +345,43 @@ def test_saht_report_summarises_planning_work(tmp_path):
     assert fifths["planned"].sum() == len(table)
     last = table[table["episode"] >= 240]
     assert len(last) and fifths["nodes"].iloc[4] == pytest.approx(last["nodes"].mean())
+
+
+def test_batched_macro_path_checks_match_the_one_macro_reference(trained):
+    """The planner checks the stored paths of many macros against the learned obstacles in one
+    vectorised call; each answer equals the check of that macro's own path, segment by segment."""
+    from saht.learners.planning import ObstacleMap
+
+    learner = trained
+    record = learner.hierarchy.controllers("robot")[0]
+    macros = learner.macros.macros(record)
+    rng = np.random.default_rng(3)
+    wall = ObstacleMap(learner.chime.planner.obstacle_radius)
+    for point in rng.uniform(0.3, 0.7, size=(40, 2)):
+        wall.add(point)
+    chosen = rng.choice(len(macros), size=min(200, len(macros)), replace=False)
+    position = np.array([0.45, 0.55])
+    batched = learner.macros._blocked_paths(macros, chosen, position, wall)
+    one_by_one = [wall.blocked_many(*learner.macros._path(macros, int(m), position)).any() for m in chosen]
+    assert batched.tolist() == one_by_one
+    assert 0 < batched.sum() < len(chosen)  # the wall blocks some paths and not others
+
+
+def test_macro_search_checks_at_most_scan_macros_per_node(trained):
+    """Among many blocked macros a node checks at most ``scan`` of them (nearest the goal first)."""
+    from saht.learners.planning import ObstacleMap
+
+    learner = trained
+    record = learner.hierarchy.controllers("robot")[0]
+    macros = learner.macros.macros(record)
+    wall = ObstacleMap(learner.chime.planner.obstacle_radius)
+    for point in np.random.default_rng(4).uniform(0.0, 1.0, size=(400, 2)):
+        wall.add(point)
+    found = np.arange(len(macros))
+    order = np.arange(len(macros))
+    position = np.array([0.5, 0.5])
+    learner.macros.scan = len(macros)
+    every = learner.macros._free(macros, found, position, order, wall)
+    learner.macros.scan = 40
+    few = learner.macros._free(macros, found, position, order, wall)
+    assert all(j < 40 for j in few) and few == [j for j in every if j < 40][: len(few)]

@@ -118,6 +118,8 @@ class MacroLibrary:
         goal_tolerance: a plan ends within this distance of the goal.
         max_nodes: tree nodes expanded before giving up.
         branching: children kept per expanded node (the macros ending nearest the goal).
+        scan: most macros checked against the learned obstacles per expanded node (nearest
+            the goal first) for its ``branching`` free children; None: every matching one.
         primitive_only: macros only for models that take primitives (a higher model's coded
             context, e.g. the robot's place relative to an object, leaves out what else a
             stored push depended on).
@@ -132,6 +134,7 @@ class MacroLibrary:
         max_nodes: int = 160,
         branching: int = 8,
         primitive_only: bool = False,
+        scan: int | None = 512,
     ) -> None:
         self.log = log
         self.longest = int(longest)
@@ -139,6 +142,7 @@ class MacroLibrary:
         self.goal_tolerance = goal_tolerance
         self.max_nodes = max_nodes
         self.branching = branching
+        self.scan = scan if scan is not None else np.iinfo(np.int64).max
         self.primitive_only = primitive_only
         self._built: dict[str, tuple[int, _Macros]] = {}
         #: Nodes expanded and macros tested by the searches that found no chain (work no plan
@@ -211,20 +215,45 @@ class MacroLibrary:
         self, macros: _Macros, found: np.ndarray, position: np.ndarray, order: np.ndarray, obstacles
     ) -> list[int]:
         """The first ``branching`` of ``order`` (indices into ``found``) whose stored path of
-        Ω_i, moved to start at ``position``, runs into no point of ``obstacles``."""
+        Ω_i, moved to start at ``position``, runs into no point of ``obstacles``; at most
+        ``scan`` of ``order`` are checked (in chunks, each one vectorised check of every
+        segment of its macros' paths)."""
         if obstacles is None or not len(obstacles):
             return [int(j) for j in order[: self.branching]]
-        kept = []
-        for j in order:
-            if not obstacles.blocked_many(*self._path(macros, int(found[j]), position)).any():
+        kept: list[int] = []
+        chunk = 4 * self.branching
+        for begin in range(0, min(len(order), self.scan), chunk):
+            part = order[begin : min(begin + chunk, self.scan)]
+            blocked = self._blocked_paths(macros, found[part], position, obstacles)
+            for j in part[~blocked]:
                 kept.append(int(j))
                 if len(kept) == self.branching:
-                    break
+                    return kept
         return kept
+
+    def _blocked_paths(
+        self, macros: _Macros, chosen: np.ndarray, position: np.ndarray, obstacles: ObstacleMap
+    ) -> np.ndarray:
+        """For each macro of ``chosen``, whether its stored path of Ω_i (one segment per
+        primitive), moved to start at ``position`` and clipped to the space, runs into an
+        obstacle point."""
+        firsts, lengths = macros.starts[chosen], macros.lengths[chosen]
+        offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        owner = np.repeat(np.arange(len(chosen)), lengths)
+        step = np.arange(int(lengths.sum())) - offsets[owner]
+        rows = firsts[owner] + step
+        before = self.log.before[macros.outcome].data
+        after = self.log.after[macros.outcome].data
+        origin = before[firsts][owner]
+        starts = np.where((step == 0)[:, None], origin, after[rows - 1])
+        ends = np.clip(after[rows] - origin + position, 0.0, 1.0)
+        starts = np.clip(starts - origin + position, 0.0, 1.0)
+        return np.logical_or.reduceat(obstacles.blocked_many(starts, ends), offsets)
 
     def _path(self, macros: _Macros, m: int, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The segments (starts, ends) of macro ``m``'s stored path of Ω_i (one per primitive),
-        moved to start at ``position`` (clipped to the space, as the ends are)."""
+        moved to start at ``position`` (clipped to the space, as the ends are): the one-macro
+        reference of :meth:`_blocked_paths`."""
         first, n = int(macros.starts[m]), int(macros.lengths[m])
         column = self.log.after[macros.outcome].data
         origin = self.log.before[macros.outcome].data[first]
