@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import filecmp
 import json
+import os
 import pickle
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -133,3 +135,22 @@ def test_a_kernel_compiles_at_its_first_call_with_the_kernels_it_calls():
     assert twice_plus_one.py_func is _twice_plus_one and twice(1.5) == 3.0
     assert kernel(1.0) == 3.0  # the object kept by a caller still works
     assert pickle.loads(pickle.dumps(kernel)) is twice_plus_one
+
+
+def test_a_resumed_run_without_figures_draws_none_and_ends_as_an_uninterrupted_one(tmp_path):
+    """``saht resume --no-figures``: a run killed while writing a checkpoint, resumed without
+    figures, draws none and ends with the files of the run made in one go."""
+    options = ["--episodes", "90", "--eval-every", "30", "--checkpoint-every", "30", "--no-progress"]
+    reference, run_dir = tmp_path / "reference", tmp_path / "killed"
+    assert main([*RUN, *options, "--out", str(reference), "--no-figures"]) == 0
+    killed = subprocess.run(
+        [sys.executable, "-m", "saht.cli", *RUN, *options, "--out", str(run_dir), "--no-figures"],
+        env={**os.environ, "SAHT_FAULT_KILL_IN_CHECKPOINT": "60"},
+        capture_output=True,
+        timeout=300,
+    )
+    assert killed.returncode == -signal.SIGKILL and not (run_dir / "summary.json").exists()
+    assert main(["resume", str(run_dir), "--no-progress", "--no-figures"]) == 0
+    assert (run_dir / "summary.json").is_file() and not (run_dir / "figures").exists()
+    for name in ("episodes.csv", "evaluation.csv"):
+        assert (run_dir / name).read_bytes() == (reference / name).read_bytes(), name
