@@ -35,6 +35,8 @@ run playground-fair-random playground-fair-random.json
 run yumi-table-fair yumi-table-fair.json
 run playground-fair-reset1 playground-fair-reset1.json
 run arm-matched simple-arm-matched.json
+# saht recalling every test goal (eval_choice=recall), 3 seeds, beside the default of playground-fair-reset10.
+run saht-recall-fair saht-recall-fair-reset10.json
 # Exploratory: the open-loop learners without context, per start regime.
 run playground-blind-reset10 playground-blind-reset10.json
 run playground-blind-reset1 playground-blind-reset1.json
