@@ -9,8 +9,9 @@ of rows per start regime, with and without context, from the reports of several 
 Each argument is ``REGIME=REPORT_DIR``; reports of one regime are listed together. A row is one
 group of a report (a learner, with the context it recalled with: ``context`` resolved in its run's
 ``config.json``, ``none`` when the learner does not recall policies or runs without). A cell is
-the mean final error over seeds with its Student-t 95 % interval, ``mean [low, high]``, three
-significant digits; ``constant`` when every seed gave the same value. The first column also
+the mean final error over seeds with its Student-t 95 % interval as the report's
+``group_statistics.csv`` gives them, ``mean [low, high]``, three significant digits; ``constant``
+when every seed gave the same value. The first column also
 gives the number of seeds.
 """
 
@@ -20,9 +21,7 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
-from scipy import stats
 
 ORDER = ["random", "random-goal", "sagg-riac", "sgim-acts", "im-pb", "sgim-pb", "chime", "saht"]
 
@@ -31,13 +30,15 @@ def _sig(x: float) -> str:
     return f"{x:.3g}"
 
 
-def cell(values: np.ndarray) -> str:
-    """``mean [low, high]`` with the Student-t 95 % interval (``mean, constant`` when no spread)."""
-    mean = float(np.mean(values))
-    if len(values) < 2 or np.ptp(values) == 0:
-        return f"{_sig(mean)}" + (", constant" if len(values) > 1 else ", one seed")
-    half = stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / np.sqrt(len(values))
-    return f"{_sig(mean)} [{_sig(mean - half)}, {_sig(mean + half)}]"
+def cell(row) -> str:
+    """``mean [low, high]`` from a row of the report's ``group_statistics.csv`` (its Student-t
+    interval; ``mean, constant`` or ``mean, one seed`` where the report gives none)."""
+    mean, kind = row["mean"], row["interval"]
+    if kind == "constant":
+        return f"{_sig(mean)}, constant"
+    if kind == "single seed":
+        return f"{_sig(mean)}, one seed"
+    return f"{_sig(mean)} [{_sig(row['ci_low'])}, {_sig(row['ci_high'])}]"
 
 
 def contexts(report_dir: Path) -> dict[str, str]:
@@ -58,17 +59,14 @@ def regime_rows(regime: str, report_dirs: list[Path], subspaces: list[str]) -> l
     """The table rows of one regime: every group of its reports, in the learners' order."""
     rows = []
     for report_dir in report_dirs:
-        final = pd.read_csv(report_dir / "final_errors.csv")
+        stats = pd.read_csv(report_dir / "group_statistics.csv")
+        stats = stats[stats["measure"] == "final_error"].set_index(["group", "subspace"])
         context = contexts(report_dir)
-        for (learner, group), part in final.groupby(["learner", "group"], sort=False):
-            cells = [cell(part.loc[part["subspace"] == s, "mean_error"].to_numpy()) for s in subspaces]
+        for (learner, group), n in stats.groupby(["learner", "group"], sort=False)["n"].max().items():
+            cells = [cell(stats.loc[(group, s)]) for s in subspaces]
             key = (ORDER.index(learner) if learner in ORDER else 99, context[group] != "none")
-            line = (
-                f"| {regime} | {group} (n={part['seed'].nunique()}) | {context[group]} | "
-                + " | ".join(cells)
-                + " |"
-            )
-            rows.append((key, line))
+            head = f"| {regime} | {group} (n={n}) | {context[group]} | "
+            rows.append((key, head + " | ".join(cells) + " |"))
     return [line for _, line in sorted(rows, key=lambda r: r[0])]
 
 
@@ -93,8 +91,9 @@ def _pair(text: str) -> tuple[str, Path]:
     if not sep or not regime or not path:
         raise argparse.ArgumentTypeError(f"{text!r}: give REGIME=REPORT_DIR")
     report_dir = Path(path)
-    if not (report_dir / "final_errors.csv").is_file():
-        raise argparse.ArgumentTypeError(f"{report_dir}: no final_errors.csv (run saht report first)")
+    for name in ("final_errors.csv", "group_statistics.csv"):
+        if not (report_dir / name).is_file():
+            raise argparse.ArgumentTypeError(f"{report_dir}: no {name} (run saht report first)")
     return regime, report_dir
 
 

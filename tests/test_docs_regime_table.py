@@ -11,10 +11,17 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from saht.studies.report.statistics import mean_interval
+
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("make_regime_table", ROOT / "docs" / "make_regime_table.py")
 make_regime_table = sys.modules["make_regime_table"] = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(make_regime_table)
+
+
+def _interval(values: pd.Series) -> tuple[float, float, float, str]:
+    """The report's own mean and Student-t interval (what its group_statistics.csv holds)."""
+    return (float(values.mean()), *mean_interval(values.to_numpy()))
 
 
 def _report(sweep: Path, rows: list[tuple[str, int, str, float]], context: dict[str, str]) -> Path:
@@ -25,6 +32,12 @@ def _report(sweep: Path, rows: list[tuple[str, int, str, float]], context: dict[
         env="playground", group=lambda f: f["learner"]
     )
     frame.to_csv(report / "final_errors.csv", index=False)
+    stats = [
+        {"measure": "final_error", "learner": learner, "group": learner, "subspace": subspace, "n": len(part)}
+        | dict(zip(("mean", "ci_low", "ci_high", "interval"), _interval(part["mean_error"]), strict=True))
+        for (learner, subspace), part in frame.groupby(["learner", "subspace"], sort=False)
+    ]
+    pd.DataFrame(stats).to_csv(report / "group_statistics.csv", index=False)
     for learner, seed in set(zip(frame["learner"], frame["seed"], strict=True)):
         run = sweep / "runs" / f"playground__{learner}__{seed}__abcd"
         run.mkdir(parents=True)
