@@ -16,6 +16,7 @@ without a hypotheses file is exploratory: its runs are only checked for a clean 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import subprocess
 import sys
@@ -39,8 +40,10 @@ def declared_at(name: str) -> str | None:
     return found[-1]
 
 
+@functools.cache
 def is_ancestor(older: str, newer: str) -> bool:
-    """Whether commit ``older`` is ``newer`` or one of its ancestors."""
+    """Whether commit ``older`` is ``newer`` or one of its ancestors (asked of git once per
+    pair: a sweep's runs share a few commits)."""
     return _git("merge-base", "--is-ancestor", older, newer).returncode == 0
 
 
