@@ -169,6 +169,14 @@ DAMAGES = {
         lambda r, s: _json(r / "summary.json", lambda d: d["final_error"].update(door=0.5)),
         "other test sets",
     ),
+    "summary-eval-budget-key": (
+        lambda r, s: _json(r / "summary.json", lambda d: d.update({"eval_bud et": d.pop("eval_budget")})),
+        "eval_budget None",
+    ),
+    "summary-eval-budget-value": (
+        lambda r, s: _json(r / "summary.json", lambda d: d.update(eval_budget=0)),
+        "eval_budget 0, not an integer >= 1",
+    ),
     "summary-config-hash": (
         lambda r, s: _json(r / "summary.json", lambda d: d.update(config_sha256="0" * 64)),
         "another configuration",
@@ -351,6 +359,7 @@ FILES = ["evaluation.csv", "summary.json", "config.json", "episodes.csv", "chose
 @example(file="episodes.csv", how="insert", where=0.5, byte=ord("x"))
 @example(file="episodes.csv", how="insert", where=0.5, byte=ord("\r"))  # a carriage return mid-row
 @example(file="evaluation.csv", how="flip", where=0.5, byte=ord("\r"))
+@example(file="summary.json", how="flip", where=0.2890625, byte=32)  # the eval_budget key
 @given(
     file=st.sampled_from(FILES),
     how=st.sampled_from(["truncate", "flip", "insert"]),

@@ -171,7 +171,21 @@ def _check_summary(summary: Any, config: dict[str, Any], fingerprint: str) -> di
             )
     if summary.get("config_sha256", fingerprint) != fingerprint:
         raise RunDirectoryError("summary.json is of another configuration than config.json")
+    _check_summary_budget(summary, run.get("eval_budget"))
     return summary
+
+
+def _check_summary_budget(summary: dict[str, Any], given: int | None) -> None:
+    """The evaluation budget K that summary.json records: an integer >= 1, the one config.json
+    gives if it gives one. saht records it beside ``evaluation_primitives`` (both or neither:
+    runs older than the two have neither), so a damaged key is not read as an unknown K."""
+    recorded = summary.get("eval_budget")
+    if "evaluation_primitives" not in summary and "eval_budget" not in summary:
+        return
+    if not _is_int(recorded) or recorded < 1:
+        raise RunDirectoryError(f"summary.json has eval_budget {recorded!r}, not an integer >= 1")
+    if given is not None and recorded != given:
+        raise RunDirectoryError(f"summary.json says eval_budget {recorded}, config.json {given}")
 
 
 def _number(text: str, line: int, column: str) -> float:
