@@ -9,6 +9,10 @@ line for line, in what the command produced: the output of a ``python ...`` comm
 
     python docs/verify_tables.py --in ~/runs                 # every stamped table
     python docs/verify_tables.py --in ~/runs --only sweeps/yumi-matched
+    python docs/verify_tables.py --in ~/runs --restamp       # same tables: stamp them with HEAD
+
+``--restamp`` rewrites the stamp of every table found unchanged to HEAD's commit: HEAD's
+``src/`` regenerated it. It refuses when ``src/`` has changes that are not committed.
 
 Tables stamped with a benchmark (``python benchmarks/...``) are timings, which differ from run to
 run: they are listed and not rerun. Exit status 1 when a table is not found (it lists them), 0
@@ -95,13 +99,48 @@ def contains_block(text: str, rows: tuple[str, ...]) -> bool:
     return any(tuple(lines[i : i + n]) == rows for i in range(len(lines) - n + 1))
 
 
+def head_commit() -> str:
+    """HEAD's short commit; refuses when ``src/`` differs from it (HEAD would not name the code
+    that regenerated the tables)."""
+    dirty = subprocess.run(
+        ["git", "-C", str(ROOT), "status", "--porcelain", "--", "src"], capture_output=True, text=True
+    ).stdout
+    if dirty.strip():
+        raise SystemExit("--restamp: src/ has uncommitted changes; commit them first")
+    done = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "--short=7", "HEAD"], capture_output=True, text=True
+    )
+    return done.stdout.strip()
+
+
+def restamp(tables: list[StampedTable], commit: str) -> int:
+    """Rewrite the stamps of ``tables`` (found unchanged) to ``commit``; the number rewritten."""
+    changed = 0
+    for page in sorted({t.page for t in tables}):
+        path = check_stamps.ROOT / page
+        lines = path.read_text().split("\n")
+        for table in (t for t in tables if t.page == page):
+            i = next(j for j in range(table.line - 2, -1, -1) if lines[j].strip())
+            stamp = check_stamps.STAMP.match(lines[i].strip())
+            if stamp is None or stamp["command"] != table.command:
+                raise SystemExit(f"{page}:{table.line}: the stamp moved while the tables were checked")
+            new = f"<!-- produced at {commit} by: {table.command} -->"
+            changed += lines[i] != new
+            lines[i] = new
+        path.write_text("\n".join(lines))
+    return changed
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--in", dest="workdir", type=Path, required=True, help="holds sweeps/NAME")
     parser.add_argument("--only", help="check only the stamps whose command contains this text")
+    parser.add_argument("--restamp", action="store_true", help="stamp the tables found unchanged with HEAD")
     args = parser.parse_args(argv)
+    commit = head_commit() if args.restamp else None
     cache: dict[str, str] = {}
     missing = 0
+    same = []
     for table in stamped_tables():
         if args.only and args.only not in table.command:
             continue
@@ -110,7 +149,10 @@ def main(argv: list[str] | None = None) -> int:
             continue
         found = contains_block(produced_text(table.command, args.workdir, cache), table.rows)
         missing += not found
+        same += [table] if found else []
         print(f"{table.page}:{table.line}: {'same' if found else 'NOT FOUND'} ({table.command})")
+    if commit is not None:
+        print(f"{restamp(same, commit)} stamps rewritten to {commit}")
     return 1 if missing else 0
 
 

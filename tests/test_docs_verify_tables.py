@@ -50,3 +50,17 @@ def test_globs_expand_in_the_sweeps_directory_and_scripts_run_from_this_checkout
     runnable = verify._runnable(argv)
     assert runnable[0] == sys.executable and runnable[1] == str(ROOT / "docs" / "make_x.py")
     assert verify._runnable(["saht", "report", "d"])[1:] == ["-m", "saht.cli", "report", "d"]
+
+
+def test_restamp_rewrites_only_the_stamps_of_unchanged_tables(tmp_path, monkeypatch):
+    (tmp_path / "docs").mkdir()
+    page = PAGE + "\n<!-- produced at 0123abc by: python docs/make_y.py -->\n\n| b |\n|---|\n| 2 |\n"
+    (tmp_path / "docs" / "page.md").write_text(page)
+    monkeypatch.setattr(verify.check_stamps, "ROOT", tmp_path)
+    first, _ = verify.stamped_tables(("docs/page.md",))
+    assert verify.restamp([first], "fedcba9") == 1
+    text = (tmp_path / "docs" / "page.md").read_text()
+    assert "<!-- produced at fedcba9 by: python docs/make_x.py sweeps/a/runs/r_? -->" in text
+    assert "<!-- produced at 0123abc by: python docs/make_y.py -->" in text
+    assert text.replace("fedcba9", "0123abc") == page
+    assert verify.restamp([first], "fedcba9") == 0
