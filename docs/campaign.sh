@@ -34,6 +34,12 @@ run playground-fair-reset10 playground-fair-reset10.json
 run playground-fair-random playground-fair-random.json
 run yumi-table-fair yumi-table-fair.json
 run playground-fair-reset1 playground-fair-reset1.json
+# Exploratory, after yumi-table-fair showed saht far above SGIM-PB: its evaluation switches on the
+# YuMi table, 5 seeds each, beside its default runs (seeds 0-4) of yumi-table-fair.
+share yumi-table-fair saht-yumi-switches 'yumi-table__saht__[0-4]__*'
+for f in eval-recall eval-competence repair-off; do
+  run saht-yumi-switches "saht-yumi-$f.json" --workers 1
+done
 run arm-matched simple-arm-matched.json
 # saht recalling every test goal (eval_choice=recall), 3 seeds, beside the default of playground-fair-reset10.
 run saht-recall-fair saht-recall-fair-reset10.json
