@@ -40,6 +40,8 @@ share yumi-table-fair saht-yumi-switches 'yumi-table__saht__[0-4]__*'
 for f in eval-recall eval-competence repair-off; do
   run saht-yumi-switches "saht-yumi-$f.json" --workers 1
 done
+# Exploratory: CHIME and saht on the YuMi table with the tip's height observable (touch_height).
+run yumi-touch-height yumi-touch-height.json --workers 1
 run arm-matched simple-arm-matched.json
 # saht recalling every test goal (eval_choice=recall), 3 seeds, beside the default of playground-fair-reset10.
 run saht-recall-fair saht-recall-fair-reset10.json
