@@ -154,6 +154,8 @@ def test_comparisons_outside_the_families_are_exploratory_with_bh():
         ([{**DECLARED[0], "measure": "error_at"}], "needs an episode"),
         ([{**DECLARED[0], "colour": "red"}], "unknown key 'colour'"),
         ({"hypotheses": 3}, "must be a list"),
+        ({"hypotheses": DECLARED, "note": "x"}, r"unknown key\(s\) \['note'\]"),
+        ({"hypothesis": DECLARED}, "no key 'hypotheses'"),
     ],
 )
 def test_malformed_hypotheses_are_refused_in_one_line(declared, message):

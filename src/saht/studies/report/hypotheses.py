@@ -203,7 +203,14 @@ def parse_hypotheses(data: Any) -> list[Hypothesis]:
     Raises:
         ConfigError: naming the first malformed hypothesis and what is wrong.
     """
-    if isinstance(data, dict) and set(data) == {"hypotheses"}:
+    if isinstance(data, dict):
+        extra = sorted(set(data) - {"hypotheses"})
+        if extra or "hypotheses" not in data:
+            said = "; ".join(
+                (["no key 'hypotheses'"] if "hypotheses" not in data else [])
+                + ([f"unknown key(s) {extra}"] if extra else [])
+            )
+            raise ConfigError(f'hypotheses: an object must hold only the list "hypotheses" ({said})')
         data = data["hypotheses"]
     if not isinstance(data, list):
         raise ConfigError("hypotheses must be a list of objects")
