@@ -54,3 +54,8 @@ def test_the_yumi_table_can_show_chime_the_tips_height():
     learner = make_learner("chime", env, seed=0)
     assert "tip_height" in learner.observer.context_only
     assert "tip_height" not in saht.make("yumi-table").observe()
+    state = learner.observer(env)  # a world with its own context-only observable and no heading
+    assert "heading" not in state and state["tip_height"].shape == (1,)
+    for _ in range(30):
+        learner.step()
+    assert learner.failed_episodes == 0

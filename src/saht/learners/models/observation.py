@@ -66,7 +66,7 @@ class Observer:
         absent = [name for name in env.outcome_spaces if name not in state]
         if absent:
             raise ValueError(f"observe() gave no {', '.join(absent)}: it must give every outcome subspace")
-        if self.context_only:
+        if HEADING.name in self.context_only:
             heading = float(env.robot_heading)
             state[HEADING.name] = np.array([math.cos(heading), math.sin(heading)])
         return state
