@@ -42,11 +42,15 @@ for f in eval-recall eval-competence repair-off; do
 done
 # Exploratory: CHIME and saht on the YuMi table with the tip's height observable (touch_height).
 run yumi-touch-height yumi-touch-height.json --workers 1
+# Exploratory: the open-loop learners without context at the fixed reset (one worker, beside
+# playground-fair-reset1), then SGIM-PB without the length cost beside its runs of yumi-table-fair.
+run playground-blind-reset10 playground-blind-reset10.json --workers 1
+share yumi-table-fair yumi-gamma-fair 'yumi-table__sgim-pb__*'
+run yumi-gamma-fair yumi-table-fair-gamma1.json --workers 1
 run arm-matched simple-arm-matched.json
 # saht recalling every test goal (eval_choice=recall), 3 seeds, beside the default of playground-fair-reset10.
 run saht-recall-fair saht-recall-fair-reset10.json
 # Exploratory: the open-loop learners without context, per start regime.
-run playground-blind-reset10 playground-blind-reset10.json
 run playground-blind-reset1 playground-blind-reset1.json
 run playground-blind-random playground-blind-random.json
 # saht's ablations: one switch off per file, 5 seeds, 25,000 primitives.
@@ -64,8 +68,6 @@ run arm-tools-planners arm-tools-matched-planners.json --seeds 0-9
 run playground-sac-her-fair playground-sac-her-fair.json
 run gym-pendulum gym-pendulum-matched.json
 run gym-reacher gym-reacher-matched.json
-share yumi-table-fair yumi-gamma-fair 'yumi-table__sgim-pb__*'
-run yumi-gamma-fair yumi-table-fair-gamma1.json
 run priors chime-priors-playground-all.json
 share priors priors-single '*'
 run priors chime-priors-playground-none.json
