@@ -48,6 +48,7 @@ run playground-blind-reset10 playground-blind-reset10.json --workers 1
 share yumi-table-fair yumi-gamma-fair 'yumi-table__sgim-pb__*'
 run yumi-gamma-fair yumi-table-fair-gamma1.json --workers 1
 run arm-matched simple-arm-matched.json
+run arm-matched simple-arm-matched.json --learners chime,saht --workers 1  # the planners, beside the next sweep
 # saht recalling every test goal (eval_choice=recall), 3 seeds, beside the default of playground-fair-reset10.
 run saht-recall-fair saht-recall-fair-reset10.json
 # Exploratory: the open-loop learners without context, per start regime.
