@@ -51,6 +51,10 @@ run arm-matched simple-arm-matched.json
 run arm-matched simple-arm-matched.json --learners chime,saht --workers 1  # the planners, beside the next sweep
 # saht recalling every test goal (eval_choice=recall), 3 seeds, beside the default of playground-fair-reset10.
 run saht-recall-fair saht-recall-fair-reset10.json
+# The common experiment (the paper's closing wish): the three setups' fair runs in one directory
+share arm-matched common-fair '*'
+share yumi-table-fair common-fair '*'
+share playground-fair-reset10 common-fair '*'
 # Exploratory: the open-loop learners without context, per start regime.
 run playground-blind-reset1 playground-blind-reset1.json
 run playground-blind-random playground-blind-random.json
