@@ -58,6 +58,8 @@ share playground-fair-reset10 common-fair '*'
 # Exploratory: the open-loop learners without context, per start regime.
 run playground-blind-reset1 playground-blind-reset1.json
 run playground-blind-random playground-blind-random.json
+run gym-pendulum gym-pendulum-matched.json --workers 1  # the Gymnasium worlds, beside the next sweep
+run gym-reacher gym-reacher-matched.json --workers 1
 # saht's ablations: one switch off per file, 5 seeds, 25,000 primitives.
 for f in default recall-off repair-off macros-off module-interest goal-predictor-off eval-competence \
   teacher-transitions-off; do
@@ -71,8 +73,6 @@ run yumi-table-physics-fair yumi-table-physics-fair.json
 run arm-tools arm-tools-matched.json
 run arm-tools-planners arm-tools-matched-planners.json --seeds 0-9
 run playground-sac-her-fair playground-sac-her-fair.json
-run gym-pendulum gym-pendulum-matched.json
-run gym-reacher gym-reacher-matched.json
 run priors chime-priors-playground-all.json
 share priors priors-single '*'
 run priors chime-priors-playground-none.json
