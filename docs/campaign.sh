@@ -58,7 +58,8 @@ share playground-fair-reset10 common-fair '*'
 # Exploratory: the open-loop learners without context, per start regime.
 run playground-blind-reset1 playground-blind-reset1.json
 run playground-blind-random playground-blind-random.json
-run gym-pendulum gym-pendulum-matched.json --workers 1  # the Gymnasium worlds, beside the next sweep
+# Exploratory: the Gymnasium worlds (each episode from one fixed reset), one worker beside the ablations.
+run gym-pendulum gym-pendulum-matched.json --workers 1
 run gym-reacher gym-reacher-matched.json --workers 1
 # saht's ablations: one switch off per file, 5 seeds, 25,000 primitives.
 for f in default recall-off repair-off macros-off module-interest goal-predictor-off eval-competence \
