@@ -16,6 +16,11 @@ The reference is a group name of the report (``saht``, ``chime priors=all``, ...
 is ``final_error`` unless told otherwise (``--measure run_mean_error`` for the mean over the
 run). ``--hierarchy`` prints the report's hierarchy table instead, one row per variant: precision,
 recall and, per true edge, "k/n @ E": k of n seeds found it, at median first episode E.
+``--planning`` prints the report's planning-work table (``planning.csv``: nodes, model queries
+and milliseconds per planned goal in the first and last fifths of training, the seeds whose
+nodes fell, the shares of planned goals recalled and repaired), one row per variant.
+``--exploratory`` adds the report's Benjamini-Hochberg-adjusted Welch p (``welch_p_bh``) and the
+lower group where it is below 0.05, the reading of a study with no declared hypothesis.
 """
 
 from __future__ import annotations
@@ -75,8 +80,21 @@ def _oriented(row: pd.Series, reference: str) -> dict:
     }
 
 
-def ablation_rows(report: Path, reference: str, measure: str) -> list[list[str]]:
-    """The table's rows: every comparison of ``measure`` that has ``reference`` on one side."""
+EXPLORATORY_COLUMNS = ("Welch p, BH", "lower (BH p < 0.05)")
+
+
+def _exploratory_cells(row: pd.Series, side: dict, reference: str) -> list[str]:
+    """The BH-adjusted Welch p and, where it is below 0.05, the group with the lower mean."""
+    p = row["welch_p_bh"]
+    if pd.isna(p) or p >= 0.05:
+        return [_number(p), "–"]
+    lower = "variant" if side["mean"] < side["ref_mean"] else "reference"
+    return [_number(p), short_name(side["variant"], reference) if lower == "variant" else "reference"]
+
+
+def ablation_rows(report: Path, reference: str, measure: str, exploratory: bool = False) -> list[list[str]]:
+    """The table's rows: every comparison of ``measure`` that has ``reference`` on one side
+    (with ``exploratory``, the Benjamini-Hochberg columns after them)."""
     table = pd.read_csv(report / "comparisons.csv")
     table = table[(table["measure"] == measure) & (table["episode"] == table["episode"].max())]
     pairs = table[(table["learner_a"] == reference) | (table["learner_b"] == reference)]
@@ -100,6 +118,7 @@ def ablation_rows(report: Path, reference: str, measure: str) -> list[list[str]]
                 _difference(row["difference"], reference),
                 f"{short_name(row['tested'], reference)}: {verdict} "
                 f"({_number(row['noninferiority_p_holm'])})",
+                *(_exploratory_cells(row, side, reference) if exploratory else []),
             ]
         )
     return sorted(rows, key=lambda r: (r[0], r[1]))
@@ -132,6 +151,21 @@ def hierarchy_rows(report: Path, reference: str) -> tuple[list[str], list[list[s
     return header, rows
 
 
+def planning_rows(report: Path, reference: str) -> tuple[list[str], list[list[str]]]:
+    """The report's planning-work table (``planning.csv``) one row per group, reference first,
+    one column per quantity in the report's order (medians over seeds, as the report gives them)."""
+    table = pd.read_csv(report / "planning.csv", dtype=str)
+    if table.empty:
+        sys.exit(f"{report}/planning.csv is empty: no run of this report planned")
+    quantities = list(dict.fromkeys(table["quantity"]))
+    groups = sorted(dict.fromkeys(table["group"]), key=lambda g: (g != reference, short_name(g, reference)))
+    rows = []
+    for group in groups:
+        cells = table[table["group"] == group].set_index("quantity")["value"]
+        rows.append([short_name(group, reference), *(cells.get(q, "–") for q in quantities)])
+    return ["variant", *quantities], rows
+
+
 def _print(header: list[str], rows: list[list[str]]) -> None:
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
@@ -147,13 +181,22 @@ def main() -> None:
     parser.add_argument(
         "--hierarchy", action="store_true", help="the hierarchy table instead, one row per variant"
     )
+    parser.add_argument(
+        "--planning", action="store_true", help="the planning-work table instead, one row per variant"
+    )
+    parser.add_argument(
+        "--exploratory", action="store_true", help="add the Benjamini-Hochberg-adjusted Welch p"
+    )
     args = parser.parse_args()
     if not (args.report / "comparisons.csv").is_file():
         sys.exit(f"{args.report} has no comparisons.csv: pass the report directory of saht report")
     if args.hierarchy:
         _print(*hierarchy_rows(args.report, args.reference))
+    elif args.planning:
+        _print(*planning_rows(args.report, args.reference))
     else:
-        _print(list(COLUMNS), ablation_rows(args.report, args.reference, args.measure))
+        header = [*COLUMNS, *(EXPLORATORY_COLUMNS if args.exploratory else ())]
+        _print(header, ablation_rows(args.report, args.reference, args.measure, args.exploratory))
 
 
 if __name__ == "__main__":
