@@ -73,6 +73,7 @@ run yumi-table-physics-fair yumi-table-physics-fair.json
 # Single learners and the peers.
 run arm-tools arm-tools-matched.json
 run arm-tools-planners arm-tools-matched-planners.json --seeds 0-9
+run arm-imgep-long arm-tools-matched.json --learners amb,rmb,frgb --seeds 0-2 --primitives 20000 --eval-every-primitives 5000
 run playground-sac-her-fair playground-sac-her-fair.json
 run priors chime-priors-playground-all.json
 share priors priors-single '*'
