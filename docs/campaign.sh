@@ -66,16 +66,18 @@ for f in default recall-off repair-off macros-off module-interest goal-predictor
   teacher-transitions-off; do
   run saht-ablations-fair "saht-ablation-fair-$f.json"
 done
-run playground-distractors-fair playground-distractors-fair.json
+# The noisy YuMi table ran first (a session's machine was shut down while the distractors ran
+# beside it; their runs were lost and rerun whole in the next session, in this order).
 run yumi-table-noisy-fair yumi-table-noisy-fair.json
+run playground-distractors-fair playground-distractors-fair.json
 run playground-noisy-fair playground-noisy-fair.json
 run yumi-table-physics-fair yumi-table-physics-fair.json
 # Single learners and the peers.
+run playground-sac-her-fair playground-sac-her-fair.json
 run arm-tools arm-tools-matched.json
 run arm-tools-planners arm-tools-matched-planners.json --seeds 0-9
-run arm-imgep-long arm-tools-matched.json --learners amb,rmb,frgb --seeds 0-2 --primitives 20000 --eval-every-primitives 5000
-run playground-sac-her-fair playground-sac-her-fair.json
 run priors chime-priors-playground-all.json
+run arm-imgep-long arm-tools-matched.json --learners amb,rmb,frgb --seeds 0-2 --primitives 20000 --eval-every-primitives 5000
 share priors priors-single '*'
 run priors chime-priors-playground-none.json
 for p in no-bottom-up no-heading no-keep-away no-kind-coding no-one-route; do
