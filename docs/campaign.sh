@@ -77,9 +77,9 @@ run playground-sac-her-fair playground-sac-her-fair.json
 run arm-tools arm-tools-matched.json
 run arm-tools-planners arm-tools-matched-planners.json --seeds 0-9
 run priors chime-priors-playground-all.json
+share priors priors-single '*'
 run priors chime-priors-playground-none.json
 run arm-imgep-long arm-tools-matched.json --learners amb,rmb,frgb --seeds 0-2 --primitives 20000 --eval-every-primitives 5000
-share priors priors-single '*'
 for p in no-bottom-up no-heading no-keep-away no-kind-coding no-one-route; do
   run priors-single "chime-priors-playground-$p.json"
 done
