@@ -63,6 +63,11 @@ def test_a_variant_is_named_by_what_it_changes():
     assert table.short_name("chime", "saht") == "chime"
 
 
+def _write_quantities(path, rows):
+    """A report's per-group quantity table (hierarchy.csv, planning.csv) with these rows."""
+    pd.DataFrame(rows, columns=["env", "group", "quantity", "value", "seeds"]).to_csv(path, index=False)
+
+
 def test_the_hierarchy_table_has_a_row_per_variant_reference_first(tmp_path):
     rows = [
         ["w", "s p=2", "precision", "1 ± 0", "2/2"],
@@ -70,8 +75,7 @@ def test_the_hierarchy_table_has_a_row_per_variant_reference_first(tmp_path):
         ["w", "s p=1", "precision", "0.5 ± 0.1", "2/2"],
         ["w", "s p=1", "found a->b", "episode 35, 40 primitives (median)", "2/2"],
     ]
-    columns = ["env", "group", "quantity", "value", "seeds"]
-    pd.DataFrame(rows, columns=columns).to_csv(tmp_path / "hierarchy.csv", index=False)
+    _write_quantities(tmp_path / "hierarchy.csv", rows)
     header, got = table.hierarchy_rows(tmp_path, "s p=1")
     assert header == ["variant", "precision", "a->b"]
     assert got == [["reference", "0.5 ± 0.1", "2/2 @ 35"], ["p=2", "1 ± 0", "0/2"]]
@@ -84,9 +88,7 @@ def test_the_planning_table_has_a_row_per_variant_reference_first(tmp_path):
         ["w", "s p=1", "nodes per planned goal, first fifth", "130", "5"],
         ["w", "s p=1", "nodes per planned goal fell (first → last fifth)", "5/5", "5"],
     ]
-    pd.DataFrame(rows, columns=["env", "group", "quantity", "value", "seeds"]).to_csv(
-        tmp_path / "planning.csv", index=False
-    )
+    _write_quantities(tmp_path / "planning.csv", rows)
     header, got = table.planning_rows(tmp_path, "s p=1")
     assert header == [
         "variant",
