@@ -88,8 +88,8 @@ def _exploratory_cells(row: pd.Series, side: dict, reference: str) -> list[str]:
     p = row["welch_p_bh"]
     if pd.isna(p) or p >= 0.05:
         return [_number(p), "–"]
-    lower = "variant" if side["mean"] < side["ref_mean"] else "reference"
-    return [_number(p), short_name(side["variant"], reference) if lower == "variant" else "reference"]
+    lower = short_name(side["variant"], reference) if side["mean"] < side["ref_mean"] else "reference"
+    return [_number(p), lower]
 
 
 def ablation_rows(report: Path, reference: str, measure: str, exploratory: bool = False) -> list[list[str]]:
